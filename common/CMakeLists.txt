@@ -1,0 +1,6 @@
+add_subdirectory(control)
+foreach(part config bus runtime chain)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

@@ -1,0 +1,127 @@
+// The vendor-neutral bus interface that each DDS backend plugin implements.
+//
+// Application code does not use this header directly: it uses bus.hpp (typed writers and
+// readers over the project's own message structs, tandem::msg::*). A backend is a shared
+// library (libtandem_bus_fastdds.so, libtandem_bus_cyclonedds.so) loaded with dlopen when a
+// process creates its first participant, so a process maps only the vendor it runs on, like
+// ROS 2's rmw implementations. Samples cross this interface as `const void*` pointing to the
+// tandem::msg struct named by the type name (e.g. "tandem::PlantState"); each backend converts
+// to and from its generated type with code generated from the IDL.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace tandem::bus {
+
+using Duration = std::chrono::nanoseconds;
+
+/// Every failure of the bus (bad vendor, plugin not found, entity creation failed, profile not
+/// loaded, security not active...) is a BusError with a message a user can act on.
+class BusError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class Reliability { best_effort, reliable };
+enum class Durability { volatile_, transient_local };
+enum class Ownership { shared, exclusive };
+
+struct Qos {
+  Reliability reliability = Reliability::reliable;
+  Durability durability = Durability::volatile_;
+  int history_depth = 1;                        // KEEP_LAST depth
+  Duration deadline = Duration::zero();         // zero: no deadline
+  Duration liveliness_lease = Duration::zero(); // zero: infinite (AUTOMATIC kind otherwise)
+  Ownership ownership = Ownership::shared;
+  int32_t ownership_strength = 0;               // writers only, with exclusive ownership
+};
+
+struct ParticipantConfig {
+  int domain_id = 0;
+  std::string name;                   // participant name, e.g. the service name
+  std::string network_profile = "localhost";   // "localhost" (default) or "lan"
+  /// Vendor XML profile to load. Empty: the backend's built-in profile for network_profile
+  /// (loopback-only for "localhost"). The backend must fail (BusError) if it cannot be loaded.
+  std::string profile_file;
+  /// For the "lan" profile: interface address to bind (empty: the backend decides) and
+  /// unicast peers (may be empty: multicast discovery on that interface).
+  std::string lan_interface;
+  std::vector<std::string> lan_peers;
+  /// Directory of a Tandem keystore for DDS Security; empty: no security.
+  std::string security_dir;
+};
+
+struct SampleInfo {
+  int64_t source_timestamp_ns = 0;    // DDS source timestamp
+  int64_t reception_ns = 0;           // CLOCK_REALTIME when taken
+};
+
+struct ReaderStatus {
+  int matched_writers = 0;
+  int alive_writers = 0;
+  uint64_t deadline_missed = 0;       // total count
+  uint64_t liveliness_changes = 0;    // alive -> not alive transitions (total)
+  uint64_t samples_lost = 0;
+};
+
+struct WriterStatus {
+  int matched_readers = 0;
+  uint64_t deadline_missed = 0;
+};
+
+class RawWriter {
+ public:
+  virtual ~RawWriter() = default;
+  /// Publish the tandem::msg struct pointed to (of this writer's type).
+  virtual void write(const void* sample) = 0;
+  virtual WriterStatus status() const = 0;
+  /// Block until at least `count` readers are matched or the timeout passes.
+  virtual bool wait_for_readers(int count, Duration timeout) = 0;
+};
+
+class RawReader {
+ public:
+  virtual ~RawReader() = default;
+  /// Take one sample if there is one (non-blocking); fills the tandem::msg struct pointed to.
+  virtual bool take(void* sample, SampleInfo* info) = 0;
+  /// Block until data is available or the timeout passes; true if data is available.
+  virtual bool wait(Duration timeout) = 0;
+  /// Call `callback` on the middleware's thread whenever data becomes available; the callback
+  /// takes the samples. Set before data flows; set at most once; not used together with wait().
+  virtual void set_on_data(std::function<void()> callback) = 0;
+  virtual ReaderStatus status() const = 0;
+  /// Block until at least `count` writers are matched or the timeout passes.
+  virtual bool wait_for_writers(int count, Duration timeout) = 0;
+};
+
+class RawParticipant {
+ public:
+  virtual ~RawParticipant() = default;
+  virtual std::unique_ptr<RawWriter> create_writer(const std::string& topic,
+                                                   const std::string& type_name, const Qos& qos) = 0;
+  virtual std::unique_ptr<RawReader> create_reader(const std::string& topic,
+                                                   const std::string& type_name, const Qos& qos) = 0;
+  /// True when DDS Security (authentication, access control, crypto) is active on this
+  /// participant. Used to refuse to run when security was asked for but is not on.
+  virtual bool security_active() const = 0;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual std::string vendor() const = 0;            // "fastdds" or "cyclonedds"
+  virtual std::string library_version() const = 0;   // e.g. "Fast DDS 2.9.1"
+  virtual std::unique_ptr<RawParticipant> create_participant(const ParticipantConfig& config) = 0;
+};
+
+}  // namespace tandem::bus
+
+/// Entry point every backend plugin exports. Returns a new backend; the caller owns it.
+extern "C" tandem::bus::Backend* tandem_bus_create_backend();

@@ -1,0 +1,95 @@
+// Tandem's publish/subscribe API: one participant per process, typed writers and readers over
+// the project's own message structs (tandem::msg::*), on the DDS vendor chosen at run time.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tandem/bus/backend.hpp"
+
+namespace tandem::bus {
+
+enum class Vendor { fastdds, cyclonedds };
+
+/// "fastdds" / "cyclonedds" -> Vendor; anything else -> BusError naming the value and the
+/// accepted ones.
+Vendor parse_vendor(std::string_view name);
+std::string_view to_string(Vendor vendor);
+/// The vendor of this process: the flag if given, else $TANDEM_DDS, else fastdds.
+Vendor resolve_vendor(const std::optional<std::string>& flag);
+
+/// The DDS domain of this process: $TANDEM_DOMAIN_ID if set (0..232), else `fallback`.
+int resolve_domain_id(int fallback = 0);
+
+template <class T>
+class Writer {
+ public:
+  Writer() = default;
+  explicit Writer(std::unique_ptr<RawWriter> raw) : raw_(std::move(raw)) {}
+  void write(const T& sample) { raw_->write(&sample); }
+  WriterStatus status() const { return raw_->status(); }
+  bool wait_for_readers(int count, Duration timeout) { return raw_->wait_for_readers(count, timeout); }
+  RawWriter* raw() { return raw_.get(); }
+  explicit operator bool() const { return static_cast<bool>(raw_); }
+
+ private:
+  std::unique_ptr<RawWriter> raw_;
+};
+
+template <class T>
+class Reader {
+ public:
+  Reader() = default;
+  explicit Reader(std::unique_ptr<RawReader> raw) : raw_(std::move(raw)) {}
+  bool take(T& sample, SampleInfo* info = nullptr) { return raw_->take(&sample, info); }
+  bool wait(Duration timeout) { return raw_->wait(timeout); }
+  /// Call `handler(sample, info)` for every sample, on the middleware's thread.
+  template <class Handler>
+  void on_sample(Handler handler) {
+    RawReader* raw = raw_.get();
+    raw_->set_on_data([raw, handler = std::move(handler)]() mutable {
+      T sample;
+      SampleInfo info;
+      while (raw->take(&sample, &info)) handler(sample, info);
+    });
+  }
+  ReaderStatus status() const { return raw_->status(); }
+  bool wait_for_writers(int count, Duration timeout) { return raw_->wait_for_writers(count, timeout); }
+  RawReader* raw() { return raw_.get(); }
+  explicit operator bool() const { return static_cast<bool>(raw_); }
+
+ private:
+  std::unique_ptr<RawReader> raw_;
+};
+
+class Participant {
+ public:
+  /// Loads the vendor's backend plugin (once per process) and creates a participant.
+  /// Throws BusError with the reason on failure.
+  static Participant create(Vendor vendor, const ParticipantConfig& config);
+
+  Vendor vendor() const { return vendor_; }
+  std::string library_version() const;
+  bool security_active() const { return raw_->security_active(); }
+
+  template <class T>
+  Writer<T> writer(const std::string& topic, const Qos& qos) {
+    return Writer<T>(raw_->create_writer(topic, T::kTypeName, qos));
+  }
+  template <class T>
+  Reader<T> reader(const std::string& topic, const Qos& qos) {
+    return Reader<T>(raw_->create_reader(topic, T::kTypeName, qos));
+  }
+  RawParticipant* raw() { return raw_.get(); }
+
+ private:
+  Participant(Vendor vendor, std::shared_ptr<Backend> backend, std::unique_ptr<RawParticipant> raw)
+      : vendor_(vendor), backend_(std::move(backend)), raw_(std::move(raw)) {}
+  Vendor vendor_;
+  std::shared_ptr<Backend> backend_;
+  std::unique_ptr<RawParticipant> raw_;
+};
+
+}  // namespace tandem::bus

@@ -1,0 +1,93 @@
+// Vendor selection and backend plugin loading.
+#include "tandem/bus/bus.hpp"
+
+#include <dlfcn.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+namespace tandem::bus {
+
+Vendor parse_vendor(std::string_view name) {
+  if (name == "fastdds") return Vendor::fastdds;
+  if (name == "cyclonedds") return Vendor::cyclonedds;
+  throw BusError("unknown DDS vendor '" + std::string(name) + "': expected fastdds or cyclonedds");
+}
+
+std::string_view to_string(Vendor vendor) {
+  return vendor == Vendor::fastdds ? "fastdds" : "cyclonedds";
+}
+
+Vendor resolve_vendor(const std::optional<std::string>& flag) {
+  if (flag && !flag->empty()) return parse_vendor(*flag);
+  if (const char* env = std::getenv("TANDEM_DDS"); env && *env) {
+    try {
+      return parse_vendor(env);
+    } catch (const BusError& e) {
+      throw BusError(std::string("TANDEM_DDS: ") + e.what());
+    }
+  }
+  return Vendor::fastdds;
+}
+
+int resolve_domain_id(int fallback) {
+  const char* env = std::getenv("TANDEM_DOMAIN_ID");
+  if (!env || !*env) return fallback;
+  char* end = nullptr;
+  const long id = std::strtol(env, &end, 10);
+  if (*end != '\0' || id < 0 || id > 232) {
+    throw BusError(std::string("TANDEM_DOMAIN_ID: value '") + env +
+                   "' is not a DDS domain id: expected an integer in 0..232");
+  }
+  return static_cast<int>(id);
+}
+
+namespace {
+
+std::filesystem::path plugin_directory() {
+  if (const char* env = std::getenv("TANDEM_BUS_PLUGIN_DIR"); env && *env) return env;
+  // Beside libtandem_bus.so itself.
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&plugin_directory), &info) && info.dli_fname) {
+    return std::filesystem::path(info.dli_fname).parent_path();
+  }
+  return ".";
+}
+
+std::shared_ptr<Backend> load_backend(Vendor vendor) {
+  static std::mutex mutex;
+  static std::map<Vendor, std::shared_ptr<Backend>> loaded;
+  std::lock_guard lock(mutex);
+  if (auto it = loaded.find(vendor); it != loaded.end()) return it->second;
+
+  const auto path = plugin_directory() / ("libtandem_bus_" + std::string(to_string(vendor)) + ".so");
+  // RTLD_LOCAL keeps each vendor's symbols to itself; the plugin is never unloaded.
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!handle) {
+    throw BusError("cannot load the " + std::string(to_string(vendor)) + " bus backend " +
+                   path.string() + ": " + dlerror());
+  }
+  using Factory = Backend* (*)();
+  auto factory = reinterpret_cast<Factory>(dlsym(handle, "tandem_bus_create_backend"));
+  if (!factory) {
+    throw BusError(path.string() + " is not a Tandem bus backend: no tandem_bus_create_backend");
+  }
+  std::shared_ptr<Backend> backend(factory());
+  loaded[vendor] = backend;
+  return backend;
+}
+
+}  // namespace
+
+Participant Participant::create(Vendor vendor, const ParticipantConfig& config) {
+  auto backend = load_backend(vendor);
+  auto raw = backend->create_participant(config);
+  if (!raw) throw BusError("the " + std::string(to_string(vendor)) + " backend returned no participant");
+  return Participant(vendor, std::move(backend), std::move(raw));
+}
+
+std::string Participant::library_version() const { return backend_->library_version(); }
+
+}  // namespace tandem::bus

@@ -1,0 +1,52 @@
+// Allocation of the total wrench [U_th, U_m] to the N quadrotors (eq. contro_input, b_matrix,
+// h_matrix, optim_cont_final) with thrust-priority desaturation (ERRATA "Other defaults").
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "tandem/control/mixer.hpp"
+#include "tandem/control/params.hpp"
+
+namespace tandem::control {
+
+struct AllocationResult {
+  Eigen::VectorXd u_d;              // allocated u_d (4N): [F_q1, tau_q1(3), F_q2, ...]
+  Eigen::VectorXd u_d_unsaturated;  // the plain weighted pseudo-inverse of the request
+  Vec4 requested = Vec4::Zero();    // [U_th, U_m]
+  Vec4 allocated = Vec4::Zero();    // Lambda * u_d
+  Vec4 unallocated = Vec4::Zero();  // requested - allocated
+  double rollpitch_scale = 1.0;     // factor applied to U_m1, U_m2
+  double yaw_scale = 1.0;           // factor applied to U_m3
+  bool thrust_capped = false;
+  /// Per UAV and rotor: true where the pseudo-inverse solution needed a rotor thrust outside
+  /// [k_f w_min^2, k_f w_max^2].
+  std::vector<std::array<bool, 4>> rotor_saturated;
+};
+
+class Allocator {
+ public:
+  Allocator(const VehicleParams& model, const AllocationParams& params);
+
+  int uav_count() const { return uav_count_; }
+  /// Lambda (4 x 4N) built from the attachment points (eq. b_matrix generalised to N):
+  /// U_th = sum F_qi, U_m = sum (tau_qi + rho_i x F_qi e_z).
+  const Eigen::MatrixXd& lambda() const { return lambda_; }
+  /// sigma (4N); Gamma = sqrt(diag(sigma)) (eq. h_matrix).
+  const Eigen::VectorXd& sigma() const { return sigma_; }
+  /// eq. optim_cont_final: u_d* = G^-2 L^T (L G^-2 L^T)^-1 w, G = Gamma.
+  Eigen::VectorXd pseudo_inverse(const Vec4& wrench) const;
+  /// Pseudo-inverse plus thrust-priority desaturation: cap U_th, then scale the yaw moment,
+  /// then roll and pitch, by the largest factors that keep every rotor feasible.
+  AllocationResult allocate(const Vec4& wrench) const;
+
+ private:
+  int uav_count_;
+  Mixer mixer_;
+  double thrust_cap_n_;
+  Eigen::MatrixXd lambda_;
+  Eigen::VectorXd sigma_;
+  Eigen::MatrixXd pinv_;            // 4N x 4, precomputed
+};
+
+}  // namespace tandem::control

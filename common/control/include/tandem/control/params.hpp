@@ -1,0 +1,152 @@
+// Parameter structs of the control library. Plain data: loading and validation live in
+// common/config; defaults here are the paper's Table I and ../docs/control.md's errata defaults.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+namespace tandem::control {
+
+using Vec3 = Eigen::Vector3d;
+using Vec4 = Eigen::Vector4d;
+
+inline constexpr double kPi = 3.14159265358979323846;
+
+/// Rotor model: thrust k_f w^2, drag moment k_m w^2, speed limits (ERRATA E9).
+struct RotorParams {
+  double thrust_coeff_n_per_radps2 = 1.0e-5;    // k_f
+  double moment_coeff_nm_per_radps2 = 1.6e-7;   // k_m
+  double speed_min_radps = 100.0;
+  double speed_max_radps = 1000.0;
+};
+
+/// Physical description of the whole aerial system. The plant and the controllers' model
+/// each hold one of these (equal by default) so that model mismatch can be simulated.
+struct VehicleParams {
+  double gravity_mps2 = 9.81;
+  double quad_mass_kg = 1.4;                     // m_qi
+  double payload_mass_kg = 0.45;                 // m_p
+  double payload_length_m = 2.2;                 // l_p, the beam lies along body y
+  double arm_length_m = 0.225;                   // d
+  /// rho_i: attachment point of UAV i relative to the system CoM, body frame (ERRATA E7).
+  /// Its size is the number of quadrotors N (N >= 2).
+  std::vector<Vec3> attachment_points_m{Vec3(0.0, 1.0, 0.0), Vec3(0.0, -1.0, 0.0)};
+  /// Diagonal inertia I_s of the whole system; nullopt derives it from the geometry
+  /// (quadrotors as point masses plus their own inertia, plus a uniform thin beam).
+  std::optional<Vec3> inertia_kgm2 = Vec3(3.039, 0.051, 3.072);
+  /// Each quadrotor's own inertia about its CoM (used only when inertia is derived). The default
+  /// makes the derived inertia of the paper's two-UAV system equal Table I.
+  Vec3 quad_inertia_kgm2 = Vec3(0.02875, 0.0255, 0.04525);
+  double linear_drag_nspm = 55e-4;               // k_dl
+  double angular_drag_nmsprad = 55e-4;           // k_dr (ERRATA E11)
+  RotorParams rotor{};
+
+  int uav_count() const { return static_cast<int>(attachment_points_m.size()); }
+  /// m_s = N m_q + m_p
+  double total_mass_kg() const { return uav_count() * quad_mass_kg + payload_mass_kg; }
+  /// I_s: the given diagonal, or derived from the geometry.
+  Vec3 total_inertia_kgm2() const {
+    if (inertia_kgm2) return *inertia_kgm2;
+    Vec3 inertia = Vec3::Zero();
+    for (const Vec3& r : attachment_points_m) {
+      inertia += quad_inertia_kgm2;
+      inertia.x() += quad_mass_kg * (r.y() * r.y() + r.z() * r.z());
+      inertia.y() += quad_mass_kg * (r.x() * r.x() + r.z() * r.z());
+      inertia.z() += quad_mass_kg * (r.x() * r.x() + r.y() * r.y());
+    }
+    const double beam = payload_mass_kg * payload_length_m * payload_length_m / 12.0;
+    inertia.x() += beam;
+    inertia.z() += beam;
+    return inertia;
+  }
+};
+
+enum class PlantModel { paper, rigid_body };
+
+/// Force-torque sensor model (one sensor per UAV attachment point).
+struct SensorParams {
+  /// Constant bias of each sensor, sensor frame; one entry per sensor (size N).
+  std::vector<Vec3> force_bias_n{Vec3(0.35, -0.20, 0.50), Vec3(-0.25, 0.15, -0.40)};
+  std::vector<Vec3> torque_bias_nm{Vec3(0.02, -0.01, 0.00), Vec3(-0.01, 0.02, 0.01)};
+  double force_noise_std_n = 0.0;                 // white Gaussian noise per axis
+  double torque_noise_std_nm = 0.0;
+  std::uint64_t noise_seed = 1;
+  /// Rotation of each sensor frame about body z relative to the body frame (size N).
+  std::vector<double> mounting_yaw_rad{0.0, kPi};
+};
+
+struct PlantParams {
+  PlantModel dynamics_model = PlantModel::paper;
+  int integrator_substeps = 2;                    // RK4 sub-steps per control period
+  VehicleParams vehicle{};
+  SensorParams sensors{};
+};
+
+struct PositionControlParams {
+  Vec3 kp{18.0, 9.0, 18.0};                       // K_p
+  Vec3 kv_initial{2.0, 2.0, 2.0};                 // K_v hat(0) (ERRATA E3)
+  Vec3 beta{0.4, 0.4, 0.4};                       // B of eq. adaptation_law
+  bool adaptation_enabled = true;
+  std::optional<Vec3> kv_max{};                   // projection bound, off by default (E3)
+  double ep_sign = -1.0;                          // -1: the paper's -E_p; +1: textbook (E2)
+  double min_vertical_accel_g = 0.2;              // guard u_vz + g >= 0.2 g (E5)
+  double max_tilt_rad = 45.0 * kPi / 180.0;       // clamp |phi_d|, |theta_d| (E5)
+  double yaw_des_rad = 0.0;                       // psi_d
+};
+
+struct CommandFilterParams {
+  double natural_freq_radps = 60.0;               // ERRATA E13
+  double damping_ratio = 1.0;                     // critically damped
+};
+
+struct AttitudeControlParams {
+  Vec3 zeta{22.0, 30.0, 22.0};
+  double epsilon = 2.0;
+  double gamma = 5.0;
+  double kappa1 = 85.0;
+  double kappa2 = 55.0;
+  double boundary_layer_radps = 0.5;              // Phi_b (E12); 0 gives the paper's sgn
+};
+
+struct AdmittanceParams {
+  Vec3 virtual_mass_kg{0.95, 0.95, 0.95};         // M
+  Vec3 virtual_damping_nspm{1.54, 1.54, 1.54};    // C
+  Vec3 virtual_stiffness_npm{0.0, 0.0, 0.0};      // K (E11)
+  double force_threshold_n = 1.0;                 // hard gate on |F| (E15)
+  double force_lowpass_time_constant_s = 0.3;     // unit DC gain (E16)
+};
+
+struct AllocationParams {
+  /// sigma_ij, 4 per UAV (size 4N); nullopt gives ERRATA E8's default per UAV
+  /// (1/4, 1/(2 d^2), 1/(2 d^2), 1/(4 c^2)), c = k_m / k_f.
+  std::optional<std::vector<double>> sigma{};
+  double thrust_cap_fraction = 0.8;               // cap U_th at this x N*4 k_f w_max^2
+};
+
+struct BridgeParams {
+  double tare_duration_s = 0.1;                   // averaging window at start (on the ground)
+  double lowpass_time_constant_s = 0.0;           // 0: no filtering in the bridge
+};
+
+struct ControlParams {
+  double rate_hz = 1000.0;                        // outer and inner loops
+  PositionControlParams position{};
+  CommandFilterParams command_filter{};
+  AttitudeControlParams attitude{};
+  AdmittanceParams admittance{};
+  AllocationParams allocation{};
+  BridgeParams bridge{};
+  double dt_s() const { return 1.0 / rate_hz; }
+};
+
+/// Everything a run needs besides the scenario.
+struct Params {
+  PlantParams plant{};
+  VehicleParams controller_model{};               // what the controllers believe
+  ControlParams control{};
+};
+
+}  // namespace tandem::control

@@ -1,0 +1,46 @@
+// Adaptive backstepping position controller (eq. pos_error ... equ_des_orient) with the
+// errata E1, E2, E3 and E5.
+#pragma once
+
+#include "tandem/control/params.hpp"
+
+namespace tandem::control {
+
+struct PositionReference {
+  Vec3 position_m = Vec3::Zero();   // X_d
+  Vec3 velocity_mps = Vec3::Zero();
+  Vec3 accel_mps2 = Vec3::Zero();
+};
+
+struct PositionControllerState {
+  Vec3 kv_hat = Vec3(2.0, 2.0, 2.0);   // diagonal of K_v hat
+};
+
+struct PositionControlOutput {
+  double thrust_n = 0.0;               // U_th (E1)
+  Vec3 attitude_des_rad = Vec3::Zero();  // (phi_d, theta_d, psi_d), clamped (E5)
+  Vec3 position_error_m = Vec3::Zero();  // E_p
+  Vec3 velocity_error_mps = Vec3::Zero();  // E_v
+  Vec3 virtual_control_mps2 = Vec3::Zero();  // U_v after the E5 guard
+};
+
+class PositionController {
+ public:
+  PositionController(const PositionControlParams& params, const VehicleParams& model, double dt_s);
+
+  PositionControllerState initial_state() const;
+  /// eq. designed_virtual_cont_equ and equ_des_orient for the given reference and state.
+  PositionControlOutput compute(const PositionReference& ref, const Vec3& position_m,
+                                const Vec3& velocity_mps, const PositionControllerState& state) const;
+  /// eq. adaptation_law, one period (explicit Euler), with the optional projection bound.
+  void adapt(PositionControllerState& state, const PositionControlOutput& out) const;
+
+ private:
+  PositionControlParams params_;
+  double mass_kg_;
+  double gravity_;
+  double linear_drag_;
+  double dt_;
+};
+
+}  // namespace tandem::control

@@ -1,0 +1,47 @@
+// The mission reference: quintic take-off, then the admittance generator around the hold point
+// R_d = (x0, y0, takeoff altitude), then an optional quintic landing, then landed.
+#pragma once
+
+#include <cstdint>
+
+#include "tandem/control/admittance.hpp"
+#include "tandem/control/profiles.hpp"
+#include "tandem/control/scenario.hpp"
+
+namespace tandem::control {
+
+enum class MissionPhase : std::uint8_t { ground = 0, takeoff = 1, interactive = 2, landing = 3, landed = 4 };
+
+struct ReferenceState {
+  MissionPhase phase = MissionPhase::ground;
+  AdmittanceState admittance{};
+  Vec3 landing_start_m = Vec3::Zero();   // reference position when landing began
+};
+
+struct ReferenceOutput {
+  MissionPhase phase = MissionPhase::ground;
+  Vec3 position_m = Vec3::Zero();
+  Vec3 velocity_mps = Vec3::Zero();
+  Vec3 accel_mps2 = Vec3::Zero();
+  Vec3 gated_force_n = Vec3::Zero();     // the force the admittance took this step
+};
+
+class ReferenceGenerator {
+ public:
+  ReferenceGenerator(const Scenario& scenario, const AdmittanceParams& params, double dt_s);
+  ReferenceState initial_state() const;
+  /// Reference of control step k for the measured human force of step k, and the advance of
+  /// the state to step k + 1. The admittance is engaged only in the interactive phase; during
+  /// landing x and y hold where the admittance was when landing began.
+  ReferenceOutput step(ReferenceState& state, long long step, const Vec3& measured_force_n) const;
+
+ private:
+  Scenario scenario_;
+  Admittance admittance_;
+  double dt_;
+  long long takeoff_end_step_;
+  long long landing_start_step_;   // -1 without landing
+  long long landing_end_step_;
+};
+
+}  // namespace tandem::control

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Idempotent dependency installer for Debian 12: installs only the packages that are missing.
+# Usage: tools/install-deps.sh [--with GROUP ...]   groups: base (always), net, compose
+set -euo pipefail
+
+base=(build-essential cmake g++ pkg-config git
+      libgtest-dev libgmock-dev libbenchmark-dev
+      libeigen3-dev libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libsqlite3-dev
+      libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+      cyclonedds-dev cyclonedds-tools
+      python3 python3-yaml python3-numpy python3-matplotlib
+      iproute2 procps)
+net=(tshark iptables)
+compose=(podman podman-compose runc debootstrap)
+
+wanted=("${base[@]}")
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --with) shift; group="${1:-}"
+            case "$group" in
+              net) wanted+=("${net[@]}") ;;
+              compose) wanted+=("${compose[@]}") ;;
+              *) echo "install-deps: unknown group '$group' (expected net or compose)" >&2; exit 2 ;;
+            esac ;;
+    -h|--help) sed -n '2,3p' "$0" | sed 's/^# //'; exit 0 ;;
+    *) echo "install-deps: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+missing=()
+for pkg in "${wanted[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$pkg")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#wanted[@]} packages present"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+sudo_cmd=""
+[ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$sudo_cmd apt-get update -qq
+$sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"
