@@ -4,6 +4,8 @@
 // exactly for a force held constant over each period (zero-order hold).
 #pragma once
 
+#include <array>
+
 #include "tandem/control/params.hpp"
 
 namespace tandem::control {

@@ -31,8 +31,9 @@ class ReferenceGenerator {
   ReferenceGenerator(const Scenario& scenario, const AdmittanceParams& params, double dt_s);
   ReferenceState initial_state() const;
   /// Reference of control step k for the measured human force of step k, and the advance of
-  /// the state to step k + 1. The admittance is engaged only in the interactive phase; during
-  /// landing x and y hold where the admittance was when landing began.
+  /// the state to step k + 1. The human force is taken only in the interactive phase; during
+  /// landing x and y follow the admittance with zero force (coming smoothly to rest) and z
+  /// descends on a quintic to slightly below the ground.
   ReferenceOutput step(ReferenceState& state, long long step, const Vec3& measured_force_n) const;
 
  private:

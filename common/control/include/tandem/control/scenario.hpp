@@ -25,6 +25,8 @@ struct TakeoffSpec {
 struct LandingSpec {
   double start_s = 0.0;
   double duration_s = 4.0;     // quintic from the altitude at start_s to the ground
+  /// The quintic ends this far below the ground so that the system really touches down.
+  double target_below_ground_m = 0.05;
 };
 
 struct Scenario {

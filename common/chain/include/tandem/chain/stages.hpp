@@ -1,0 +1,152 @@
+// The control chain as message-in, message-out stages.
+//
+// Each stage wraps the pure control library (common/control) and maps the project's message
+// structs (tandem::msg, generated from the IDL) to and from it. The in-process simulator
+// (tandem-sim) calls these stages in chain order; each distributed service calls exactly one
+// of them on the samples it receives. Both therefore make the same library calls on the same
+// data in the same order, which is what makes a lockstep distributed run reproduce tandem-sim
+// bit for bit. No DDS, no clocks, no logging here: headers' seq and stamp are the publisher's
+// business; a stage sets only header.step.
+#pragma once
+
+#include <random>
+#include <vector>
+
+#include "tandem/control/allocation.hpp"
+#include "tandem/control/attitude_controller.hpp"
+#include "tandem/control/command_filter.hpp"
+#include "tandem/control/force_sensing.hpp"
+#include "tandem/control/mixer.hpp"
+#include "tandem/control/params.hpp"
+#include "tandem/control/plant_dynamics.hpp"
+#include "tandem/control/position_controller.hpp"
+#include "tandem/control/reference_generator.hpp"
+#include "tandem/control/scenario.hpp"
+#include "tandem/msg/messages.hpp"
+
+namespace tandem::chain {
+
+using control::Vec3;
+using control::Vec4;
+
+/// Rotor command modes (RotorCmd.mode).
+enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3 };
+
+/// The plant: integrates the dynamics from all agents' rotor commands, applies the scenario's
+/// human force, and produces the state and every force-torque sensor's raw reading.
+class PlantStage {
+ public:
+  PlantStage(const control::Params& params, const control::Scenario& scenario);
+
+  long long step() const { return step_; }
+  double time_s() const { return step_ * dt_; }
+  /// The state of the current step (with the measured accelerations).
+  msg::PlantState state_message() const;
+  /// Every sensor's raw reading for the current step (draws the sensor noise: call once per step).
+  std::vector<msg::FtRaw> sensor_messages();
+  /// The human force applied during the current step (world frame).
+  Vec3 human_force() const;
+  /// Apply one rotor command per UAV (any order; ids 1..N each exactly once) for the current
+  /// step and advance to the next step. Speeds are clamped to the plant's rotor limits.
+  void apply(const std::vector<msg::RotorCmd>& commands);
+  const control::RigidBodyState& rigid_state() const { return state_; }
+  const control::PlantDynamics& dynamics() const { return dynamics_; }
+
+ private:
+  control::PlantInput input_for_step(const Vec4& wrench) const;
+  control::Params params_;
+  control::Scenario scenario_;
+  double dt_;
+  control::PlantDynamics dynamics_;
+  control::ForceSensorModel sensors_;
+  control::RigidBodyState state_;
+  long long step_ = 0;
+  Vec4 applied_wrench_ = Vec4::Zero();   // wrench of the previous step, still acting at t_k
+  std::mt19937_64 noise_rng_;
+  std::normal_distribution<double> unit_normal_{0.0, 1.0};
+};
+
+/// Force bridge: tares the sensors, compensates the payload's gravity and inertia from the
+/// state, combines the sensors and publishes the world-frame human wrench.
+class ForceBridgeStage {
+ public:
+  explicit ForceBridgeStage(const control::Params& params);
+  /// `readings` holds one sample per sensor (any order, ids 1..N).
+  msg::HumanWrench step(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state);
+
+ private:
+  control::WrenchEstimator estimator_;
+  control::WrenchEstimatorState estimator_state_;
+  int sensor_count_;
+};
+
+/// Admittance generator with the mission profile (take-off, interaction, landing).
+class AdmittanceStage {
+ public:
+  AdmittanceStage(const control::Params& params, const control::Scenario& scenario);
+  msg::Reference step(const msg::HumanWrench& wrench);
+  const control::ReferenceState& state() const { return state_; }
+  void restore(const control::ReferenceState& state) { state_ = state; }
+
+ private:
+  control::ReferenceGenerator generator_;
+  control::ReferenceState state_;
+};
+
+/// Adaptive backstepping position controller plus the attitude command filter.
+class PositionStage {
+ public:
+  explicit PositionStage(const control::Params& params);
+  msg::AttitudeSetpoint step(const msg::Reference& reference, const msg::PlantState& state);
+  const control::PositionControllerState& controller_state() const { return controller_state_; }
+  const control::CommandFilterState& filter_state() const { return filter_state_; }
+  void restore(const control::PositionControllerState& controller, const control::CommandFilterState& filter) {
+    controller_state_ = controller;
+    filter_state_ = filter;
+  }
+
+ private:
+  control::PositionController controller_;
+  control::CommandFilter filter_;
+  control::PositionControllerState controller_state_;
+  control::CommandFilterState filter_state_;
+};
+
+/// FNTSMC attitude controller.
+class AttitudeStage {
+ public:
+  explicit AttitudeStage(const control::Params& params);
+  msg::WrenchCmd step(const msg::AttitudeSetpoint& setpoint, const msg::PlantState& state) const;
+
+ private:
+  control::AttitudeController controller_;
+};
+
+/// Weighted pseudo-inverse allocation: one Allocation sample per UAV.
+class AllocatorStage {
+ public:
+  explicit AllocatorStage(const control::Params& params);
+  std::vector<msg::Allocation> step(const msg::WrenchCmd& wrench) const;
+  int uav_count() const { return allocator_.uav_count(); }
+
+ private:
+  control::Allocator allocator_;
+};
+
+/// One quadrotor's actuator agent: its slice of u_d* through its mixer to rotor speeds.
+class AgentStage {
+ public:
+  AgentStage(const control::Params& params, int uav_id);
+  msg::RotorCmd step(const msg::Allocation& allocation) const;
+  int uav_id() const { return uav_id_; }
+
+ private:
+  int uav_id_;
+  control::Mixer mixer_;
+};
+
+/// Helpers shared by stages and services.
+inline Vec3 to_vec3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+}  // namespace tandem::chain

@@ -1,0 +1,271 @@
+#include "tandem/chain/stages.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace tandem::chain {
+
+namespace {
+
+control::Vec3 vec(const std::array<double, 3>& a) { return to_vec3(a); }
+
+/// Orders per-UAV (or per-sensor) samples by id 1..N and checks that each id appears once.
+template <class Sample, class IdOf>
+std::vector<const Sample*> by_id(const std::vector<Sample>& samples, int count, IdOf id_of,
+                                 const char* what) {
+  if (static_cast<int>(samples.size()) != count) {
+    throw std::invalid_argument(std::string(what) + ": got " + std::to_string(samples.size()) +
+                                " samples, expected " + std::to_string(count));
+  }
+  std::vector<const Sample*> ordered(count, nullptr);
+  for (const Sample& s : samples) {
+    const int id = id_of(s);
+    if (id < 1 || id > count || ordered[id - 1]) {
+      throw std::invalid_argument(std::string(what) + ": id " + std::to_string(id) +
+                                  " is out of range or repeated: expected each of 1.." +
+                                  std::to_string(count) + " once");
+    }
+    ordered[id - 1] = &s;
+  }
+  return ordered;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- plant
+
+PlantStage::PlantStage(const control::Params& params, const control::Scenario& scenario)
+    : params_(params),
+      scenario_(scenario),
+      dt_(params.control.dt_s()),
+      dynamics_(params.plant.vehicle, params.plant.dynamics_model),
+      sensors_(params.plant.vehicle, params.plant.sensors),
+      noise_rng_(params.plant.sensors.noise_seed) {
+  state_.position_m = scenario.initial_position_m;
+  state_.on_ground = true;
+}
+
+Vec3 PlantStage::human_force() const { return scenario_.human_force_at_step(step_, dt_); }
+
+control::PlantInput PlantStage::input_for_step(const Vec4& wrench) const {
+  control::PlantInput input;
+  input.thrust_n = wrench(0);
+  input.moment_nm = wrench.tail<3>();
+  input.human_force_n = human_force();
+  return input;
+}
+
+msg::PlantState PlantStage::state_message() const {
+  msg::PlantState m;
+  m.header.step = step_;
+  m.time_s = time_s();
+  m.position_m = to_array(state_.position_m);
+  m.velocity_mps = to_array(state_.velocity_mps);
+  m.attitude_rad = to_array(state_.attitude_rad);
+  m.euler_rate_radps = to_array(dynamics_.euler_rates(state_));
+  m.body_rate_radps = to_array(dynamics_.body_rates(state_));
+  // What an IMU would measure now: the previous step's wrench still acts, the human force of
+  // this step has begun. Resting on the ground, the system does not accelerate.
+  if (!state_.on_ground) {
+    const control::StateDerivative d = dynamics_.derivative(state_, input_for_step(applied_wrench_));
+    m.accel_mps2 = to_array(d.accel_mps2);
+    m.angular_accel_radps2 = to_array(d.angular_accel_radps2);
+  }
+  m.on_ground = state_.on_ground;
+  return m;
+}
+
+std::vector<msg::FtRaw> PlantStage::sensor_messages() {
+  const int n = params_.plant.vehicle.uav_count();
+  const auto& sp = params_.plant.sensors;
+  std::vector<Vec3> force_noise(n, Vec3::Zero()), torque_noise(n, Vec3::Zero());
+  for (int i = 0; i < n; ++i) {
+    if (sp.force_noise_std_n > 0.0) {
+      for (int a = 0; a < 3; ++a) force_noise[i](a) = sp.force_noise_std_n * unit_normal_(noise_rng_);
+    }
+    if (sp.torque_noise_std_nm > 0.0) {
+      for (int a = 0; a < 3; ++a) torque_noise[i](a) = sp.torque_noise_std_nm * unit_normal_(noise_rng_);
+    }
+  }
+  const msg::PlantState s = state_message();
+  const auto readings =
+      sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force(), force_noise, torque_noise);
+  std::vector<msg::FtRaw> out(n);
+  for (int i = 0; i < n; ++i) {
+    out[i].sensor_id = static_cast<std::uint8_t>(i + 1);
+    out[i].header.step = step_;
+    out[i].force_n = to_array(readings[i].force_n);
+    out[i].torque_nm = to_array(readings[i].torque_nm);
+  }
+  return out;
+}
+
+void PlantStage::apply(const std::vector<msg::RotorCmd>& commands) {
+  const int n = params_.plant.vehicle.uav_count();
+  const auto ordered = by_id(commands, n, [](const msg::RotorCmd& c) { return int(c.uav_id); }, "rotor commands");
+  const auto& rotor = params_.plant.vehicle.rotor;
+  std::vector<Vec4> speeds(n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < 4; ++j) {
+      speeds[i](j) = std::clamp(ordered[i]->rotor_speed_radps[j], rotor.speed_min_radps, rotor.speed_max_radps);
+    }
+  }
+  applied_wrench_ = dynamics_.wrench_from_rotor_speeds(speeds);
+  dynamics_.step(state_, input_for_step(applied_wrench_), dt_, params_.plant.integrator_substeps);
+  ++step_;
+}
+
+// ---------------------------------------------------------------- force bridge
+
+ForceBridgeStage::ForceBridgeStage(const control::Params& params)
+    : estimator_(params.controller_model, params.plant.sensors, params.control.bridge, params.control.dt_s()),
+      estimator_state_(estimator_.initial_state()),
+      sensor_count_(params.controller_model.uav_count()) {}
+
+msg::HumanWrench ForceBridgeStage::step(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state) {
+  const auto ordered = by_id(readings, sensor_count_, [](const msg::FtRaw& r) { return int(r.sensor_id); }, "force-torque readings");
+  std::vector<control::FtReading> ft(sensor_count_);
+  for (int i = 0; i < sensor_count_; ++i) {
+    ft[i].force_n = vec(ordered[i]->force_n);
+    ft[i].torque_nm = vec(ordered[i]->torque_nm);
+  }
+  const control::WrenchEstimate est =
+      estimator_.update(estimator_state_, ft, vec(state.attitude_rad), vec(state.accel_mps2));
+  msg::HumanWrench out;
+  out.header.step = state.header.step;
+  out.force_n = to_array(est.force_n);
+  out.torque_nm = to_array(est.torque_nm);
+  out.tared = est.tared;
+  return out;
+}
+
+// ---------------------------------------------------------------- admittance
+
+AdmittanceStage::AdmittanceStage(const control::Params& params, const control::Scenario& scenario)
+    : generator_(scenario, params.control.admittance, params.control.dt_s()),
+      state_(generator_.initial_state()) {}
+
+msg::Reference AdmittanceStage::step(const msg::HumanWrench& wrench) {
+  const long long k = wrench.header.step;
+  const control::ReferenceOutput r = generator_.step(state_, k, vec(wrench.force_n));
+  msg::Reference out;
+  out.header.step = k;
+  out.phase = static_cast<std::uint8_t>(r.phase);
+  out.position_m = to_array(r.position_m);
+  out.velocity_mps = to_array(r.velocity_mps);
+  out.accel_mps2 = to_array(r.accel_mps2);
+  out.gated_force_n = to_array(r.gated_force_n);
+  // The state after this step's update: enough to resume the generator without a jump.
+  out.hold_point_m = to_array(state_.admittance.hold_point_m);
+  out.filtered_force_n = to_array(state_.admittance.filtered_force_n);
+  out.gated_impulse_ns = to_array(state_.admittance.gated_impulse_ns);
+  return out;
+}
+
+// ---------------------------------------------------------------- position
+
+PositionStage::PositionStage(const control::Params& params)
+    : controller_(params.control.position, params.controller_model, params.control.dt_s()),
+      filter_(params.control.command_filter, params.control.dt_s()),
+      controller_state_(controller_.initial_state()) {}
+
+msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const msg::PlantState& state) {
+  control::PositionReference ref;
+  ref.position_m = vec(reference.position_m);
+  ref.velocity_mps = vec(reference.velocity_mps);
+  ref.accel_mps2 = vec(reference.accel_mps2);
+  const auto phase = static_cast<control::MissionPhase>(reference.phase);
+  msg::AttitudeSetpoint out;
+  out.header.step = state.header.step;
+
+  control::PositionControlOutput pc;
+  // Once the mission has landed and the system rests on the ground, the rotors idle: zero
+  // thrust and a level attitude (the mixer then gives every rotor its minimum speed).
+  const bool idle = phase == control::MissionPhase::landed && state.on_ground;
+  if (!idle) {
+    pc = controller_.compute(ref, vec(state.position_m), vec(state.velocity_mps), controller_state_);
+    controller_.adapt(controller_state_, pc);
+  }
+  const control::FilteredCommand cmd = filter_.output(filter_state_, pc.attitude_des_rad);
+  filter_.advance(filter_state_, pc.attitude_des_rad);
+
+  out.thrust_n = pc.thrust_n;
+  out.attitude_cmd_rad = to_array(cmd.value);
+  out.attitude_rate_cmd_radps = to_array(cmd.rate);
+  out.attitude_accel_cmd_radps2 = to_array(cmd.accel);
+  out.attitude_des_rad = to_array(pc.attitude_des_rad);
+  out.kv_hat = to_array(controller_state_.kv_hat);
+  out.position_error_m = to_array(pc.position_error_m);
+  return out;
+}
+
+// ---------------------------------------------------------------- attitude
+
+AttitudeStage::AttitudeStage(const control::Params& params)
+    : controller_(params.control.attitude, params.controller_model) {}
+
+msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const msg::PlantState& state) const {
+  control::FilteredCommand cmd;
+  cmd.value = vec(setpoint.attitude_cmd_rad);
+  cmd.rate = vec(setpoint.attitude_rate_cmd_radps);
+  cmd.accel = vec(setpoint.attitude_accel_cmd_radps2);
+  const control::AttitudeControlOutput a =
+      controller_.compute(cmd, vec(state.attitude_rad), vec(state.euler_rate_radps));
+  msg::WrenchCmd out;
+  out.header.step = setpoint.header.step;
+  out.thrust_n = setpoint.thrust_n;
+  // With zero thrust (idle on the ground) there is nothing to steer with.
+  out.moment_nm = setpoint.thrust_n > 0.0 ? to_array(a.moment_nm) : std::array<double, 3>{0.0, 0.0, 0.0};
+  out.sliding_surface = to_array(a.sliding_surface);
+  return out;
+}
+
+// ---------------------------------------------------------------- allocator
+
+AllocatorStage::AllocatorStage(const control::Params& params)
+    : allocator_(params.controller_model, params.control.allocation) {}
+
+std::vector<msg::Allocation> AllocatorStage::step(const msg::WrenchCmd& wrench) const {
+  const Vec4 w(wrench.thrust_n, wrench.moment_nm[0], wrench.moment_nm[1], wrench.moment_nm[2]);
+  const control::AllocationResult r = allocator_.allocate(w);
+  const int n = allocator_.uav_count();
+  // Each UAV's share of what could not be allocated: its slice of the unsaturated solution
+  // minus what it was given.
+  const Eigen::VectorXd missing = r.u_d_unsaturated - r.u_d;
+  std::vector<msg::Allocation> out(n);
+  for (int i = 0; i < n; ++i) {
+    msg::Allocation& a = out[i];
+    a.uav_id = static_cast<std::uint8_t>(i + 1);
+    a.header.step = wrench.header.step;
+    a.uav_count = static_cast<std::uint8_t>(n);
+    a.thrust_n = r.u_d(4 * i);
+    a.moment_nm = {r.u_d(4 * i + 1), r.u_d(4 * i + 2), r.u_d(4 * i + 3)};
+    a.unallocated_thrust_n = missing(4 * i);
+    a.unallocated_moment_nm = {missing(4 * i + 1), missing(4 * i + 2), missing(4 * i + 3)};
+    for (int j = 0; j < 4; ++j) a.rotor_saturated[j] = r.rotor_saturated[i][j];
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- agent
+
+AgentStage::AgentStage(const control::Params& params, int uav_id)
+    : uav_id_(uav_id), mixer_(params.controller_model.arm_length_m, params.controller_model.rotor) {
+  if (uav_id < 1 || uav_id > params.controller_model.uav_count()) {
+    throw std::invalid_argument("uav id " + std::to_string(uav_id) + " is out of range: expected 1.." +
+                                std::to_string(params.controller_model.uav_count()));
+  }
+}
+
+msg::RotorCmd AgentStage::step(const msg::Allocation& allocation) const {
+  const control::RotorSpeeds s = mixer_.rotor_speeds(allocation.thrust_n, vec(allocation.moment_nm));
+  msg::RotorCmd out;
+  out.uav_id = static_cast<std::uint8_t>(uav_id_);
+  out.header.step = allocation.header.step;
+  for (int j = 0; j < 4; ++j) out.rotor_speed_radps[j] = s.speed_radps(j);
+  out.mode = static_cast<std::uint8_t>(RotorMode::normal);
+  return out;
+}
+
+}  // namespace tandem::chain

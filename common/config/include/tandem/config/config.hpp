@@ -1,0 +1,68 @@
+// Loading, validating and recording Tandem's parameters and scenarios as YAML.
+//
+// Parameters: config/default.yaml documents every key. A parameter file is an overlay on the
+// defaults of tandem::control::Params (keys it omits keep their defaults); every key it does
+// give is validated (unknown key, wrong type, non-finite, out of range, bad enum, list size),
+// then the `--set dotted.key=value` items are applied in order, then cross-field checks run.
+//
+// `controller_model: same_as_plant` (the default) makes the controllers' model a copy of the
+// plant's vehicle keys as they stand after the file and before any --set, so that
+// `--set plant.payload_mass_kg=0.9` creates a model mismatch. A controller_model mapping
+// overlays that copy. Inside a --set, `controller_model=same_as_plant` copies the plant as it
+// stands at that point.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "tandem/control/params.hpp"
+#include "tandem/control/scenario.hpp"
+
+namespace tandem::config {
+
+/// Any invalid configuration. what() reads
+/// "<source>: key '<dotted.key>': value <v> <problem>: expected <form>", where source is the
+/// file path or "--set"; source() and key() give the parts separately.
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string source, std::string key, const std::string& message)
+      : std::runtime_error(message), source_(std::move(source)), key_(std::move(key)) {}
+  const std::string& source() const { return source_; }
+  /// Dotted key with list indices, e.g. "forces[1].start_s"; empty for the whole document.
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string source_;
+  std::string key_;
+};
+
+/// The struct defaults, overlaid by `file` (if given), then by each `dotted.key=value` of
+/// `sets` (the value is parsed as YAML, so lists and mappings work).
+control::Params load_params(const std::optional<std::filesystem::path>& file,
+                            const std::vector<std::string>& sets);
+
+/// As load_params, from YAML text; `source` names it in error messages.
+control::Params params_from_yaml(std::string_view yaml_text, std::string_view source,
+                                 const std::vector<std::string>& sets = {});
+
+/// A scenario file: name, duration_s and takeoff are required; initial_position_m, forces and
+/// landing are optional.
+control::Scenario load_scenario(const std::filesystem::path& file);
+
+/// As load_scenario, from YAML text; `source` names it in error messages.
+control::Scenario scenario_from_yaml(std::string_view yaml_text, std::string_view source);
+
+/// Every parameter, fully written out (controller_model as a mapping), such that
+/// params_from_yaml(params_to_yaml(p)) reproduces p exactly for any p that passes validation
+/// (angles in radians are written as the degree value that loads back to the same double).
+std::string params_to_yaml(const control::Params& params);
+
+/// The scenario, fully written out; scenario_from_yaml(scenario_to_yaml(s)) reproduces s.
+std::string scenario_to_yaml(const control::Scenario& scenario);
+
+}  // namespace tandem::config

@@ -1,0 +1,108 @@
+#include "tandem/control/position_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace tandem::control {
+namespace {
+
+constexpr const char* kAxis[3] = {"x", "y", "z"};
+
+[[noreturn]] void reject(const std::string& name, double value, const char* expected) {
+  std::ostringstream msg;
+  msg.precision(17);
+  msg << "PositionController: " << name << " = " << value << " (expected " << expected << ")";
+  throw std::invalid_argument(msg.str());
+}
+
+void validate(const PositionControlParams& p, const VehicleParams& model, double dt_s) {
+  for (int i = 0; i < 3; ++i) {
+    const std::string axis = kAxis[i];
+    if (!(p.kp[i] > 0.0) || !std::isfinite(p.kp[i])) reject("kp." + axis, p.kp[i], "> 0");
+    if (!(p.kv_initial[i] >= 0.0) || !std::isfinite(p.kv_initial[i]))
+      reject("kv_initial." + axis, p.kv_initial[i], ">= 0");
+    if (!(p.beta[i] >= 0.0) || !std::isfinite(p.beta[i])) reject("beta." + axis, p.beta[i], ">= 0");
+    if (p.kv_max && !((*p.kv_max)[i] >= p.kv_initial[i]))
+      reject("kv_max." + axis, (*p.kv_max)[i], ">= kv_initial");
+  }
+  if (p.ep_sign != -1.0 && p.ep_sign != 1.0) reject("ep_sign", p.ep_sign, "-1 or +1");
+  if (!(p.min_vertical_accel_g > 0.0 && p.min_vertical_accel_g <= 1.0))
+    reject("min_vertical_accel_g", p.min_vertical_accel_g, "in (0, 1]");
+  if (!(p.max_tilt_rad > 0.0 && p.max_tilt_rad < kPi / 2.0))
+    reject("max_tilt_rad", p.max_tilt_rad, "in (0, pi/2)");
+  if (!std::isfinite(p.yaw_des_rad)) reject("yaw_des_rad", p.yaw_des_rad, "finite");
+  const double mass = model.total_mass_kg();
+  if (!(mass > 0.0) || !std::isfinite(mass)) reject("model total mass (kg)", mass, "> 0");
+  if (!(model.gravity_mps2 > 0.0)) reject("model gravity_mps2", model.gravity_mps2, "> 0");
+  if (!(model.linear_drag_nspm >= 0.0))
+    reject("model linear_drag_nspm", model.linear_drag_nspm, ">= 0");
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) reject("dt_s", dt_s, "> 0 and finite");
+}
+
+}  // namespace
+
+PositionController::PositionController(const PositionControlParams& params,
+                                       const VehicleParams& model, double dt_s)
+    : params_(params),
+      mass_kg_(model.total_mass_kg()),
+      gravity_(model.gravity_mps2),
+      linear_drag_(model.linear_drag_nspm),
+      dt_(dt_s) {
+  validate(params_, model, dt_);
+}
+
+PositionControllerState PositionController::initial_state() const {
+  PositionControllerState state;
+  state.kv_hat = params_.kv_initial;   // E3
+  return state;
+}
+
+PositionControlOutput PositionController::compute(const PositionReference& ref,
+                                                  const Vec3& position_m, const Vec3& velocity_mps,
+                                                  const PositionControllerState& state) const {
+  PositionControlOutput out;
+  const Vec3 e_p = ref.position_m - position_m;                              // eq. pos_error
+  const Vec3 ed_p = ref.velocity_mps - velocity_mps;                         // eq. pos_error_dot
+  const Vec3 e_v = params_.kp.cwiseProduct(e_p) + ref.velocity_mps - velocity_mps;  // eq. vel_error
+  const Vec3 q_p = -linear_drag_ * velocity_mps / mass_kg_;                  // drag of eq. state_space_equ
+
+  // eq. designed_virtual_cont_equ; E2: the printed -E_p by default (ep_sign = -1).
+  Vec3 u_v = state.kv_hat.cwiseProduct(e_v) + params_.ep_sign * e_p + params_.kp.cwiseProduct(ed_p) +
+             ref.accel_mps2 - q_p;
+
+  // E5: keep the thrust pointing up so the arctangents below cannot flip sign.
+  const double min_lift = params_.min_vertical_accel_g * gravity_;
+  if (u_v.z() + gravity_ < min_lift) u_v.z() = min_lift - gravity_;
+
+  // eq. equ_des_orient with E1 (u_vz + g under the root).
+  const double lift = u_v.z() + gravity_;
+  const double psi_d = params_.yaw_des_rad;
+  const double c_psi = std::cos(psi_d);
+  const double s_psi = std::sin(psi_d);
+  out.thrust_n = mass_kg_ * std::sqrt(u_v.x() * u_v.x() + u_v.y() * u_v.y() + lift * lift);
+  double theta_d = std::atan((u_v.x() * c_psi + u_v.y() * s_psi) / lift);
+  // phi_d uses the unclamped theta_d: together they invert the thrust direction exactly.
+  double phi_d = std::atan(std::cos(theta_d) * (u_v.x() * s_psi - u_v.y() * c_psi) / lift);
+  theta_d = std::clamp(theta_d, -params_.max_tilt_rad, params_.max_tilt_rad);   // E5
+  phi_d = std::clamp(phi_d, -params_.max_tilt_rad, params_.max_tilt_rad);
+
+  out.attitude_des_rad = Vec3(phi_d, theta_d, psi_d);
+  out.position_error_m = e_p;
+  out.velocity_error_mps = e_v;
+  out.virtual_control_mps2 = u_v;
+  return out;
+}
+
+void PositionController::adapt(PositionControllerState& state,
+                               const PositionControlOutput& out) const {
+  if (!params_.adaptation_enabled) return;
+  // eq. adaptation_law, explicit Euler over one period.
+  state.kv_hat += dt_ * params_.beta.cwiseProduct(out.velocity_error_mps.cwiseAbs2());
+  // E3: the law only grows K_v hat; the optional projection bound caps it.
+  if (params_.kv_max) state.kv_hat = state.kv_hat.cwiseMin(*params_.kv_max);
+}
+
+}  // namespace tandem::control

@@ -1,0 +1,187 @@
+// The service main loop every Tandem service shares: command line, parameters, logging, the
+// bus participant, publishers that stamp headers, validated subscriptions, readiness, the
+// heartbeat, and clean shutdown on SIGINT/SIGTERM. A service's main() is wiring only.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tandem/bus/bus.hpp"
+#include "tandem/control/params.hpp"
+#include "tandem/control/scenario.hpp"
+#include "tandem/msg/messages.hpp"
+#include "tandem/runtime/topics.hpp"
+#include "tandem/runtime/validate.hpp"
+
+namespace tandem::runtime {
+
+/// No peer appeared on an endpoint in time: exit code 3.
+class PeerTimeout : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Heartbeat.state values.
+enum class ServiceState : std::uint8_t { starting = 0, ready = 1, running = 2, degraded = 3, stopping = 4 };
+
+int64_t wall_clock_ns();
+
+struct ServiceOptions {
+  std::optional<std::string> dds;
+  std::string params_file;
+  std::vector<std::string> sets;
+  std::string mode = "lockstep";
+  std::string log_level = "warn";
+  std::string name;                     // defaults to the service's name
+  double peer_timeout_s = 30.0;
+  std::string network_profile = "localhost";
+  std::string dds_profile_file;
+  std::string scenario_file;
+};
+
+class ServiceContext;
+
+template <class T>
+class Publisher {
+ public:
+  Publisher() = default;
+  Publisher(bus::Writer<T>* writer, std::atomic<uint64_t>* out) : writer_(writer), out_(out) {}
+  /// Stamps seq and source time, then writes.
+  void publish(T& sample) {
+    sample.header.seq = ++seq_;
+    sample.header.stamp_ns = wall_clock_ns();
+    writer_->write(sample);
+    out_->fetch_add(1, std::memory_order_relaxed);
+  }
+
+ private:
+  bus::Writer<T>* writer_ = nullptr;
+  std::atomic<uint64_t>* out_ = nullptr;
+  uint64_t seq_ = 0;
+};
+
+class ServiceContext {
+ public:
+  ServiceContext(std::string service_kind, const ServiceOptions& options);
+  ~ServiceContext();
+  ServiceContext(const ServiceContext&) = delete;
+  ServiceContext& operator=(const ServiceContext&) = delete;
+
+  const std::string& name() const { return name_; }
+  const control::Params& params() const { return params_; }
+  /// The scenario given with --scenario; throws if the service takes none.
+  const control::Scenario& scenario() const;
+  Mode mode() const { return mode_; }
+  double peer_timeout_s() const { return peer_timeout_s_; }
+  spdlog::logger& log() { return *logger_; }
+  bus::Participant& participant() { return *participant_; }
+
+  /// A writer on `topic` that must see `expected_readers` readers before the service is ready.
+  template <class T>
+  Publisher<T> publisher(const std::string& topic, int expected_readers) {
+    auto writer = std::make_shared<bus::Writer<T>>(
+        participant_->writer<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
+    endpoints_.push_back({topic, expected_readers, writer->raw(), nullptr, writer});
+    return Publisher<T>(writer.get(), &samples_out_);
+  }
+
+  /// A reader on `topic` that must see `expected_writers` writers before the service is ready.
+  /// `handler(sample, info)` runs on the middleware's thread for every sample that passes
+  /// validation; the others are counted as rejected and logged (rate-limited).
+  template <class T, class Handler>
+  void subscribe(const std::string& topic, int expected_writers, Handler handler) {
+    auto reader = std::make_shared<bus::Reader<T>>(
+        participant_->reader<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
+    endpoints_.push_back({topic, expected_writers, nullptr, reader->raw(), reader});
+    reader->on_sample([this, topic, handler = std::move(handler)](const T& sample, const bus::SampleInfo& info) mutable {
+      samples_in_.fetch_add(1, std::memory_order_relaxed);
+      if (auto bad = first_non_finite(sample)) {
+        reject(topic, *bad);
+        return;
+      }
+      handler(sample, info);
+    });
+  }
+
+  /// Count and log a rejected sample (also for service-specific checks).
+  void reject(const std::string& topic, const std::string& reason);
+
+  /// Blocks until every endpoint has its expected peers; then the heartbeat says ready.
+  /// Throws PeerTimeout naming the topic after --peer-timeout-s, or returns false on stop.
+  bool wait_ready();
+  /// Blocks until a stop is requested (signal or request_stop) or the timeout passes.
+  bool wait_for_stop(std::chrono::nanoseconds timeout = std::chrono::hours(24 * 365));
+  bool stop_requested() const { return stop_.load(); }
+  void request_stop();
+
+  void set_state(ServiceState state) { state_.store(static_cast<uint8_t>(state)); }
+  void set_mode_text(const std::string& text);
+  void set_detail(const std::string& text);
+  uint64_t samples_rejected() const { return samples_rejected_.load(); }
+
+ private:
+  struct Endpoint {
+    std::string topic;
+    int expected_peers;
+    bus::RawWriter* writer;
+    bus::RawReader* reader;
+    std::shared_ptr<void> owner;
+  };
+  void heartbeat_loop();
+  void publish_heartbeat();
+
+  std::string kind_;
+  std::string name_;
+  Mode mode_;
+  double peer_timeout_s_;
+  control::Params params_;
+  std::optional<control::Scenario> scenario_;
+  std::shared_ptr<spdlog::logger> logger_;
+  std::optional<bus::Participant> participant_;
+  std::vector<Endpoint> endpoints_;
+  std::optional<bus::Writer<msg::Heartbeat>> heartbeat_writer_;
+  std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0};
+  std::atomic<uint8_t> state_{0};
+  std::mutex text_mutex_;
+  std::string mode_text_ = "normal";
+  std::string detail_;
+  uint64_t heartbeat_seq_ = 0;
+  std::atomic<bool> stop_{false};
+  std::mutex stop_mutex_;
+  std::condition_variable stop_cv_;
+  std::thread heartbeat_thread_;
+  std::chrono::steady_clock::time_point last_reject_log_{};
+};
+
+/// The entry point of a service: parses the command line (with the options every service
+/// shares), builds the context and runs `body`. Exit codes: 0 clean stop, 1 runtime error,
+/// 2 bad command line, parameters, scenario or vendor, 3 peers missing for too long.
+class ServiceMain {
+ public:
+  ServiceMain(std::string kind, std::string description);
+  CLI::App& cli() { return app_; }
+  /// Adds --scenario FILE (required) for services that need the scenario.
+  void require_scenario();
+  /// The instance name used when --name is not given (e.g. "agent-2"); call from a CLI callback.
+  void default_name(std::string name) { default_name_ = std::move(name); }
+  int run(int argc, char** argv, const std::function<void(ServiceContext&)>& body);
+
+ private:
+  std::string kind_;
+  CLI::App app_;
+  ServiceOptions options_;
+  std::string default_name_;
+};
+
+}  // namespace tandem::runtime

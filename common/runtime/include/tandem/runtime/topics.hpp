@@ -1,0 +1,32 @@
+// Topic names and QoS of the Tandem system (docs/topics.md is the table for users).
+#pragma once
+
+#include <string>
+
+#include "tandem/bus/backend.hpp"
+
+namespace tandem::runtime {
+
+enum class Mode { lockstep, realtime };
+Mode parse_mode(const std::string& text);   // throws std::invalid_argument naming the value
+const char* to_string(Mode mode);
+
+namespace topics {
+inline const std::string ft_raw = "tandem/ft_raw";
+inline const std::string human_wrench = "tandem/human_wrench";
+inline const std::string reference = "tandem/reference";
+inline const std::string setpoint = "tandem/setpoint";
+inline const std::string wrench_cmd = "tandem/wrench_cmd";
+inline const std::string allocation = "tandem/allocation";
+inline const std::string rotor_cmd = "tandem/rotor_cmd";
+inline const std::string state = "tandem/state";
+inline const std::string heartbeat = "tandem/heartbeat";
+}  // namespace topics
+
+/// QoS of a topic in a mode. Lockstep: reliable with deep history (no sample of a step may be
+/// lost, and keyed topics keep every instance). Realtime: the control streams are best-effort
+/// KEEP_LAST 1 (a late sample is worth nothing; the newest wins) with a deadline of a few
+/// periods as an extra staleness signal. Heartbeats are reliable in both.
+bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz);
+
+}  // namespace tandem::runtime

@@ -1,0 +1,231 @@
+#include "tandem/runtime/service.hpp"
+
+#include <pthread.h>
+#include <signal.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <unistd.h>
+
+#include <ctime>
+#include <iostream>
+
+#include "tandem/config/config.hpp"
+
+namespace tandem::runtime {
+
+int64_t wall_clock_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// ------------------------------------------------------------------ context
+
+ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o)
+    : kind_(std::move(service_kind)),
+      name_(o.name.empty() ? kind_ : o.name),
+      mode_(parse_mode(o.mode)),
+      peer_timeout_s_(o.peer_timeout_s) {
+  logger_ = spdlog::stderr_color_mt(name_);
+  logger_->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
+  logger_->set_level(spdlog::level::from_str(o.log_level));
+  logger_->flush_on(spdlog::level::warn);
+
+  params_ = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
+                                o.sets);
+  if (!o.scenario_file.empty()) scenario_ = config::load_scenario(o.scenario_file);
+
+  const bus::Vendor vendor = bus::resolve_vendor(o.dds);
+  bus::ParticipantConfig pc;
+  pc.domain_id = bus::resolve_domain_id(0);
+  pc.name = name_;
+  pc.network_profile = o.network_profile;
+  pc.profile_file = o.dds_profile_file;
+  participant_.emplace(bus::Participant::create(vendor, pc));
+  logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
+
+  heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
+  heartbeat_thread_ = std::thread([this] { heartbeat_loop(); });
+}
+
+ServiceContext::~ServiceContext() {
+  request_stop();
+  if (heartbeat_thread_.joinable()) heartbeat_thread_.join();
+  set_state(ServiceState::stopping);
+  publish_heartbeat();
+  logger_->info("stopped: {} samples in, {} out, {} rejected", samples_in_.load(), samples_out_.load(),
+                samples_rejected_.load());
+  // Endpoints before the participant: their destructors call into it.
+  endpoints_.clear();
+  heartbeat_writer_.reset();
+  participant_.reset();
+  spdlog::drop(name_);
+}
+
+const control::Scenario& ServiceContext::scenario() const {
+  if (!scenario_) throw std::logic_error(name_ + " takes no scenario");
+  return *scenario_;
+}
+
+void ServiceContext::reject(const std::string& topic, const std::string& reason) {
+  const uint64_t n = samples_rejected_.fetch_add(1) + 1;
+  const auto now = std::chrono::steady_clock::now();
+  // Rate-limited: a flood of bad samples must not flood the log (the count is in the heartbeat).
+  if (now - last_reject_log_ > std::chrono::seconds(1)) {
+    last_reject_log_ = now;
+    logger_->warn("rejected a sample on {}: {} ({} rejected so far)", topic, reason, n);
+  }
+}
+
+bool ServiceContext::wait_ready() {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(peer_timeout_s_);
+  for (;;) {
+    const Endpoint* missing = nullptr;
+    int matched = 0;
+    for (const auto& e : endpoints_) {
+      matched = e.writer ? e.writer->status().matched_readers : e.reader->status().matched_writers;
+      if (matched < e.expected_peers) {
+        missing = &e;
+        break;
+      }
+    }
+    if (!missing) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      throw PeerTimeout("no peers for too long: " + missing->topic + " has " + std::to_string(matched) + " matched " +
+                        (missing->writer ? "reader(s)" : "writer(s)") + " after " + std::to_string(peer_timeout_s_) +
+                        " s, expected " + std::to_string(missing->expected_peers));
+    }
+    if (wait_for_stop(std::chrono::milliseconds(5))) return false;
+  }
+  set_state(ServiceState::ready);
+  publish_heartbeat();
+  logger_->info("ready: all {} endpoints matched", endpoints_.size());
+  return true;
+}
+
+bool ServiceContext::wait_for_stop(std::chrono::nanoseconds timeout) {
+  std::unique_lock lock(stop_mutex_);
+  return stop_cv_.wait_for(lock, timeout, [this] { return stop_.load(); });
+}
+
+void ServiceContext::request_stop() {
+  {
+    std::lock_guard lock(stop_mutex_);
+    stop_.store(true);
+  }
+  stop_cv_.notify_all();
+}
+
+void ServiceContext::set_mode_text(const std::string& text) {
+  std::lock_guard lock(text_mutex_);
+  mode_text_ = text;
+}
+
+void ServiceContext::set_detail(const std::string& text) {
+  std::lock_guard lock(text_mutex_);
+  detail_ = text;
+}
+
+void ServiceContext::publish_heartbeat() {
+  msg::Heartbeat hb;
+  hb.service = name_;
+  hb.header.seq = ++heartbeat_seq_;
+  hb.header.stamp_ns = wall_clock_ns();
+  hb.vendor = std::string(bus::to_string(participant_->vendor()));
+  hb.pid = static_cast<uint32_t>(getpid());
+  hb.state = state_.load();
+  hb.samples_in = samples_in_.load();
+  hb.samples_out = samples_out_.load();
+  hb.samples_rejected = samples_rejected_.load();
+  {
+    std::lock_guard lock(text_mutex_);
+    hb.mode = mode_text_;
+    hb.detail = detail_;
+  }
+  heartbeat_writer_->write(hb);
+}
+
+void ServiceContext::heartbeat_loop() {
+  while (!wait_for_stop(std::chrono::milliseconds(100))) publish_heartbeat();
+}
+
+// ------------------------------------------------------------------ main
+
+namespace {
+std::atomic<ServiceContext*> g_context{nullptr};
+std::atomic<bool> g_signalled{false};
+
+void block_stop_signals(sigset_t& set) {
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  // Blocked before any thread exists, so every DDS thread inherits the mask and only the
+  // signal thread below ever sees these signals.
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+}  // namespace
+
+ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std::move(kind)), app_(std::move(description)) {
+  app_.add_option("--dds", options_.dds, "DDS vendor: fastdds or cyclonedds (default: $TANDEM_DDS, else fastdds)");
+  app_.add_option("--params", options_.params_file, "parameter YAML file (default: built-in = config/default.yaml)");
+  app_.add_option("--set", options_.sets, "override a parameter: dotted.key=value (repeatable)")->take_all();
+  app_.add_option("--mode", options_.mode, "timing mode: lockstep or realtime")->capture_default_str();
+  app_.add_option("--log-level", options_.log_level, "trace, debug, info, warn, error")->capture_default_str();
+  app_.add_option("--name", options_.name, "service instance name (heartbeat key)");
+  app_.add_option("--peer-timeout-s", options_.peer_timeout_s, "give up when peers are missing this long")
+      ->capture_default_str();
+  app_.add_option("--network-profile", options_.network_profile, "localhost (default) or lan")->capture_default_str();
+  app_.add_option("--dds-profile", options_.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
+}
+
+void ServiceMain::require_scenario() {
+  app_.add_option("--scenario", options_.scenario_file, "scenario YAML file")->required();
+}
+
+int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceContext&)>& body) {
+  try {
+    app_.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app_.exit(e) == 0 ? 0 : 2;
+  }
+  if (options_.name.empty()) options_.name = default_name_;
+  const std::string who = "tandem-" + kind_ + (options_.name.empty() ? "" : " (" + options_.name + ")");
+  sigset_t stop_signals;
+  block_stop_signals(stop_signals);
+  std::thread signal_thread([stop_signals] {
+    int sig = 0;
+    while (sigwait(&stop_signals, &sig) == 0) {
+      if (sig == 0) continue;
+      g_signalled.store(true);
+      if (ServiceContext* ctx = g_context.load()) ctx->request_stop();
+    }
+  });
+  signal_thread.detach();
+
+  try {
+    spdlog::level::from_str(options_.log_level);
+    ServiceContext ctx(kind_, options_);
+    g_context.store(&ctx);
+    if (g_signalled.load()) ctx.request_stop();
+    body(ctx);
+    g_context.store(nullptr);
+    return 0;
+  } catch (const config::ConfigError& e) {
+    std::cerr << who << ": " << e.what() << '\n';
+    return 2;
+  } catch (const bus::BusError& e) {
+    std::cerr << who << ": " << e.what() << '\n';
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << who << ": " << e.what() << '\n';
+    return 2;
+  } catch (const PeerTimeout& e) {
+    std::cerr << who << ": " << e.what() << '\n';
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << who << ": error: " << e.what() << '\n';
+    return 1;
+  }
+}
+
+}  // namespace tandem::runtime

@@ -1,0 +1,87 @@
+# Tandem as a compose project: one service per process of the control chain.
+#
+# Used three ways: `tandem run` / `tandem up` start these commands as local processes
+# (honouring command, environment, depends_on, restart and x-tandem; see docs/runner.md),
+# and podman-compose / docker compose run the same file with containers of
+# localhost/tandem:latest. The variables below are set by the runner from its options;
+# for a container run, export them (TANDEM_SCENARIO is required).
+name: tandem
+
+# Shared settings, merged into each service with `<<: *service` (plain YAML merge keys).
+x-service: &service
+  image: localhost/tandem:latest
+  pull_policy: never  # no registry: the image is built locally
+  init: true          # so that `down` does not wait for the stop timeout
+  restart: "no"
+  environment:
+    TANDEM_DDS: "${TANDEM_DDS:-fastdds}"
+    TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"
+  networks: [tandem]
+
+services:
+  force-bridge:
+    <<: *service
+    command: ["tandem-force-bridge",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: bridge}
+
+  admittance:
+    <<: *service
+    command: ["tandem-admittance",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}",
+              "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
+    x-tandem: {role: controller}
+
+  position-ctrl:
+    <<: *service
+    command: ["tandem-position-ctrl",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller}
+
+  attitude-ctrl:
+    <<: *service
+    command: ["tandem-attitude-ctrl",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller}
+
+  allocator:
+    <<: *service
+    command: ["tandem-allocator",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: allocator}
+
+  agent-1:
+    <<: *service
+    command: ["tandem-actuator-agent", "--uav", "1",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: agent, uav: 1}
+
+  agent-2:
+    <<: *service
+    command: ["tandem-actuator-agent", "--uav", "2",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: agent, uav: 2}
+
+  # The plant starts last and begins the lockstep once every other service is ready; a run
+  # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
+  plant:
+    <<: *service
+    command: ["tandem-plant",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}",
+              "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}",
+              "--out", "${TANDEM_OUT:-/out}"]
+    depends_on: [force-bridge, admittance, position-ctrl, attitude-ctrl, allocator,
+                 agent-1, agent-2]
+    x-tandem: {role: plant}
+
+networks:
+  tandem:
+    internal: true  # nothing routes off the machine; multicast stays on the bridge

@@ -1,0 +1,2 @@
+add_executable(tandem-admittance main.cpp)
+target_link_libraries(tandem-admittance PRIVATE tandem_runtime)

@@ -1,0 +1,240 @@
+// tandem-plant: integrates the dynamics from every agent's rotor commands, applies the
+// scenario's human force, publishes the state and each force-torque sensor's raw reading, and
+// writes the flight's trajectory.csv and summary.json. Lockstep: step k -> k+1 once every
+// input of step k is in. Realtime: steps on the wall clock and measures the chain's latency.
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <mutex>
+#include <time.h>
+
+#include "tandem/chain/flight_log.hpp"
+#include "tandem/chain/simulate.hpp"
+#include "tandem/chain/stages.hpp"
+#include "tandem/runtime/outputs.hpp"
+#include "tandem/runtime/service.hpp"
+#include "tandem/runtime/step_inbox.hpp"
+#include "tandem/runtime/timing.hpp"
+
+using namespace tandem;
+namespace topics = runtime::topics;
+
+namespace {
+constexpr std::size_t kRing = 4096;   // steps of publication times kept for latency matching
+
+struct Plant {
+  Plant(runtime::ServiceContext& ctx, int n)
+      : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), log(ctx.params(), ctx.scenario()), rotors(n),
+        latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 3 + n)),
+        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 1)), publish_ns(kRing, 0), arrivals(kRing, 0) {}
+
+  template <class T>
+  void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
+    std::lock_guard lock(mutex);
+    if (ctx.mode() == runtime::Mode::lockstep) {
+      if (!inbox.put(sample)) ctx.reject(topic, "stale or repeated step " + std::to_string(sample.header.step));
+    } else {
+      latest = sample;
+    }
+    cv.notify_all();
+  }
+
+  void on_rotor(const msg::RotorCmd& c) {
+    std::lock_guard lock(mutex);
+    if (ctx.mode() == runtime::Mode::lockstep) {
+      if (!rotors.put(c, c.uav_id)) ctx.reject(topics::rotor_cmd, "stale, repeated or unknown uav " + std::to_string(c.uav_id));
+    } else if (c.uav_id >= 1 && c.uav_id <= n) {
+      latest_cmd[c.uav_id - 1] = c;
+      const std::size_t slot = static_cast<std::size_t>(c.header.step) % kRing;
+      if (++arrivals[slot] == n) latencies_ns.push_back(runtime::wall_clock_ns() - publish_ns[slot]);
+    } else {
+      ctx.reject(topics::rotor_cmd, "unknown uav " + std::to_string(c.uav_id));
+    }
+    cv.notify_all();
+  }
+
+  void on_heartbeat(const msg::Heartbeat& hb) {
+    std::lock_guard lock(mutex);
+    service_state[hb.service] = hb.state;
+    cv.notify_all();
+  }
+
+  msg::PlantState publish_step() {
+    msg::PlantState s = stage.state_message();
+    for (msg::FtRaw& f : stage.sensor_messages()) ft_out.publish(f);
+    const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
+    {
+      std::lock_guard lock(mutex);
+      arrivals[slot] = 0;
+      publish_ns[slot] = runtime::wall_clock_ns();
+    }
+    state_out.publish(s);
+    return s;
+  }
+
+  /// Blocks until `pred` holds (under the mutex) or a stop; throws after the peer timeout.
+  template <class Pred>
+  bool wait_for(Pred pred, double timeout_s, const std::function<std::string()>& what) {
+    std::unique_lock lock(mutex);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!pred()) {
+      if (ctx.stop_requested()) return false;
+      if (cv.wait_until(lock, deadline) == std::cv_status::timeout && !pred()) {
+        throw runtime::PeerTimeout(what());
+      }
+    }
+    return true;
+  }
+
+  void run_lockstep(long long steps, double timeout_s) {
+    for (long long k = 0; k < steps && !ctx.stop_requested(); ++k) {
+      const msg::PlantState s = publish_step();
+      const auto complete = [&] { return rotors.complete(k) && refs.complete(k) && setpoints.complete(k) && wrenches.complete(k); };
+      if (!wait_for(complete, timeout_s, [&] { return "step " + std::to_string(k) + ": inputs missing after " +
+                                                      std::to_string(timeout_s) + " s (rotor commands " +
+                                                      (rotors.complete(k) ? "in" : "missing") + ")"; })) return;
+      std::unique_lock lock(mutex);
+      const auto cmds = rotors.take(k);
+      const auto r = refs.take(k).front();
+      const auto sp = setpoints.take(k).front();
+      const auto w = wrenches.take(k).front();
+      lock.unlock();
+      log.record({s, r, sp, w, cmds, stage.human_force()});
+      stage.apply(cmds);
+    }
+  }
+
+  void run_realtime(long long steps) {
+    const int64_t period_ns = static_cast<int64_t>(1e9 / ctx.params().control.rate_hz);
+    timespec next{};
+    clock_gettime(CLOCK_MONOTONIC, &next);
+    msg::PlantState s = publish_step();
+    for (long long k = 1; k < steps && !ctx.stop_requested(); ++k) {
+      next.tv_nsec += period_ns;
+      while (next.tv_nsec >= 1'000'000'000) { next.tv_nsec -= 1'000'000'000; ++next.tv_sec; }
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+      std::vector<msg::RotorCmd> cmds(n);
+      msg::Reference r; msg::AttitudeSetpoint sp; msg::WrenchCmd w;
+      {
+        std::lock_guard lock(mutex);
+        bool all_on_time = true;
+        for (int i = 0; i < n; ++i) {
+          if (latest_cmd[i] && latest_cmd[i]->header.step == k - 1) {
+            cmds[i] = *latest_cmd[i];
+          } else {
+            all_on_time = false;
+            if (latest_cmd[i]) ++late_commands; else ++missing_commands;
+            // A missing command idles that UAV's rotors; a late one is applied as it is.
+            cmds[i] = latest_cmd[i].value_or(msg::RotorCmd{});
+            cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
+          }
+        }
+        if (!all_on_time) ++deadline_misses;
+        if (latest_ref) r = *latest_ref;
+        if (latest_setpoint) sp = *latest_setpoint;
+        if (latest_wrench) w = *latest_wrench;
+      }
+      log.record({s, r, sp, w, cmds, stage.human_force()});
+      stage.apply(cmds);
+      s = publish_step();
+    }
+  }
+
+  runtime::ServiceContext& ctx;
+  int n;
+  chain::PlantStage stage;
+  chain::FlightLog log;
+  std::mutex mutex;
+  std::condition_variable cv;
+  runtime::StepInbox<msg::RotorCmd> rotors;
+  runtime::StepInbox<msg::Reference> refs;
+  runtime::StepInbox<msg::AttitudeSetpoint> setpoints;
+  runtime::StepInbox<msg::WrenchCmd> wrenches;
+  std::vector<std::optional<msg::RotorCmd>> latest_cmd;
+  std::optional<msg::Reference> latest_ref;
+  std::optional<msg::AttitudeSetpoint> latest_setpoint;
+  std::optional<msg::WrenchCmd> latest_wrench;
+  std::map<std::string, uint8_t> service_state;
+  runtime::Publisher<msg::PlantState> state_out;
+  runtime::Publisher<msg::FtRaw> ft_out;
+  std::vector<int64_t> publish_ns;
+  std::vector<int> arrivals;
+  std::vector<int64_t> latencies_ns;
+  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0;
+};
+
+std::vector<std::string> expected_services(const std::string& spec, int n) {
+  std::vector<std::string> names;
+  if (spec == "none") return names;
+  if (spec != "default") {
+    std::stringstream ss(spec);
+    for (std::string item; std::getline(ss, item, ',');) if (!item.empty()) names.push_back(item);
+    return names;
+  }
+  names = {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"};
+  for (int i = 1; i <= n; ++i) names.push_back("agent-" + std::to_string(i));
+  return names;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  runtime::ServiceMain svc("plant", "tandem-plant: the simulated aerial system, its force sensors and the flight record");
+  svc.require_scenario();
+  std::string out_dir = ".";
+  std::string expect = "default";
+  svc.cli().add_option("--out", out_dir, "directory for trajectory.csv and summary.json")->capture_default_str();
+  svc.cli().add_option("--expect", expect, "services to wait for before starting: default, none, or a comma list")
+      ->capture_default_str();
+  return svc.run(argc, argv, [&](runtime::ServiceContext& ctx) {
+    const int n = ctx.params().plant.vehicle.uav_count();
+    auto p = std::make_shared<Plant>(ctx, n);
+    ctx.subscribe<msg::RotorCmd>(topics::rotor_cmd, n, [p](const msg::RotorCmd& c, const bus::SampleInfo&) { p->on_rotor(c); });
+    ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->keep(p->refs, p->latest_ref, r, topics::reference); });
+    ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
+    ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
+    ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
+    if (!ctx.wait_ready()) return;
+
+    // Start only when every service is matched and ready, so that no sample of step 0 is lost.
+    const auto names = expected_services(expect, n);
+    const double timeout_s = ctx.peer_timeout_s();
+    if (!p->wait_for([&] { return std::all_of(names.begin(), names.end(), [&](const std::string& s) {
+                             auto it = p->service_state.find(s);
+                             return it != p->service_state.end() && it->second >= uint8_t(runtime::ServiceState::ready); }); },
+                     timeout_s, [&] {
+                       std::string missing;
+                       for (const auto& s : names) if (!p->service_state.count(s)) missing += (missing.empty() ? "" : ", ") + s;
+                       return "services not ready after " + std::to_string(timeout_s) + " s: " + missing;
+                     })) return;
+    ctx.set_state(runtime::ServiceState::running);
+
+    const long long steps = chain::scenario_steps(ctx.params(), ctx.scenario());
+    const auto start = std::chrono::steady_clock::now();
+    if (ctx.mode() == runtime::Mode::lockstep) p->run_lockstep(steps, timeout_s); else p->run_realtime(steps);
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+    nlohmann::json summary = runtime::summary_to_json(p->log.summary());
+    summary["scenario"] = ctx.scenario().name;
+    summary["mode"] = runtime::to_string(ctx.mode());
+    summary["sim_wall_s"] = wall_s;
+    nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},
+                          {"steps_per_s", wall_s > 0 ? double(p->log.summary().steps) / wall_s : 0.0}};
+    if (ctx.mode() == runtime::Mode::realtime) {
+      std::lock_guard lock(p->mutex);
+      const auto lat = runtime::summarize_latencies(p->latencies_ns);
+      timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"max", lat.max_us},
+                                                 {"mean", lat.mean_us}, {"samples", lat.samples}};
+      timing["deadline_misses"] = p->deadline_misses;
+      timing["late_commands"] = p->late_commands;
+      timing["missing_commands"] = p->missing_commands;
+      timing["rate_hz"] = ctx.params().control.rate_hz;
+    }
+    summary["timing"] = timing;
+    const std::filesystem::path out(out_dir);
+    std::filesystem::create_directories(out);
+    runtime::write_trajectory_csv(out / "trajectory.csv", p->log);
+    runtime::write_json(out / "summary.json", summary);
+    ctx.log().info("flight complete: {} steps in {:.2f} s", p->log.summary().steps, wall_s);
+  });
+}

@@ -1,0 +1,80 @@
+"""Shared helpers of the system tests: locate the build, run tandem-sim and `tandem run`,
+read trajectories. Every DDS process runs loopback-only (the project's default profile) on
+the domain id CTest assigned to the test (TANDEM_DOMAIN_ID)."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+SOURCE = Path(os.environ.get("TANDEM_SOURCE_DIR", Path(__file__).resolve().parents[2]))
+BUILD = Path(os.environ.get("TANDEM_BUILD_DIR", SOURCE / "build"))
+BIN = BUILD / "bin"
+
+VENDOR_LIBRARY = {"fastdds": "libfastrtps", "cyclonedds": "libddsc"}
+SERVICES = ["force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator", "agent-1", "agent-2", "plant"]
+
+
+def write_scenario(directory: Path, text: str, name: str = "scenario.yaml") -> Path:
+    path = Path(directory) / name
+    path.write_text(text)
+    return path
+
+
+PUSH_SCENARIO = """
+name: test-push
+duration_s: 9.0
+takeoff: {altitude_m: 1.5, duration_s: 3.0}
+forces:
+  - {start_s: 4.0, duration_s: 2.0, force_n: [4.0, 0.0, 0.0]}
+  - {start_s: 4.5, duration_s: 1.0, force_n: [0.0, -3.0, 0.0]}
+"""
+
+
+def run(cmd: list[str], timeout: float = 300, env: dict | None = None) -> subprocess.CompletedProcess:
+    full_env = dict(os.environ)
+    if env:
+        full_env.update(env)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=full_env)
+
+
+def tandem_sim(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return run([str(BIN / "tandem-sim"), "--scenario", str(scenario), "--out", str(out), "--quiet", *extra])
+
+
+def tandem_run(scenario: Path, out: Path, *extra: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return run([str(BIN / "tandem"), "run", "--scenario", str(scenario), "--out", str(out), *extra], timeout=timeout)
+
+
+def read_csv(path: Path) -> tuple[list[str], list[list[float]]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], [[float(v) for v in r] for r in rows[1:]]
+
+
+def max_abs_difference(a: Path, b: Path) -> tuple[float, str]:
+    """Largest |a - b| over every column and row, and where it is."""
+    ha, ra = read_csv(a)
+    hb, rb = read_csv(b)
+    if ha != hb:
+        raise AssertionError(f"column headers differ: {ha} vs {hb}")
+    if len(ra) != len(rb):
+        raise AssertionError(f"row counts differ: {len(ra)} vs {len(rb)}")
+    worst, where = 0.0, ""
+    for i, (x, y) in enumerate(zip(ra, rb)):
+        for name, u, v in zip(ha, x, y):
+            d = abs(u - v)
+            if d > worst:
+                worst, where = d, f"row {i} column {name}"
+    return worst, where
+
+
+def load_json(path: Path):
+    return json.loads(Path(path).read_text())
+
+
+def tempdir() -> tempfile.TemporaryDirectory:
+    return tempfile.TemporaryDirectory(prefix="tandem-test-")

@@ -1,0 +1,77 @@
+"""`tandem COMMAND ...`: dispatch to the subcommand modules.
+
+Adding a subcommand is one line in COMMANDS: its name, module and summary; the module holds
+a Subcommand (configure(parser), run(args) -> exit code) named COMMAND unless the entry names
+another. A module is imported only when its command runs. Names starting with '_' are
+internal and not listed."""
+
+import argparse
+import importlib
+import sys
+from dataclasses import dataclass
+
+from .errors import USAGE_EXIT, TandemError
+
+
+@dataclass(frozen=True)
+class Entry:
+    module: str
+    summary: str
+    attribute: str = "COMMAND"  # the Subcommand object in the module
+
+
+COMMANDS = {
+    "run": Entry("tandem_cli.run", "run a scenario to completion and collect its output"),
+    "up": Entry("tandem_cli.updown", "start the system in the background (compose style)", "UP"),
+    "down": Entry("tandem_cli.updown", "stop a system started with 'up', remove its state",
+                  "DOWN"),
+    "ps": Entry("tandem_cli.ps", "list the services of a system started with 'up'"),
+    "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
+    "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
+    # Later: "chaos", "monitor", "record", "bench", "keystore", "deploy" -- one line each.
+}
+
+
+def usage():
+    width = max(len(name) for name in COMMANDS)
+    lines = [f"  {name.ljust(width)}  {entry.summary}" for name, entry in COMMANDS.items()
+             if not name.startswith("_")]
+    return ("usage: tandem COMMAND [OPTIONS]\n\n"
+            "Run Tandem's services as local processes from deploy/compose.yaml.\n\n"
+            "commands:\n" + "\n".join(lines) +
+            "\n\nRun 'tandem COMMAND --help' for the options of a command.\n")
+
+
+def load(name):
+    entry = COMMANDS[name]
+    return getattr(importlib.import_module(entry.module), entry.attribute)
+
+
+def main(argv, invoked_as):
+    if not argv:
+        sys.stderr.write(usage())
+        return USAGE_EXIT
+    if argv[0] in ("-h", "--help", "help"):
+        sys.stdout.write(usage())
+        return 0
+    name = argv[0]
+    if name not in COMMANDS:
+        public = ", ".join(n for n in COMMANDS if not n.startswith("_"))
+        print(f"tandem: unknown command {name!r}; commands are: {public} "
+              f"(see 'tandem --help')", file=sys.stderr)
+        return USAGE_EXIT
+    command = load(name)
+    parser = argparse.ArgumentParser(prog=f"tandem {name}", description=command.description
+                                     or COMMANDS[name].summary,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    command.configure(parser)
+    args = parser.parse_args(argv[1:])  # exits 2 with a usage message on bad options
+    args.invoked_as = invoked_as
+    try:
+        return command.run(args)
+    except TandemError as error:
+        print(f"tandem {name}: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print(f"tandem {name}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,40 @@
+"""Where things are: the source tree (next to the real script) and the service executables
+(next to the `tandem` the user invoked, e.g. <build>/bin/tandem, or $TANDEM_BIN_DIR)."""
+
+import os
+
+PACKAGE_DIR = os.path.dirname(os.path.realpath(__file__))
+TOOLS_DIR = os.path.dirname(PACKAGE_DIR)
+REPO_DIR = os.path.dirname(TOOLS_DIR)
+ENTRY_SCRIPT = os.path.join(TOOLS_DIR, "tandem")
+
+
+def default_compose():
+    return os.path.join(REPO_DIR, "deploy", "compose.yaml")
+
+
+def default_params():
+    return os.path.join(REPO_DIR, "config", "default.yaml")
+
+
+def bin_dir(invoked_as):
+    """$TANDEM_BIN_DIR, else the directory of the path the command was invoked as.
+
+    The invoked path is not resolved: <build>/bin/tandem is a symlink into the source tree,
+    and the services live beside the link, not beside its target."""
+    explicit = os.environ.get("TANDEM_BIN_DIR")
+    if explicit:
+        return os.path.abspath(explicit)
+    return os.path.dirname(os.path.abspath(invoked_as))
+
+
+def state_root():
+    return os.path.join("/tmp", f"tandem-{os.getuid()}")
+
+
+def state_dir(project, domain):
+    """$TANDEM_STATE_DIR, else /tmp/tandem-$UID/<project>-<domain>."""
+    explicit = os.environ.get("TANDEM_STATE_DIR")
+    if explicit:
+        return os.path.abspath(explicit)
+    return os.path.join(state_root(), f"{project}-{domain}")
