@@ -1,0 +1,62 @@
+// Internals of the Cyclone DDS backend, shared by its translation units.
+#pragma once
+
+#include <dds/dds.h>
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+
+#include "tandem/bus/backend.hpp"
+#include "type_table.hpp"
+
+namespace tandem::bus::cyclonedds {
+
+/// Throws BusError("<what>: <Cyclone's name for rc>").
+[[noreturn]] void fail(const std::string& what, dds_return_t rc);
+
+/// The Cyclone configuration (XML text) for a participant configuration: the embedded
+/// localhost profile, the LAN template filled in, or the content of config.profile_file.
+/// `source` is set to a description of where it came from, for error messages.
+std::string build_config_xml(const ParticipantConfig& config, int domain_id, std::string* source);
+
+/// tandem::bus::Qos -> a new dds_qos_t (caller deletes). `for_writer` adds ownership strength.
+dds_qos_t* make_qos(const Qos& qos, bool for_writer, const std::string& topic);
+
+/// What a participant's writers and readers share: the participant entity and its topics.
+/// Writers and readers hold it by shared_ptr, so the participant outlives them whatever order
+/// the application destroys things in.
+class ParticipantCore {
+ public:
+  ParticipantCore(dds_entity_t participant, int domain_id, std::string name)
+      : participant_(participant), domain_id_(domain_id), name_(std::move(name)) {}
+  ~ParticipantCore();
+  ParticipantCore(const ParticipantCore&) = delete;
+  ParticipantCore& operator=(const ParticipantCore&) = delete;
+
+  dds_entity_t participant() const { return participant_; }
+  int domain_id() const { return domain_id_; }
+  /// The topic (name, type), created on first use.
+  dds_entity_t topic(const std::string& name, const CycloneType& type);
+
+ private:
+  dds_entity_t participant_;
+  int domain_id_;
+  std::string name_;
+  std::mutex mutex_;
+  std::map<std::pair<std::string, std::string>, dds_entity_t> topics_;
+};
+
+std::unique_ptr<RawWriter> make_writer(std::shared_ptr<ParticipantCore> core, const std::string& topic,
+                                       const CycloneType& type, const Qos& qos);
+std::unique_ptr<RawReader> make_reader(std::shared_ptr<ParticipantCore> core, const std::string& topic,
+                                       const CycloneType& type, const Qos& qos);
+
+/// Process-wide: one Cyclone domain per domain id, shared by every participant of the process
+/// on that id and deleted with the last of them.
+dds_entity_t acquire_domain(int domain_id, const std::string& xml, const std::string& source);
+void release_domain(int domain_id);
+
+}  // namespace tandem::bus::cyclonedds

@@ -1,0 +1,506 @@
+// The Fast DDS 2.9 implementation of the bus backend interface (backend.hpp), on the DDS API
+// (eprosima::fastdds::dds). Samples are converted between tandem::msg structs and fastddsgen's
+// types with the code emit_fastdds.py generates from the IDL.
+#include <arpa/inet.h>
+#include <fastrtps/config.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "fastdds_types.hpp"
+#include "profiles.hpp"
+#include "tandem/bus/backend.hpp"
+
+namespace tandem::bus::fastdds {
+namespace {
+
+namespace dds = eprosima::fastdds::dds;
+using eprosima::fastrtps::Duration_t;
+using eprosima::fastrtps::types::ReturnCode_t;
+using fastdds_gen::TypeEntry;
+
+constexpr auto kPollPeriod = std::chrono::milliseconds(1);
+
+// Fast DDS durations; zero means "not set" in tandem::bus::Qos, i.e. infinite.
+Duration_t to_duration(Duration d) {
+  if (d <= Duration::zero()) return eprosima::fastrtps::c_TimeInfinite;
+  const int64_t ns = d.count();
+  return Duration_t(static_cast<int32_t>(ns / 1'000'000'000),
+                    static_cast<uint32_t>(ns % 1'000'000'000));
+}
+
+Duration_t to_finite_duration(Duration d) {
+  const int64_t ns = std::max<int64_t>(0, d.count());
+  return Duration_t(static_cast<int32_t>(ns / 1'000'000'000),
+                    static_cast<uint32_t>(ns % 1'000'000'000));
+}
+
+int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void check_qos(const Qos& qos, const std::string& topic) {
+  if (qos.history_depth < 1) {
+    throw BusError("topic '" + topic + "': history depth " + std::to_string(qos.history_depth) +
+                   " is not valid: expected at least 1 (KEEP_LAST)");
+  }
+  if (qos.deadline < Duration::zero() || qos.liveliness_lease < Duration::zero()) {
+    throw BusError("topic '" + topic + "': negative deadline or liveliness lease: expected zero "
+                   "(off) or a positive duration");
+  }
+}
+
+// Keyed topics hold one history per instance: enough instances for every UAV, sensor and
+// service of a deployment, each with the requested depth.
+constexpr int32_t kMaxInstances = 256;
+
+template <class EntityQos>
+void apply_common(EntityQos& q, const Qos& qos) {
+  q.reliability().kind = qos.reliability == Reliability::reliable
+                             ? dds::RELIABLE_RELIABILITY_QOS
+                             : dds::BEST_EFFORT_RELIABILITY_QOS;
+  q.durability().kind = qos.durability == Durability::transient_local
+                            ? dds::TRANSIENT_LOCAL_DURABILITY_QOS
+                            : dds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  q.history().depth = qos.history_depth;
+  q.resource_limits().max_instances = kMaxInstances;
+  q.resource_limits().max_samples_per_instance = qos.history_depth;
+  q.resource_limits().max_samples = kMaxInstances * qos.history_depth;
+  q.resource_limits().allocated_samples = std::min(100, kMaxInstances * qos.history_depth);
+  q.deadline().period = to_duration(qos.deadline);
+  q.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+  q.liveliness().lease_duration = to_duration(qos.liveliness_lease);
+  q.ownership().kind = qos.ownership == Ownership::exclusive ? dds::EXCLUSIVE_OWNERSHIP_QOS
+                                                             : dds::SHARED_OWNERSHIP_QOS;
+  // Shared memory data exchange would leave /dev/shm files behind killed processes; the
+  // transport is UDP only anyway.
+  q.data_sharing().off();
+}
+
+// Participant ids, chosen here rather than by Fast DDS: 2.9 never reuses an id within a
+// process, and discovery only probes the ports of ids below maxInitialPeersRange, so a process
+// that had created 60 participants could no longer discover or be discovered.
+constexpr int kParticipantIds = 60;  // = maxInitialPeersRange of deploy/fast/*.xml
+std::mutex g_ids_mutex;
+std::set<int> g_ids_in_use;
+
+// True if nothing (another process) holds this UDP port on `address`.
+bool udp_port_free(const std::string& address, uint32_t port) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return true;
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  const bool ok = inet_pton(AF_INET, address.c_str(), &addr.sin_addr) == 1 &&
+                  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0;
+  close(fd);
+  return ok;
+}
+
+// The lowest id not used in this process whose well-known metatraffic unicast port is free;
+// -1 (Fast DDS decides) if there is none.
+int reserve_participant_id(const dds::DomainParticipantQos& qos, int domain_id) {
+  const auto& port = qos.wire_protocol().port;
+  std::string address = "127.0.0.1";
+  for (const auto& d : qos.transport().user_transports) {
+    auto udp = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(d);
+    if (udp && !udp->interfaceWhiteList.empty()) address = udp->interfaceWhiteList.front();
+  }
+  std::lock_guard lock(g_ids_mutex);
+  for (int id = 0; id < kParticipantIds; ++id) {
+    if (g_ids_in_use.count(id)) continue;
+    const uint32_t unicast = port.portBase + port.domainIDGain * static_cast<uint32_t>(domain_id) +
+                             port.offsetd1 + port.participantIDGain * static_cast<uint32_t>(id);
+    if (!udp_port_free(address, unicast)) continue;
+    g_ids_in_use.insert(id);
+    return id;
+  }
+  return -1;
+}
+
+void release_participant_id(int id) {
+  std::lock_guard lock(g_ids_mutex);
+  g_ids_in_use.erase(id);
+}
+
+// What a participant's writers and readers share; it lives until the last of them is gone,
+// whatever order the application destroys them in.
+struct ParticipantState {
+  dds::DomainParticipant* participant = nullptr;
+  dds::Publisher* publisher = nullptr;
+  dds::Subscriber* subscriber = nullptr;
+  int participant_id = -1;  // reserved by reserve_participant_id, or -1
+  std::mutex mutex;
+  struct TopicEntry {
+    dds::Topic* topic;
+    const TypeEntry* type;
+  };
+  std::map<std::string, TopicEntry> topics;
+
+  ~ParticipantState() {
+    if (participant) {
+      participant->delete_contained_entities();
+      dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+    }
+    if (participant_id >= 0) release_participant_id(participant_id);
+  }
+
+  // One Topic per name, shared by the participant's writers and readers; each type registered
+  // once.
+  TopicEntry topic(const std::string& name, const std::string& type_name) {
+    std::lock_guard lock(mutex);
+    if (auto it = topics.find(name); it != topics.end()) {
+      if (type_name != it->second.type->name) {
+        throw BusError("topic '" + name + "' has type " + it->second.type->name +
+                       " in this participant: cannot use it with type " + type_name);
+      }
+      return it->second;
+    }
+    const TypeEntry* type = fastdds_gen::find_type(type_name);
+    if (!type) {
+      std::string known;
+      for (auto* t = fastdds_gen::types_begin(); t != fastdds_gen::types_end(); ++t) {
+        known += (known.empty() ? "" : ", ") + std::string(t->name);
+      }
+      throw BusError("topic '" + name + "': no Fast DDS type '" + type_name +
+                     "' in this build: expected one of " + known);
+    }
+    if (!participant->find_type(type->name).get()) {
+      dds::TypeSupport support(type->create_type());
+      // No type object/information: Cyclone DDS rejects Fast DDS's TYPE_INFORMATION and then no
+      // data flows between the vendors even though both report a match.
+      support->auto_fill_type_information(false);
+      support->auto_fill_type_object(false);
+      if (support.register_type(participant) != ReturnCode_t::RETCODE_OK) {
+        throw BusError("Fast DDS could not register type " + type_name + " for topic '" + name + "'");
+      }
+    }
+    dds::Topic* t = participant->create_topic(name, type->name, dds::TOPIC_QOS_DEFAULT);
+    if (!t) {
+      throw BusError("Fast DDS could not create topic '" + name + "' of type " + type_name);
+    }
+    return topics.emplace(name, TopicEntry{t, type}).first->second;
+  }
+};
+
+class FastWriter final : public RawWriter {
+ public:
+  FastWriter(std::shared_ptr<ParticipantState> state, const std::string& topic,
+             const std::string& type_name, const Qos& qos)
+      : state_(std::move(state)), topic_name_(topic) {
+    check_qos(qos, topic);
+    auto entry = state_->topic(topic, type_name);
+    type_ = entry.type;
+    dds::DataWriterQos wq;  // vendor defaults, not whatever an XML default profile says
+    apply_common(wq, qos);
+    if (qos.liveliness_lease > Duration::zero()) {
+      // An AUTOMATIC writer asserts liveliness at this period; a third of the lease leaves
+      // room for two lost assertions.
+      wq.liveliness().announcement_period = to_finite_duration(qos.liveliness_lease / 3);
+    }
+    wq.ownership_strength().value = static_cast<uint32_t>(std::max<int32_t>(0, qos.ownership_strength));
+    // Synchronous: the sample is sent from write() itself, no hand-off to a sender thread.
+    wq.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
+    sample_ = type_->create_sample();
+    writer_ = state_->publisher->create_datawriter(entry.topic, wq, nullptr, dds::StatusMask::none());
+    if (!writer_) {
+      type_->delete_sample(sample_);
+      throw BusError("Fast DDS could not create a writer on topic '" + topic + "' (type " +
+                     type_name + "): see the Fast DDS log for the QoS it rejected");
+    }
+  }
+
+  ~FastWriter() override {
+    state_->publisher->delete_datawriter(writer_);
+    type_->delete_sample(sample_);
+  }
+
+  void write(const void* sample) override {
+    std::lock_guard lock(mutex_);
+    type_->to_fast(sample, sample_);
+    if (!writer_->write(sample_)) {
+      throw BusError("Fast DDS failed to write a sample on topic '" + topic_name_ + "' (type " +
+                     type_->name + "): expected the writer's history to accept it");
+    }
+  }
+
+  WriterStatus status() const override {
+    WriterStatus s;
+    dds::PublicationMatchedStatus matched;
+    if (writer_->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK) {
+      s.matched_readers = matched.current_count;
+    }
+    dds::OfferedDeadlineMissedStatus deadline;
+    if (writer_->get_offered_deadline_missed_status(deadline) == ReturnCode_t::RETCODE_OK) {
+      s.deadline_missed = deadline.total_count;
+    }
+    return s;
+  }
+
+  bool wait_for_readers(int count, Duration timeout) override {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (status().matched_readers >= count) return true;
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::sleep_for(kPollPeriod);
+    }
+  }
+
+ private:
+  std::shared_ptr<ParticipantState> state_;
+  std::string topic_name_;
+  const TypeEntry* type_ = nullptr;
+  dds::DataWriter* writer_ = nullptr;
+  std::mutex mutex_;
+  void* sample_ = nullptr;  // reused for every write, guarded by mutex_
+};
+
+// Keeps the totals the interface promises: Fast DDS hands the listener a status and then
+// resets its "change" fields, so the totals are accumulated here.
+class ReaderListener final : public dds::DataReaderListener {
+ public:
+  void on_data_available(dds::DataReader*) override {
+    std::shared_ptr<const std::function<void()>> callback;
+    {
+      std::lock_guard lock(mutex_);
+      callback = callback_;
+    }
+    if (!callback) return;
+    try {
+      (*callback)();
+    } catch (const std::exception& e) {
+      // Nothing above this thread can handle it: report and keep the middleware running.
+      std::fprintf(stderr, "tandem bus (fastdds): data callback threw: %s\n", e.what());
+    }
+  }
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    matched_.store(s.current_count);
+  }
+  void on_requested_deadline_missed(dds::DataReader*,
+                                    const dds::RequestedDeadlineMissedStatus& s) override {
+    deadline_missed_.fetch_add(std::max<uint32_t>(1, s.total_count_change));
+  }
+  void on_liveliness_changed(dds::DataReader*, const dds::LivelinessChangedStatus& s) override {
+    alive_.store(s.alive_count);
+    if (s.not_alive_count_change > 0) liveliness_changes_.fetch_add(s.not_alive_count_change);
+  }
+  void on_sample_lost(dds::DataReader*, const dds::SampleLostStatus& s) override {
+    samples_lost_.fetch_add(std::max<int32_t>(1, s.total_count_change));
+  }
+
+  void set_callback(std::function<void()> callback) {
+    std::lock_guard lock(mutex_);
+    callback_ = std::make_shared<const std::function<void()>>(std::move(callback));
+  }
+
+  static dds::StatusMask mask() {
+    return dds::StatusMask::data_available() << dds::StatusMask::subscription_matched()
+           << dds::StatusMask::requested_deadline_missed() << dds::StatusMask::liveliness_changed()
+           << dds::StatusMask::sample_lost();
+  }
+
+  std::atomic<int> matched_{0};
+  std::atomic<int> alive_{0};
+  std::atomic<uint64_t> deadline_missed_{0};
+  std::atomic<uint64_t> liveliness_changes_{0};
+  std::atomic<uint64_t> samples_lost_{0};
+
+ private:
+  std::mutex mutex_;
+  std::shared_ptr<const std::function<void()>> callback_;
+};
+
+class FastReader final : public RawReader {
+ public:
+  FastReader(std::shared_ptr<ParticipantState> state, const std::string& topic,
+             const std::string& type_name, const Qos& qos)
+      : state_(std::move(state)), topic_name_(topic) {
+    check_qos(qos, topic);
+    auto entry = state_->topic(topic, type_name);
+    type_ = entry.type;
+    dds::DataReaderQos rq;  // vendor defaults, not whatever an XML default profile says
+    apply_common(rq, qos);
+    sample_ = type_->create_sample();
+    reader_ = state_->subscriber->create_datareader(entry.topic, rq, &listener_, ReaderListener::mask());
+    if (!reader_) {
+      type_->delete_sample(sample_);
+      throw BusError("Fast DDS could not create a reader on topic '" + topic + "' (type " +
+                     type_name + "): see the Fast DDS log for the QoS it rejected");
+    }
+  }
+
+  ~FastReader() override {
+    reader_->set_listener(nullptr);
+    state_->subscriber->delete_datareader(reader_);
+    type_->delete_sample(sample_);
+  }
+
+  bool take(void* sample, SampleInfo* info) override {
+    std::lock_guard lock(mutex_);
+    dds::SampleInfo fast_info;
+    while (reader_->take_next_sample(sample_, &fast_info) == ReturnCode_t::RETCODE_OK) {
+      // Disposals and unregistrations carry no data.
+      if (!fast_info.valid_data) continue;
+      type_->from_fast(sample_, sample);
+      if (info) {
+        info->source_timestamp_ns = fast_info.source_timestamp.to_ns();
+        info->reception_ns = realtime_ns();
+      }
+      return true;
+    }
+    return false;
+  }
+
+  bool wait(Duration timeout) override {
+    return reader_->wait_for_unread_message(to_finite_duration(timeout));
+  }
+
+  void set_on_data(std::function<void()> callback) override {
+    listener_.set_callback(std::move(callback));
+  }
+
+  ReaderStatus status() const override {
+    ReaderStatus s;
+    dds::SubscriptionMatchedStatus matched;
+    s.matched_writers = reader_->get_subscription_matched_status(matched) == ReturnCode_t::RETCODE_OK
+                            ? matched.current_count
+                            : listener_.matched_.load();
+    s.alive_writers = listener_.alive_.load();
+    s.deadline_missed = listener_.deadline_missed_.load();
+    s.liveliness_changes = listener_.liveliness_changes_.load();
+    s.samples_lost = listener_.samples_lost_.load();
+    return s;
+  }
+
+  bool wait_for_writers(int count, Duration timeout) override {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (status().matched_writers >= count) return true;
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::sleep_for(kPollPeriod);
+    }
+  }
+
+ private:
+  std::shared_ptr<ParticipantState> state_;
+  std::string topic_name_;
+  const TypeEntry* type_ = nullptr;
+  ReaderListener listener_;
+  dds::DataReader* reader_ = nullptr;
+  std::mutex mutex_;
+  void* sample_ = nullptr;  // reused for every take, guarded by mutex_
+};
+
+class FastParticipant final : public RawParticipant {
+ public:
+  explicit FastParticipant(std::shared_ptr<ParticipantState> state) : state_(std::move(state)) {}
+
+  std::unique_ptr<RawWriter> create_writer(const std::string& topic, const std::string& type_name,
+                                           const Qos& qos) override {
+    return std::make_unique<FastWriter>(state_, topic, type_name, qos);
+  }
+  std::unique_ptr<RawReader> create_reader(const std::string& topic, const std::string& type_name,
+                                           const Qos& qos) override {
+    return std::make_unique<FastReader>(state_, topic, type_name, qos);
+  }
+  bool security_active() const override { return false; }
+
+ private:
+  std::shared_ptr<ParticipantState> state_;
+};
+
+std::string user_data(const std::string& name) {
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
+  return "tandem;name=" + name + ";pid=" + std::to_string(getpid()) + ";host=" + host +
+         ";vendor=fastdds";
+}
+
+class FastBackend final : public Backend {
+ public:
+  FastBackend() {
+    // No intra-process shortcut: with it Fast DDS runs a reader's listener inside the writer's
+    // write() call (a writer holding a lock its own reader's callback takes would deadlock),
+    // and endpoints in one process would not use the transport the system runs on.
+    auto settings = eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings();
+    settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
+  }
+  std::string vendor() const override { return "fastdds"; }
+  std::string library_version() const override {
+#ifdef FASTRTPS_VERSION_STR
+    return "Fast DDS " FASTRTPS_VERSION_STR;
+#else
+    return "Fast DDS (unknown version)";
+#endif
+  }
+
+  std::unique_ptr<RawParticipant> create_participant(const ParticipantConfig& config) override {
+    if (!config.security_dir.empty()) {
+      throw BusError("DDS Security is not available in this build of the Fast DDS backend yet");
+    }
+    if (config.domain_id < 0 || config.domain_id > 232) {
+      throw BusError("DDS domain id " + std::to_string(config.domain_id) +
+                     " is out of range: expected 0..232");
+    }
+    dds::DomainParticipantQos qos = participant_qos(config);
+    qos.name(config.name.empty() ? "tandem" : config.name);
+    // A monitor reads who is who from built-in discovery.
+    const std::string data = user_data(config.name);
+    qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(data.begin(), data.end()));
+
+    auto state = std::make_shared<ParticipantState>();
+    if (qos.wire_protocol().participant_id < 0) {
+      state->participant_id = reserve_participant_id(qos, config.domain_id);
+      qos.wire_protocol().participant_id = state->participant_id;
+    }
+    auto* factory = dds::DomainParticipantFactory::get_instance();
+    state->participant =
+        factory->create_participant(config.domain_id, qos, nullptr, dds::StatusMask::none());
+    if (!state->participant) {
+      throw BusError("Fast DDS could not create participant '" + config.name + "' on domain " +
+                     std::to_string(config.domain_id) + " (see the Fast DDS log)");
+    }
+    state->publisher = state->participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    state->subscriber = state->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+    if (!state->publisher || !state->subscriber) {
+      throw BusError("Fast DDS could not create the publisher/subscriber of participant '" +
+                     config.name + "'");
+    }
+    return std::make_unique<FastParticipant>(std::move(state));
+  }
+};
+
+}  // namespace
+}  // namespace tandem::bus::fastdds
+
+extern "C" __attribute__((visibility("default"))) tandem::bus::Backend* tandem_bus_create_backend() {
+  return new tandem::bus::fastdds::FastBackend();
+}
