@@ -14,7 +14,7 @@ x-service: &service
   init: true          # so that `down` does not wait for the stop timeout
   restart: "no"
   environment:
-    TANDEM_DDS: "${TANDEM_DDS:-fastdds}"
+    TANDEM_DDS: "${TANDEM_DDS:-cyclonedds}"
     TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"
   networks: [tandem]
 

@@ -242,7 +242,7 @@ class ComposeTest(RunnerCase):
         plant = loaded.services["plant"]
         self.assertIn("/s.yaml", plant.command)
         self.assertEqual(plant.command[plant.command.index("--out") + 1], "/out")
-        self.assertEqual(plant.environment, {"TANDEM_DDS": "fastdds", "TANDEM_DOMAIN_ID": "0"})
+        self.assertEqual(plant.environment, {"TANDEM_DDS": "cyclonedds", "TANDEM_DOMAIN_ID": "0"})
         agent = loaded.services["agent-2"].command
         self.assertEqual(agent[agent.index("--uav") + 1], "2")
         with self.assertRaisesRegex(UsageError, "TANDEM_SCENARIO"):
@@ -346,7 +346,7 @@ class RunTest(RunnerCase):
             "agent-2": fake("agent-2", environment={"FAKE_MODE": "${TANDEM_MODE}-$${literal}"}),
             "controller": fake("controller"),
         }
-        result = self.run_system(services, "--dds-of", "agent-2=cyclonedds", "--set", "k=v",
+        result = self.run_system(services, "--dds-of", "agent-2=fastdds", "--set", "k=v",
                                  "--set", "a.b=2", "--log-level", "debug", "--domain", "7",
                                  "--mode", "realtime", env={"FAKE_LIB_DIR": lib_dir})
         self.assertEqual(result.returncode, 0, result.stderr)
@@ -354,7 +354,7 @@ class RunTest(RunnerCase):
         self.assertEqual(list(table), ["controller", "agent-1", "agent-2", "plant"])
         runs = self.recorded()
         for name, (record,) in runs.items():
-            vendor = "cyclonedds" if name == "agent-2" else "fastdds"
+            vendor = "fastdds" if name == "agent-2" else "cyclonedds"
             argv = record["argv"]
             self.assertEqual(argv[argv.index("--dds") + 1], vendor, name)
             self.assertEqual(argv[-6:], ["--set", "k=v", "--set", "a.b=2",
@@ -370,10 +370,10 @@ class RunTest(RunnerCase):
         self.assertEqual(len({entry["pid"] for entry in table.values()}), 4)
         self.assertEqual(table["plant"]["exit_code"], 0)
         # The maps were read while the fakes ran: each maps its own vendor's library only.
-        self.assertTrue(table["agent-2"]["dds_library"].endswith("/libddsc.so.0"), table)
+        self.assertTrue(table["agent-2"]["dds_library"].endswith("/libfastrtps.so.2.9"), table)
         self.assertEqual(len(table["agent-2"]["dds_libraries_mapped"]), 1)
-        self.assertTrue(table["plant"]["dds_library"].endswith("/libfastrtps.so.2.9"))
-        self.assertFalse(any("libddsc" in p for p in table["plant"]["dds_libraries_mapped"]))
+        self.assertTrue(table["plant"]["dds_library"].endswith("/libddsc.so.0"))
+        self.assertFalse(any("libfastrtps" in p for p in table["plant"]["dds_libraries_mapped"]))
         self.assertIn("SERVICE", result.stdout)
         self.assert_all_gone()
 
@@ -520,7 +520,7 @@ class UpDownTest(RunnerCase):
         self.assertTrue(procinfo.is_alive(supervisor_pid))
         table = self.tandem_cmd("ps", compose_file=compose_file).stdout
         self.assertRegex(table, r"SERVICE\s+PID\s+STATUS\s+VENDOR\s+RESTARTS\s+UPTIME")
-        self.assertRegex(table, r"agent-1\s+\d+\s+running\s+fastdds\s+0\s+\d+s")
+        self.assertRegex(table, r"agent-1\s+\d+\s+running\s+cyclonedds\s+0\s+\d+s")
         logs = self.tandem_cmd("logs", "--tail", "1", compose_file=compose_file).stdout
         self.assertIn("flaky   | flaky gave up\n", logs)
         self.assertIn("agent-1 | agent-1 started\n", logs)

@@ -6,6 +6,9 @@ import os
 from .errors import UsageError
 
 VENDORS = ("fastdds", "cyclonedds")
+# Cyclone DDS by default: on the reference machine its lockstep loop runs about 2.8x faster
+# (docs/benchmarks.md) and it rejects a bad configuration loudly.
+DEFAULT_VENDOR = "cyclonedds"
 MODES = ("lockstep", "realtime")
 LOG_LEVELS = ("trace", "debug", "info", "warn", "error", "critical", "off")
 MAX_DOMAIN_ID = 232  # the largest domain id the RTPS port mapping allows on UDP
@@ -30,7 +33,7 @@ def add_system_options(parser, out_required):
                            "/tmp/tandem-$UID/runs)"))
     parser.add_argument("--dds", metavar="VENDOR",
                         help=f"DDS vendor of every service: {' or '.join(VENDORS)} "
-                             f"(default: $TANDEM_DDS, else fastdds)")
+                             f"(default: $TANDEM_DDS, else cyclonedds)")
     parser.add_argument("--dds-of", metavar="SERVICE=VENDOR", action="append", default=[],
                         help="DDS vendor of one service (repeatable; overrides --dds)")
     parser.add_argument("--mode", metavar="MODE",
@@ -69,13 +72,13 @@ def vendor(value, source):
 
 
 def default_vendor(option):
-    """--dds, else $TANDEM_DDS, else fastdds."""
+    """--dds, else $TANDEM_DDS, else the default vendor."""
     if option is not None:
         return vendor(option, "--dds")
     from_env = os.environ.get("TANDEM_DDS")
     if from_env:
         return vendor(from_env, "TANDEM_DDS")
-    return VENDORS[0]
+    return DEFAULT_VENDOR
 
 
 def vendors_of(pairs, services):

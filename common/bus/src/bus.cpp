@@ -29,7 +29,7 @@ Vendor resolve_vendor(const std::optional<std::string>& flag) {
       throw BusError(std::string("TANDEM_DDS: ") + e.what());
     }
   }
-  return Vendor::fastdds;
+  return Vendor::cyclonedds;
 }
 
 int resolve_domain_id(int fallback) {

@@ -59,7 +59,9 @@ void FlightLog::record(const StepRecord& r) {
   sum.force_impulse_ns = r.reference.gated_impulse_ns;
 
   const auto phase = static_cast<control::MissionPhase>(r.reference.phase);
-  if (phase >= control::MissionPhase::interactive) {
+  // Tracking error while flying after take-off (on the ground after landing the reference lies
+  // below the ground by design, see docs/control.md).
+  if (phase >= control::MissionPhase::interactive && !s.on_ground) {
     const double e = std::hypot(r.reference.position_m[0] - s.position_m[0], r.reference.position_m[1] - s.position_m[1],
                                 r.reference.position_m[2] - s.position_m[2]);
     sum.max_position_error_m = std::max(sum.max_position_error_m, e);

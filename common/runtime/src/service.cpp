@@ -166,7 +166,7 @@ void block_stop_signals(sigset_t& set) {
 }  // namespace
 
 ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std::move(kind)), app_(std::move(description)) {
-  app_.add_option("--dds", options_.dds, "DDS vendor: fastdds or cyclonedds (default: $TANDEM_DDS, else fastdds)");
+  app_.add_option("--dds", options_.dds, "DDS vendor: fastdds or cyclonedds (default: $TANDEM_DDS, else cyclonedds)");
   app_.add_option("--params", options_.params_file, "parameter YAML file (default: built-in = config/default.yaml)");
   app_.add_option("--set", options_.sets, "override a parameter: dotted.key=value (repeatable)")->take_all();
   app_.add_option("--mode", options_.mode, "timing mode: lockstep or realtime")->capture_default_str();

@@ -27,10 +27,10 @@ bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
   }
   q.reliability = bus::Reliability::best_effort;
   q.history_depth = 1;
-  // Deadline: 10 periods. It is only an extra signal (liveliness/deadline are slower than the
-  // application's freshness check; see docs/failsafe.md).
-  const auto period = std::chrono::duration<double>(1.0 / rate_hz);
-  q.deadline = std::chrono::duration_cast<bus::Duration>(period * 10);
+  // No DDS deadline on the 1 kHz streams: Fast DDS 2.9 re-arms a timer per sample and instance,
+  // which cost more CPU than the whole chain on this machine. Staleness is the application's
+  // freshness check (step index and source timestamp).
+  (void)rate_hz;
   return q;
 }
 

@@ -17,7 +17,7 @@ enum class Vendor { fastdds, cyclonedds };
 /// accepted ones.
 Vendor parse_vendor(std::string_view name);
 std::string_view to_string(Vendor vendor);
-/// The vendor of this process: the flag if given, else $TANDEM_DDS, else fastdds.
+/// The vendor of this process: the flag if given, else $TANDEM_DDS, else cyclonedds.
 Vendor resolve_vendor(const std::optional<std::string>& flag);
 
 /// The DDS domain of this process: $TANDEM_DOMAIN_ID if set (0..232), else `fallback`.
