@@ -51,3 +51,14 @@ add_subdirectory(tools)
 if(TANDEM_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# Everything a run needs (the README's run command builds only this, not the tests).
+add_custom_target(tandem_system)
+add_dependencies(tandem_system tandem-sim tandem_runner tandem-force-bridge tandem-admittance
+                 tandem-position-ctrl tandem-attitude-ctrl tandem-allocator tandem-actuator-agent
+                 tandem-plant)
+foreach(plugin tandem_bus_fastdds tandem_bus_cyclonedds)
+  if(TARGET ${plugin})
+    add_dependencies(tandem_system ${plugin})
+  endif()
+endforeach()

@@ -8,7 +8,7 @@ out="${1:-out/paper-mission}"
 [ $# -gt 0 ] && shift
 tools/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build build -j"$(nproc)"
+cmake --build build -j"$(nproc)" --target tandem_system
 build/bin/tandem run --scenario scenarios/paper-mission.yaml --out "$out" "$@"
 tools/plot "$out"
 echo "outputs: $out/trajectory.csv $out/summary.json $out/figures/"

@@ -3,6 +3,8 @@
 // writes the flight's trajectory.csv and summary.json. Lockstep: step k -> k+1 once every
 // input of step k is in. Realtime: steps on the wall clock and measures the chain's latency.
 #include <algorithm>
+#include <array>
+#include <iterator>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -62,7 +64,7 @@ struct Plant {
 
   msg::PlantState publish_step() {
     msg::PlantState s = stage.state_message();
-    for (msg::FtRaw& f : stage.sensor_messages()) ft_out.publish(f);
+    for (msg::FtRaw& f : stage.sensor_messages(s)) ft_out.publish(f);
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
       std::lock_guard lock(mutex);
@@ -100,9 +102,20 @@ struct Plant {
       const auto sp = setpoints.take(k).front();
       const auto w = wrenches.take(k).front();
       lock.unlock();
+      record_hops(s, r, sp, w, cmds);
       log.record({s, r, sp, w, cmds, stage.human_force()});
       stage.apply(cmds);
     }
+  }
+
+  // Where a lockstep step's time goes, from the source stamps along the chain.
+  void record_hops(const msg::PlantState& s, const msg::Reference& r, const msg::AttitudeSetpoint& sp,
+                   const msg::WrenchCmd& w, const std::vector<msg::RotorCmd>& cmds) {
+    int64_t last_cmd = 0;
+    for (const auto& c : cmds) last_cmd = std::max(last_cmd, c.header.stamp_ns);
+    const int64_t now = runtime::wall_clock_ns();
+    const int64_t marks[] = {s.header.stamp_ns, r.header.stamp_ns, sp.header.stamp_ns, w.header.stamp_ns, last_cmd, now};
+    for (std::size_t h = 0; h + 1 < std::size(marks); ++h) hop_ns[h].push_back(marks[h + 1] - marks[h]);
   }
 
   void run_realtime(long long steps) {
@@ -161,6 +174,7 @@ struct Plant {
   std::vector<int64_t> publish_ns;
   std::vector<int> arrivals;
   std::vector<int64_t> latencies_ns;
+  std::array<std::vector<int64_t>, 5> hop_ns;
   uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0;
 };
 
@@ -220,7 +234,14 @@ int main(int argc, char** argv) {
     summary["sim_wall_s"] = wall_s;
     nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},
                           {"steps_per_s", wall_s > 0 ? double(p->log.summary().steps) / wall_s : 0.0}};
-    if (ctx.mode() == runtime::Mode::realtime) {
+    if (ctx.mode() == runtime::Mode::lockstep) {
+      static const char* hop_names[] = {"state_to_reference", "reference_to_setpoint", "setpoint_to_wrench_cmd",
+                                        "wrench_cmd_to_rotor_cmd", "rotor_cmd_to_plant"};
+      for (std::size_t h = 0; h < p->hop_ns.size(); ++h) {
+        const auto hop = runtime::summarize_latencies(p->hop_ns[h]);
+        timing["hops_us"][hop_names[h]] = {{"p50", hop.p50_us}, {"p99", hop.p99_us}, {"mean", hop.mean_us}};
+      }
+    } else {
       std::lock_guard lock(p->mutex);
       const auto lat = runtime::summarize_latencies(p->latencies_ns);
       timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"max", lat.max_us},

@@ -26,7 +26,7 @@ FlightLog simulate(const control::Params& params, const control::Scenario& scena
   std::vector<msg::RotorCmd> commands(agents.size());
   for (long long k = 0; k < steps; ++k) {
     const msg::PlantState state = plant.state_message();
-    const std::vector<msg::FtRaw> readings = plant.sensor_messages();
+    const std::vector<msg::FtRaw> readings = plant.sensor_messages(state);
     const msg::HumanWrench wrench = bridge.step(readings, state);
     const msg::Reference reference = admittance.step(wrench);
     const msg::AttitudeSetpoint setpoint = position.step(reference, state);

@@ -44,15 +44,14 @@ PlantStage::PlantStage(const control::Params& params, const control::Scenario& s
       noise_rng_(params.plant.sensors.noise_seed) {
   state_.position_m = scenario.initial_position_m;
   state_.on_ground = true;
+  human_force_ = scenario_.human_force_at_step(step_, dt_);
 }
-
-Vec3 PlantStage::human_force() const { return scenario_.human_force_at_step(step_, dt_); }
 
 control::PlantInput PlantStage::input_for_step(const Vec4& wrench) const {
   control::PlantInput input;
   input.thrust_n = wrench(0);
   input.moment_nm = wrench.tail<3>();
-  input.human_force_n = human_force();
+  input.human_force_n = human_force_;
   return input;
 }
 
@@ -76,7 +75,7 @@ msg::PlantState PlantStage::state_message() const {
   return m;
 }
 
-std::vector<msg::FtRaw> PlantStage::sensor_messages() {
+std::vector<msg::FtRaw> PlantStage::sensor_messages(const msg::PlantState& s) {
   const int n = params_.plant.vehicle.uav_count();
   const auto& sp = params_.plant.sensors;
   std::vector<Vec3> force_noise(n, Vec3::Zero()), torque_noise(n, Vec3::Zero());
@@ -88,9 +87,8 @@ std::vector<msg::FtRaw> PlantStage::sensor_messages() {
       for (int a = 0; a < 3; ++a) torque_noise[i](a) = sp.torque_noise_std_nm * unit_normal_(noise_rng_);
     }
   }
-  const msg::PlantState s = state_message();
   const auto readings =
-      sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force(), force_noise, torque_noise);
+      sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force_, force_noise, torque_noise);
   std::vector<msg::FtRaw> out(n);
   for (int i = 0; i < n; ++i) {
     out[i].sensor_id = static_cast<std::uint8_t>(i + 1);
@@ -114,6 +112,7 @@ void PlantStage::apply(const std::vector<msg::RotorCmd>& commands) {
   applied_wrench_ = dynamics_.wrench_from_rotor_speeds(speeds);
   dynamics_.step(state_, input_for_step(applied_wrench_), dt_, params_.plant.integrator_substeps);
   ++step_;
+  human_force_ = scenario_.human_force_at_step(step_, dt_);
 }
 
 // ---------------------------------------------------------------- force bridge
@@ -232,7 +231,7 @@ std::vector<msg::Allocation> AllocatorStage::step(const msg::WrenchCmd& wrench) 
   const int n = allocator_.uav_count();
   // Each UAV's share of what could not be allocated: its slice of the unsaturated solution
   // minus what it was given.
-  const Eigen::VectorXd missing = r.u_d_unsaturated - r.u_d;
+  const control::PerUavVector missing = r.u_d_unsaturated - r.u_d;
   std::vector<msg::Allocation> out(n);
   for (int i = 0; i < n; ++i) {
     msg::Allocation& a = out[i];

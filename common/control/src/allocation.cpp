@@ -22,12 +22,13 @@ constexpr double kFeasibilityTolerance = 1e-12;
 int checked_uav_count(const VehicleParams& model) {
   const int n = model.uav_count();
   if (n < 2) fail("attachment_points_m.size()", n, ">= 2 quadrotors");
+  if (n > kMaxUavs) fail("attachment_points_m.size()", n, "at most kMaxUavs (16) quadrotors");
   return n;
 }
 
 /// Largest s in [0, 1] with lower <= base + s * slope <= upper for every element, given that
 /// s = 0 is feasible. Each rotor gives one interval of s; their intersection starts at 0.
-double largest_feasible_scale(const Eigen::VectorXd& base, const Eigen::VectorXd& slope,
+double largest_feasible_scale(const PerUavVector& base, const PerUavVector& slope,
                               double lower, double upper) {
   double scale = 1.0;
   for (Eigen::Index k = 0; k < base.size(); ++k) {
@@ -99,9 +100,19 @@ Allocator::Allocator(const VehicleParams& model, const AllocationParams& params)
   const Eigen::MatrixXd weighted_lt = inv_sigma.asDiagonal() * lambda_.transpose();
   const Eigen::Matrix4d gram = lambda_ * weighted_lt;
   pinv_ = weighted_lt * gram.llt().solve(Eigen::Matrix4d::Identity());
+
+  // Rotor thrusts are linear in the wrench: each UAV's mixer inverse applied to its slice of
+  // u*. Precomputed once, so that desaturation costs a few small products per step.
+  wrench_to_rotor_thrusts_ = PerUavMatrix(4 * n, 4);
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < 4; ++c) {
+      wrench_to_rotor_thrusts_.block<4, 1>(4 * i, c) =
+          mixer_.rotor_thrusts(pinv_(4 * i, c), pinv_.block<3, 1>(4 * i + 1, c));
+    }
+  }
 }
 
-Eigen::VectorXd Allocator::pseudo_inverse(const Vec4& wrench) const { return pinv_ * wrench; }
+PerUavVector Allocator::pseudo_inverse(const Vec4& wrench) const { return pinv_ * wrench; }
 
 AllocationResult Allocator::allocate(const Vec4& wrench) const {
   const int n = uav_count_;
@@ -111,19 +122,11 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
   const double f_max = k_f * rotor.speed_max_radps * rotor.speed_max_radps;
   const double tol = kFeasibilityTolerance * f_max;
 
-  // Rotor thrusts are linear in the wrench: the mixer inverse of each UAV's slice of u*.
-  const auto rotor_thrusts_of = [&](const Eigen::VectorXd& u_d) {
-    Eigen::VectorXd f(4 * n);
-    for (int i = 0; i < n; ++i) {
-      f.segment<4>(4 * i) = mixer_.rotor_thrusts(u_d(4 * i), u_d.segment<3>(4 * i + 1));
-    }
-    return f;
-  };
-
   AllocationResult result;
   result.requested = wrench;
   result.u_d_unsaturated = pseudo_inverse(wrench);
-  const Eigen::VectorXd f_unsat = rotor_thrusts_of(result.u_d_unsaturated);
+  const PerUavMatrix& t = wrench_to_rotor_thrusts_;
+  const PerUavVector f_unsat = t * wrench;
   result.rotor_saturated.assign(static_cast<std::size_t>(n), {});
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < 4; ++j) {
@@ -144,10 +147,9 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
     result.thrust_capped = true;
   }
 
-  const Eigen::VectorXd f_thrust = rotor_thrusts_of(pinv_ * Vec4(thrust, 0.0, 0.0, 0.0));
-  const Eigen::VectorXd f_rollpitch =
-      rotor_thrusts_of(pinv_ * Vec4(0.0, wrench(1), wrench(2), 0.0));
-  const Eigen::VectorXd f_yaw = rotor_thrusts_of(pinv_ * Vec4(0.0, 0.0, 0.0, wrench(3)));
+  const PerUavVector f_thrust = t.col(0) * thrust;
+  const PerUavVector f_rollpitch = t.col(1) * wrench(1) + t.col(2) * wrench(2);
+  const PerUavVector f_yaw = t.col(3) * wrench(3);
 
   // If the thrust alone needs an infeasible rotor (only with strongly asymmetric geometry),
   // no moment can be added without making it worse, so both scales are zero.
@@ -158,7 +160,8 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
   if (thrust_feasible) {
     // Widen the box by the tolerance so that rounding at a bound cannot zero a scale.
     a = largest_feasible_scale(f_thrust, f_rollpitch, f_min - tol, f_max + tol);
-    b = largest_feasible_scale(f_thrust + a * f_rollpitch, f_yaw, f_min - tol, f_max + tol);
+    const PerUavVector f_base = f_thrust + a * f_rollpitch;
+    b = largest_feasible_scale(f_base, f_yaw, f_min - tol, f_max + tol);
   }
   result.rollpitch_scale = a;
   result.yaw_scale = b;

@@ -42,10 +42,11 @@ class PlantStage {
   double time_s() const { return step_ * dt_; }
   /// The state of the current step (with the measured accelerations).
   msg::PlantState state_message() const;
-  /// Every sensor's raw reading for the current step (draws the sensor noise: call once per step).
-  std::vector<msg::FtRaw> sensor_messages();
+  /// Every sensor's raw reading for the current step, given this step's state_message() (draws
+  /// the sensor noise: call once per step).
+  std::vector<msg::FtRaw> sensor_messages(const msg::PlantState& state);
   /// The human force applied during the current step (world frame).
-  Vec3 human_force() const;
+  const Vec3& human_force() const { return human_force_; }
   /// Apply one rotor command per UAV (any order; ids 1..N each exactly once) for the current
   /// step and advance to the next step. Speeds are clamped to the plant's rotor limits.
   void apply(const std::vector<msg::RotorCmd>& commands);
@@ -62,6 +63,7 @@ class PlantStage {
   control::RigidBodyState state_;
   long long step_ = 0;
   Vec4 applied_wrench_ = Vec4::Zero();   // wrench of the previous step, still acting at t_k
+  Vec3 human_force_ = Vec3::Zero();      // of the current step
   std::mt19937_64 noise_rng_;
   std::normal_distribution<double> unit_normal_{0.0, 1.0};
 };

@@ -10,9 +10,14 @@
 
 namespace tandem::control {
 
+/// Up to this many quadrotors; per-UAV vectors then live on the stack (no allocation per step).
+inline constexpr int kMaxUavs = 16;
+/// A vector with 4 entries per UAV (u_d, rotor thrusts), at most 4 * kMaxUavs long.
+using PerUavVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 4 * kMaxUavs, 1>;
+
 struct AllocationResult {
-  Eigen::VectorXd u_d;              // allocated u_d (4N): [F_q1, tau_q1(3), F_q2, ...]
-  Eigen::VectorXd u_d_unsaturated;  // the plain weighted pseudo-inverse of the request
+  PerUavVector u_d;                 // allocated u_d (4N): [F_q1, tau_q1(3), F_q2, ...]
+  PerUavVector u_d_unsaturated;     // the plain weighted pseudo-inverse of the request
   Vec4 requested = Vec4::Zero();    // [U_th, U_m]
   Vec4 allocated = Vec4::Zero();    // Lambda * u_d
   Vec4 unallocated = Vec4::Zero();  // requested - allocated
@@ -35,7 +40,7 @@ class Allocator {
   /// sigma (4N); Gamma = sqrt(diag(sigma)) (eq. h_matrix).
   const Eigen::VectorXd& sigma() const { return sigma_; }
   /// eq. optim_cont_final: u_d* = G^-2 L^T (L G^-2 L^T)^-1 w, G = Gamma.
-  Eigen::VectorXd pseudo_inverse(const Vec4& wrench) const;
+  PerUavVector pseudo_inverse(const Vec4& wrench) const;
   /// Pseudo-inverse plus thrust-priority desaturation: cap U_th, then scale the yaw moment,
   /// then roll and pitch, by the largest factors that keep every rotor feasible.
   AllocationResult allocate(const Vec4& wrench) const;
@@ -46,7 +51,9 @@ class Allocator {
   double thrust_cap_n_;
   Eigen::MatrixXd lambda_;
   Eigen::VectorXd sigma_;
-  Eigen::MatrixXd pinv_;            // 4N x 4, precomputed
+  using PerUavMatrix = Eigen::Matrix<double, Eigen::Dynamic, 4, 0, 4 * kMaxUavs, 4>;
+  PerUavMatrix pinv_;               // 4N x 4, precomputed
+  PerUavMatrix wrench_to_rotor_thrusts_;   // 4N x 4: each UAV's mixer inverse after pinv_
 };
 
 }  // namespace tandem::control
