@@ -83,3 +83,12 @@ control:
   bridge:                          # force-sensor bridge
     tare_duration_s: 0.1           # bias averaging window at start, on the ground [s]
     lowpass_time_constant_s: 0.0   # [s]; 0: no filtering in the bridge
+  failsafe:                        # freshness and failsafe (docs/failsafe.md)
+    stale_after_periods: 3         # an input this many control periods old is lost
+    handback_fresh_inputs: 10      # consecutive fresh inputs before control is handed back
+    lockstep_input_timeout_ms: 200 # lockstep: wall time to wait for a step's input [ms]
+    emergency_hold_s: 2.0          # agents' local controller: hold position this long [s]
+    emergency_descent_speed_mps: 0.4   # then descend at this speed, <= 0.5 [m/s]
+    state_loss_hold_s: 0.5         # state lost: agents hold the last command this long [s]
+    state_loss_ramp_s: 2.0         # then ramp the thrust down over this time [s]
+    handback_blend_steps: 500      # bumpless hand-back: blend over this many steps

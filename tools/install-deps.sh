@@ -3,7 +3,7 @@
 # Usage: tools/install-deps.sh [--with GROUP ...]   groups: base (always), net, compose
 set -euo pipefail
 
-base=(build-essential cmake g++ pkg-config git
+base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       libeigen3-dev libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libsqlite3-dev
       libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools

@@ -1,9 +1,16 @@
 // tandem-actuator-agent --uav K: this quadrotor's slice of u_d* -> its four rotor speeds.
-// Wiring only; the mixer is chain::AgentStage.
+// When the allocation goes stale (position controller, attitude controller or allocator lost)
+// it flies on its local emergency controller and hands back, blended, after enough fresh
+// allocations (docs/failsafe.md). Wiring only: chain::AgentStage, chain::EmergencyController,
+// runtime::InputLiveness.
+#include <condition_variable>
 #include <mutex>
 
+#include "tandem/chain/emergency.hpp"
 #include "tandem/chain/stages.hpp"
+#include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
 using runtime::topics::allocation;
@@ -11,33 +18,140 @@ using runtime::topics::rotor_cmd;
 using runtime::topics::state;
 
 namespace {
+enum class Mode { normal, emergency, handback };
+const char* name(Mode m) { return m == Mode::normal ? "normal" : m == Mode::emergency ? "emergency" : "handback"; }
+
 struct Agent {
   Agent(runtime::ServiceContext& ctx, int uav)
-      : ctx(ctx), stage(ctx.params(), uav), out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)) {}
+      : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
+        stage(ctx.params(), uav), local(ctx.params(), uav),
+        // Tolerance 1 in both modes: while the local controller flies, the chain's allocation of
+        // a step arrives only after this agent has already answered that step.
+        alloc_live(fs.stale_after_periods, fs.handback_fresh_inputs, 1),
+        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)) {}
 
   void on_allocation(const msg::Allocation& a) {
     // The allocation topic carries every UAV's instance; this agent takes only its own.
     if (a.uav_id != stage.uav_id()) return;
     std::lock_guard lock(mutex);
-    if (a.header.step <= last_step) {
-      ctx.reject(allocation, "out of order: step " + std::to_string(a.header.step) + " after " + std::to_string(last_step));
-      return;
+    if (!allocations.put(a)) return ctx.reject(allocation, "stale or repeated step " + std::to_string(a.header.step));
+    alloc_live.saw(a.header.step);
+    if (lockstep) {
+      try_lockstep_step(false);
+    } else if (mode != Mode::emergency && latest_state && a.header.step >= latest_state->header.step - 1) {
+      // Realtime, chain alive: the allocation of the newest state is applied as it arrives.
+      const auto taken = allocations.take(a.header.step);
+      command(taken.front(), a.header.step);
     }
-    last_step = a.header.step;
-    msg::RotorCmd c = stage.step(a);
-    out.publish(c);
   }
+
   void on_state(const msg::PlantState& s) {
     std::lock_guard lock(mutex);
-    latest_state = s;   // kept for the local emergency controller
+    if (latest_state && s.header.step <= latest_state->header.step) return ctx.reject(state, "out of order");
+    latest_state = s;
+    if (lockstep) {
+      pending_since = std::chrono::steady_clock::now();
+    wake.notify_one();
+      try_lockstep_step(false);
+    } else {
+      decide(s.header.step);
+      if (mode == Mode::emergency) publish_local(s);
+    }
+  }
+
+  // Lockstep: step k is decided once its allocation is in, or, if the allocation is lost or
+  // late beyond the timeout, without it.
+  void try_lockstep_step(bool timed_out) {
+    if (!latest_state || latest_state->header.step <= done_step) return;
+    const long long k = latest_state->header.step;
+    const bool have = allocations.complete(k);
+    if (!have && alloc_live.live() && !timed_out) return;   // wait for it
+    decide(k);
+    if (mode == Mode::emergency) {
+      publish_local(*latest_state);
+    } else if (have) {
+      command(allocations.take(k).front(), k);
+    } else {
+      hold(k);   // missing for fewer than the stale periods: hold the last command
+    }
+    done_step = k;
+  }
+
+  /// The service's main thread: sleeps until the pending step's input timeout, then decides
+  /// the step without that input (woken early by every new state).
+  void run_until_stopped() {
+    std::unique_lock lock(mutex);
+    while (!ctx.stop_requested()) {
+      const bool waiting = lockstep && latest_state && latest_state->header.step > done_step && alloc_live.established();
+      if (!waiting) {
+        wake.wait_for(lock, std::chrono::milliseconds(100));
+        continue;
+      }
+      const auto deadline = pending_since + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms));
+      if (wake.wait_until(lock, deadline) == std::cv_status::timeout) try_lockstep_step(true);
+    }
+  }
+
+  void decide(long long k) {
+    const auto t = alloc_live.evaluate(k);
+    if (!t) return;
+    const Mode from = mode;
+    if (!t->now_live) {
+      mode = Mode::emergency;
+      local.engage(*latest_state);
+    } else if (mode == Mode::emergency) {
+      mode = Mode::handback;
+      blend_step = 0;
+    }
+    if (from != mode) ctx.report_transition(k, allocation, name(from), name(mode), t->reason);
+  }
+
+  void command(const msg::Allocation& a, long long k) {
+    msg::Allocation applied = a;
+    if (mode == Mode::handback) {
+      // Bumpless: blend from the local controller's command to the chain's.
+      const double alpha = static_cast<double>(++blend_step) / fs.handback_blend_steps;
+      applied = chain::blend(local.step(*latest_state), a, alpha);
+      if (blend_step >= fs.handback_blend_steps) {
+        ctx.report_transition(k, allocation, name(mode), name(Mode::normal), "blend complete");
+        mode = Mode::normal;
+        local.disengage();
+      }
+    }
+    publish(stage.step(applied), k);
+  }
+  void publish_local(const msg::PlantState& s) {
+    allocations.drop_before(s.header.step);   // seen for freshness only
+    publish(stage.step(local.step(s)), s.header.step);
+  }
+  void hold(long long k) {
+    msg::RotorCmd c = last_cmd.value_or(stage.step(msg::Allocation{}));
+    publish(c, k);
+  }
+  void publish(msg::RotorCmd c, long long k) {
+    c.header.step = k;
+    c.mode = static_cast<std::uint8_t>(mode == Mode::normal ? chain::RotorMode::normal : chain::RotorMode::emergency);
+    last_cmd = c;
+    out.publish(c);
   }
 
   runtime::ServiceContext& ctx;
+  const control::FailsafeParams fs;
+  const bool lockstep;
   std::mutex mutex;
+  std::condition_variable wake;
   chain::AgentStage stage;
+  chain::EmergencyController local;
+  runtime::InputLiveness alloc_live;
+  runtime::StepInbox<msg::Allocation> allocations;
   runtime::Publisher<msg::RotorCmd> out;
-  long long last_step = -1;
   std::optional<msg::PlantState> latest_state;
+  std::optional<msg::RotorCmd> last_cmd;
+  std::chrono::steady_clock::time_point pending_since{};
+  long long done_step = -1;
+  Mode mode = Mode::normal;
+  int blend_step = 0;
 };
 }  // namespace
 
@@ -52,6 +166,7 @@ int main(int argc, char** argv) {
     auto a = std::make_shared<Agent>(ctx, uav);
     ctx.subscribe<msg::Allocation>(allocation, 1, [a](const msg::Allocation& al, const bus::SampleInfo&) { a->on_allocation(al); });
     ctx.subscribe<msg::PlantState>(state, 1, [a](const msg::PlantState& s, const bus::SampleInfo&) { a->on_state(s); });
-    if (ctx.wait_ready()) ctx.wait_for_stop();
+    if (!ctx.wait_ready()) return;
+    a->run_until_stopped();
   });
 }

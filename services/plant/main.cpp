@@ -8,12 +8,15 @@
 #include <filesystem>
 #include <map>
 #include <sstream>
+#include <cstdio>
+#include <cstdlib>
 #include <mutex>
 #include <time.h>
 
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/simulate.hpp"
 #include "tandem/chain/stages.hpp"
+#include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/outputs.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_inbox.hpp"
@@ -34,18 +37,23 @@ struct Plant {
   template <class T>
   void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
     std::lock_guard lock(mutex);
-    if (ctx.mode() == runtime::Mode::lockstep) {
-      if (!inbox.put(sample)) ctx.reject(topic, "stale or repeated step " + std::to_string(sample.header.step));
-    } else {
-      latest = sample;
+    if (ctx.mode() == runtime::Mode::lockstep && !inbox.put(sample) && !failsafe_seen) {
+      ctx.reject(topic, "stale or repeated step " + std::to_string(sample.header.step));
     }
+    if (!latest || sample.header.step > latest->header.step) latest = sample;
     cv.notify_all();
   }
 
   void on_rotor(const msg::RotorCmd& c) {
     std::lock_guard lock(mutex);
     if (ctx.mode() == runtime::Mode::lockstep) {
-      if (!rotors.put(c, c.uav_id)) ctx.reject(topics::rotor_cmd, "stale, repeated or unknown uav " + std::to_string(c.uav_id));
+      // Late commands (after a failsafe) are not errors: the newest is kept for the hand-back.
+      if (!rotors.put(c, c.uav_id) && !failsafe_seen) {
+        ctx.reject(topics::rotor_cmd, "stale, repeated or unknown uav " + std::to_string(c.uav_id));
+      }
+      if (c.uav_id >= 1 && c.uav_id <= n && (!latest_cmd[c.uav_id - 1] || c.header.step > latest_cmd[c.uav_id - 1]->header.step)) {
+        latest_cmd[c.uav_id - 1] = c;
+      }
     } else if (c.uav_id >= 1 && c.uav_id <= n) {
       latest_cmd[c.uav_id - 1] = c;
       const std::size_t slot = static_cast<std::size_t>(c.header.step) % kRing;
@@ -54,6 +62,11 @@ struct Plant {
       ctx.reject(topics::rotor_cmd, "unknown uav " + std::to_string(c.uav_id));
     }
     cv.notify_all();
+  }
+
+  void on_status(const msg::FailsafeStatus& st) {
+    std::lock_guard lock(mutex);
+    failsafe_events.push_back(st);
   }
 
   void on_heartbeat(const msg::Heartbeat& hb) {
@@ -89,22 +102,103 @@ struct Plant {
     return true;
   }
 
+  // Lockstep: step k -> k+1 once every input of step k is in. A lost service costs at most the
+  // input timeout per step: a missing rotor command holds that UAV's last command, missing
+  // telemetry repeats the last known (docs/failsafe.md).
   void run_lockstep(long long steps, double timeout_s) {
+    const auto& fs = ctx.params().control.failsafe;
+    const auto input_timeout = std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms);
+    auto last_command_seen = std::chrono::steady_clock::now();
+    // Tolerance 1: after a failsafe a returning service may answer one step late.
+    const runtime::InputLiveness fresh_input(fs.stale_after_periods, fs.handback_fresh_inputs, 1);
+    std::vector<runtime::InputLiveness> rotor_live(n, fresh_input);
+    runtime::InputLiveness ref_live = fresh_input, sp_live = fresh_input, w_live = fresh_input;
+    std::vector<std::optional<msg::RotorCmd>> last(n);
+    msg::Reference r;
+    msg::AttitudeSetpoint sp;
+    msg::WrenchCmd w;
     for (long long k = 0; k < steps && !ctx.stop_requested(); ++k) {
       const msg::PlantState s = publish_step();
-      const auto complete = [&] { return rotors.complete(k) && refs.complete(k) && setpoints.complete(k) && wrenches.complete(k); };
-      if (!wait_for(complete, timeout_s, [&] { return "step " + std::to_string(k) + ": inputs missing after " +
-                                                      std::to_string(timeout_s) + " s (rotor commands " +
-                                                      (rotors.complete(k) ? "in" : "missing") + ")"; })) return;
       std::unique_lock lock(mutex);
-      const auto cmds = rotors.take(k);
-      const auto r = refs.take(k).front();
-      const auto sp = setpoints.take(k).front();
-      const auto w = wrenches.take(k).front();
+      // Wait for every input that is live; a lost one is not waited for.
+      const auto in_or_lost = [&] {
+        for (int i = 0; i < n; ++i) {
+          if ((rotor_live[i].live() || !rotor_live[i].established()) && !rotors.has(k, i + 1)) return false;
+        }
+        return (refs.complete(k) || !ref_live.live()) && (setpoints.complete(k) || !sp_live.live()) &&
+               (wrenches.complete(k) || !w_live.live());
+      };
+      // Until every input was fresh once, wait as long as for peers (start-up may be slow).
+      const bool established = std::all_of(rotor_live.begin(), rotor_live.end(), [](const auto& l) { return l.established(); }) &&
+                               ref_live.established() && sp_live.established() && w_live.established();
+      // Twice the services' own timeout: an agent that lost its allocation still answers (with
+      // its held or local command) after one timeout, and that answer must make it in.
+      const auto deadline = std::chrono::steady_clock::now() +
+                            (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(2 * input_timeout)
+                                         : std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s)));
+      while (!in_or_lost() && !ctx.stop_requested() && cv.wait_until(lock, deadline) != std::cv_status::timeout) {}
+      if (ctx.stop_requested()) return;
+      const auto got = rotors.take_available(k);
+      const auto telemetry = [&](auto& inbox, const auto& latest, auto& value, runtime::InputLiveness& live) {
+        if (inbox.complete(k)) {
+          value = inbox.take(k).front();
+        } else {
+          inbox.drop_before(k + 1);
+          if (latest) value = *latest;   // the newest known, possibly late
+        }
+        if (latest) live.saw(std::min<long long>(k, latest->header.step));
+        live.evaluate(k);
+      };
+      telemetry(refs, latest_ref, r, ref_live);
+      telemetry(setpoints, latest_setpoint, sp, sp_live);
+      telemetry(wrenches, latest_wrench, w, w_live);
+      if (!ref_live.live() || !sp_live.live() || !w_live.live()) failsafe_seen = true;
       lock.unlock();
-      record_hops(s, r, sp, w, cmds);
+      std::vector<msg::RotorCmd> cmds(n);
+      bool any = false;
+      for (int i = 0; i < n; ++i) {
+        if (got[i]) {
+          last[i] = got[i];
+          any = true;
+        } else {
+          ++missing_commands;
+          failsafe_seen = true;
+          if (latest_cmd[i]) last[i] = latest_cmd[i];   // a late command is better than an older one
+        }
+        if (last[i]) rotor_live[i].saw(std::min<long long>(k, last[i]->header.step));
+        if (const auto t = rotor_live[i].evaluate(k)) {
+          ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
+                                t->now_live ? "normal" : "hold-command", t->reason);
+        }
+        // A missing rotor command holds that UAV's last command.
+        cmds[i] = last[i].value_or(msg::RotorCmd{});
+        cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
+      }
+      if (any) {
+        last_command_seen = std::chrono::steady_clock::now();
+      } else if (std::chrono::steady_clock::now() - last_command_seen > std::chrono::duration<double>(timeout_s)) {
+        throw runtime::PeerTimeout("step " + std::to_string(k) + ": no rotor command from any agent for " +
+                                   std::to_string(timeout_s) + " s");
+      }
+      if (all_in_once(got)) record_hops(s, r, sp, w, cmds);
       log.record({s, r, sp, w, cmds, stage.human_force()});
       stage.apply(cmds);
+      publish_sim_clock(k + 1);
+    }
+  }
+
+  static bool all_in_once(const std::vector<std::optional<msg::RotorCmd>>& got) {
+    return std::all_of(got.begin(), got.end(), [](const auto& c) { return c.has_value(); });
+  }
+
+  /// The runner fires process faults at sim times it reads from this file (docs/runner.md).
+  void publish_sim_clock(long long next_step) {
+    if (clock_file.empty() || next_step % 20 != 0) return;
+    const std::string tmp = clock_file + ".tmp";
+    if (std::FILE* f = std::fopen(tmp.c_str(), "w")) {
+      std::fprintf(f, "%.6f\n", static_cast<double>(next_step) * ctx.params().control.dt_s());
+      std::fclose(f);
+      std::rename(tmp.c_str(), clock_file.c_str());
     }
   }
 
@@ -150,6 +244,7 @@ struct Plant {
       }
       log.record({s, r, sp, w, cmds, stage.human_force()});
       stage.apply(cmds);
+      publish_sim_clock(k);
       s = publish_step();
     }
   }
@@ -169,6 +264,9 @@ struct Plant {
   std::optional<msg::AttitudeSetpoint> latest_setpoint;
   std::optional<msg::WrenchCmd> latest_wrench;
   std::map<std::string, uint8_t> service_state;
+  std::vector<msg::FailsafeStatus> failsafe_events;
+  bool failsafe_seen = false;   // from then on late samples are expected, not rejected
+  std::string clock_file = [] { const char* f = std::getenv("TANDEM_SIM_CLOCK_FILE"); return f ? std::string(f) : std::string(); }();
   runtime::Publisher<msg::PlantState> state_out;
   runtime::Publisher<msg::FtRaw> ft_out;
   std::vector<int64_t> publish_ns;
@@ -207,6 +305,7 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->keep(p->refs, p->latest_ref, r, topics::reference); });
     ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
     ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
+    ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->on_status(st); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
     if (!ctx.wait_ready()) return;
 
@@ -252,6 +351,18 @@ int main(int argc, char** argv) {
       timing["rate_hz"] = ctx.params().control.rate_hz;
     }
     summary["timing"] = timing;
+    {
+      std::lock_guard lock(p->mutex);
+      nlohmann::json events = nlohmann::json::array();
+      auto sorted = p->failsafe_events;
+      std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+      for (const auto& e : sorted) {
+        events.push_back({{"t_s", e.t_s}, {"service", e.service}, {"from", e.from_mode}, {"to", e.to_mode},
+                          {"reason", e.input + ": " + e.reason}});
+      }
+      summary["failsafe_events"] = events;
+      summary["missing_rotor_commands"] = p->missing_commands;
+    }
     const std::filesystem::path out(out_dir);
     std::filesystem::create_directories(out);
     runtime::write_trajectory_csv(out / "trajectory.csv", p->log);

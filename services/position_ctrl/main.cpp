@@ -1,48 +1,123 @@
 // tandem-position-ctrl: reference + state -> attitude setpoint (U_th, Phi_c and derivatives).
-// Wiring only; the controller is chain::PositionStage.
+// If the reference goes stale (admittance lost) it holds the last reference (docs/failsafe.md);
+// it publishes its own state (K_v hat, command filter) on a TRANSIENT_LOCAL topic and resumes
+// from it after a restart. Wiring only; the controller is chain::PositionStage.
+#include <condition_variable>
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
+#include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
-using runtime::topics::reference;
-using runtime::topics::setpoint;
-using runtime::topics::state;
+namespace topics = runtime::topics;
 
 namespace {
 struct Position {
   explicit Position(runtime::ServiceContext& ctx)
-      : ctx(ctx), stage(ctx.params()), out(ctx.publisher<msg::AttitudeSetpoint>(setpoint, 2)) {}
+      : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
+        stage(ctx.params()), ref_live(fs.stale_after_periods, fs.handback_fresh_inputs, lockstep ? 0 : 1),
+        out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
+        state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)) {}
 
-  // Lockstep: step k from reference k and state k. Realtime: on every state, with the newest
-  // reference.
-  void try_step() {
-    if (ctx.mode() == runtime::Mode::lockstep) {
-      const auto k = states.oldest();
-      if (!k || !states.complete(*k) || !references.complete(*k)) return;
-      const auto r = references.take(*k);
-      compute(r.front(), states.take(*k).front());
-    } else {
-      const auto k = states.newest_complete();
-      if (const auto kr = references.newest_complete()) latest_reference = references.take(*kr).front();
-      if (!k || !latest_reference) return;
-      compute(*latest_reference, states.take(*k).front());
+  void on_reference(const msg::Reference& r) {
+    std::lock_guard lock(mutex);
+    if (!references.put(r)) return ctx.reject(topics::reference, "stale or repeated step " + std::to_string(r.header.step));
+    ref_live.saw(r.header.step);
+    latest_reference = r;
+    if (lockstep) try_step(false);
+  }
+  void on_state(const msg::PlantState& s) {
+    std::lock_guard lock(mutex);
+    if (latest_state && s.header.step <= latest_state->header.step) return ctx.reject(topics::state, "out of order");
+    if (!latest_state && restored_kv) {
+      // Resuming after a restart: K_v hat continues from the predecessor; the command filter
+      // starts at the measured attitude (the predecessor's filter state is as old as the gap).
+      control::PositionControllerState c;
+      c.kv_hat = *restored_kv;
+      control::CommandFilterState f;
+      f.value = chain::to_vec3(s.attitude_rad);
+      f.rate = chain::to_vec3(s.euler_rate_radps);
+      stage.restore(c, f);
+    }
+    latest_state = s;
+    pending_since = std::chrono::steady_clock::now();
+    wake.notify_one();
+    try_step(false);
+  }
+  /// The service's main thread: sleeps until the pending step's input timeout, then decides
+  /// the step without that input (woken early by every new state).
+  void run_until_stopped() {
+    std::unique_lock lock(mutex);
+    while (!ctx.stop_requested()) {
+      const bool waiting = lockstep && latest_state && latest_state->header.step > done_step && ref_live.established();
+      if (!waiting) {
+        wake.wait_for(lock, std::chrono::milliseconds(100));
+        continue;
+      }
+      const auto deadline = pending_since + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms));
+      if (wake.wait_until(lock, deadline) == std::cv_status::timeout) try_step(true);
     }
   }
-  void compute(const msg::Reference& r, const msg::PlantState& s) {
-    msg::AttitudeSetpoint sp = stage.step(r, s);
+
+  // Lockstep: step k from reference k and state k (waiting for the reference while it is live).
+  // Realtime: on every state, with the newest reference.
+  void try_step(bool timed_out) {
+    if (!latest_state || latest_state->header.step <= done_step) return;
+    const long long k = latest_state->header.step;
+    const bool have = lockstep ? references.complete(k) : latest_reference.has_value();
+    if (lockstep && !have && ref_live.live() && !timed_out) return;
+    if (const auto t = ref_live.evaluate(k)) {
+      ctx.report_transition(k, topics::reference, t->now_live ? "hold-reference" : "normal",
+                            t->now_live ? "normal" : "hold-reference", t->reason);
+    }
+    msg::Reference r;
+    if (lockstep && have) {
+      r = references.take(k).front();
+    } else if (latest_reference) {
+      r = *latest_reference;
+      references.drop_before(k);
+      // Admittance lost: hold the last reference where it was, at rest.
+      if (!ref_live.live()) r.velocity_mps = r.accel_mps2 = {0.0, 0.0, 0.0};
+    } else {
+      return;   // nothing to track yet
+    }
+    msg::AttitudeSetpoint sp = stage.step(r, *latest_state);
     out.publish(sp);
+    msg::PositionCtrlState st;
+    st.header.step = k;
+    st.kv_hat = chain::to_array(stage.controller_state().kv_hat);
+    st.filter_value_rad = chain::to_array(stage.filter_state().value);
+    st.filter_rate_radps = chain::to_array(stage.filter_state().rate);
+    state_out.publish(st);
+    done_step = k;
+  }
+
+  /// Restart with state: resume K_v hat from the last state a previous instance published.
+  void restore(const msg::PositionCtrlState& st) {
+    std::lock_guard lock(mutex);
+    restored_kv = chain::to_vec3(st.kv_hat);
+    ctx.log().warn("resuming from the published state of step {}: kv_hat [{}, {}, {}]", st.header.step,
+                   st.kv_hat[0], st.kv_hat[1], st.kv_hat[2]);
   }
 
   runtime::ServiceContext& ctx;
+  const control::FailsafeParams fs;
+  const bool lockstep;
   std::mutex mutex;
+  std::condition_variable wake;
   chain::PositionStage stage;
+  runtime::InputLiveness ref_live;
   runtime::StepInbox<msg::Reference> references;
-  runtime::StepInbox<msg::PlantState> states;
   std::optional<msg::Reference> latest_reference;
+  std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::AttitudeSetpoint> out;
+  runtime::Publisher<msg::PositionCtrlState> state_out;
+  std::chrono::steady_clock::time_point pending_since{};
+  long long done_step = -1;
+  std::optional<control::Vec3> restored_kv;
 };
 }  // namespace
 
@@ -50,16 +125,16 @@ int main(int argc, char** argv) {
   runtime::ServiceMain svc("position-ctrl", "tandem-position-ctrl: adaptive backstepping position controller");
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto p = std::make_shared<Position>(ctx);
-    ctx.subscribe<msg::Reference>(reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) {
-      std::lock_guard lock(p->mutex);
-      if (!p->references.put(r)) p->ctx.reject(reference, "stale or repeated step " + std::to_string(r.header.step));
-      p->try_step();
-    });
-    ctx.subscribe<msg::PlantState>(state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) {
-      std::lock_guard lock(p->mutex);
-      if (!p->states.put(s)) p->ctx.reject(state, "stale or repeated step " + std::to_string(s.header.step));
-      p->try_step();
-    });
-    if (ctx.wait_ready()) ctx.wait_for_stop();
+    // Read the previous instance's state (if any) before taking part in the chain.
+    auto previous = ctx.participant().reader<msg::PositionCtrlState>(
+        topics::position_ctrl_state, runtime::qos_for(topics::position_ctrl_state, ctx.mode(), ctx.params().control.rate_hz));
+    if (previous.wait(std::chrono::milliseconds(300))) {
+      msg::PositionCtrlState st;
+      if (previous.take(st)) p->restore(st);
+    }
+    ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->on_reference(r); });
+    ctx.subscribe<msg::PlantState>(topics::state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) { p->on_state(s); });
+    if (!ctx.wait_ready()) return;
+    p->run_until_stopped();
   });
 }

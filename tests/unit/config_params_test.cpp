@@ -104,6 +104,14 @@ void expect_params_eq(const c::Params& a, const c::Params& b) {
   EXPECT_EQ(ca.allocation.thrust_cap_fraction, cb.allocation.thrust_cap_fraction);
   EXPECT_EQ(ca.bridge.tare_duration_s, cb.bridge.tare_duration_s);
   EXPECT_EQ(ca.bridge.lowpass_time_constant_s, cb.bridge.lowpass_time_constant_s);
+  EXPECT_EQ(ca.failsafe.stale_after_periods, cb.failsafe.stale_after_periods);
+  EXPECT_EQ(ca.failsafe.handback_fresh_inputs, cb.failsafe.handback_fresh_inputs);
+  EXPECT_EQ(ca.failsafe.lockstep_input_timeout_ms, cb.failsafe.lockstep_input_timeout_ms);
+  EXPECT_EQ(ca.failsafe.emergency_hold_s, cb.failsafe.emergency_hold_s);
+  EXPECT_EQ(ca.failsafe.emergency_descent_speed_mps, cb.failsafe.emergency_descent_speed_mps);
+  EXPECT_EQ(ca.failsafe.state_loss_hold_s, cb.failsafe.state_loss_hold_s);
+  EXPECT_EQ(ca.failsafe.state_loss_ramp_s, cb.failsafe.state_loss_ramp_s);
+  EXPECT_EQ(ca.failsafe.handback_blend_steps, cb.failsafe.handback_blend_steps);
 }
 
 /// Runs `load`, expects a ConfigError whose message contains every one of `parts`.
@@ -440,6 +448,8 @@ TEST(ConfigParams, OutOfRangeIsRejected) {
       {"control.allocation.thrust_cap_fraction=1.5", "a number in (0, 1]"},
       {"control.bridge.tare_duration_s=-0.1", "a number >= 0 (s)"},
       {"control.bridge.lowpass_time_constant_s=-1", "a number >= 0 (s)"},
+      {"control.failsafe.emergency_descent_speed_mps=0.8", "a number in (0, 0.5] (m/s)"},
+      {"control.failsafe.stale_after_periods=0", "an integer in 1..1000"},
   };
   for (const auto& [set, expected] : cases) {
     const std::string key = set.substr(0, set.find('='));

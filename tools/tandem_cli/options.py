@@ -48,6 +48,15 @@ def add_system_options(parser, out_required):
                         help=f"log level passed to every service: {', '.join(LOG_LEVELS)}")
 
 
+def add_fault_option(parser):
+    """--fault SPEC for `tandem run` (the grammar is in fault.py and docs/runner.md)."""
+    parser.add_argument("--fault", metavar="SPEC", action="append", default=[], dest="faults",
+                        help="inject a fault (repeatable): kill:SERVICE@T, stop:SERVICE@T+D, "
+                             "restart:SERVICE@T (fired by the runner at sim time T; D is wall "
+                             "time), delay:TOPIC@T=MS, drop:TOPIC@T+D=P, corrupt:TOPIC@T+D "
+                             "(passed to the services in TANDEM_FAULTS)")
+
+
 def domain_id(value):
     """--domain, else $TANDEM_DOMAIN_ID, else 0; an integer in 0..232."""
     source = "--domain"

@@ -4,7 +4,7 @@ import os
 import sys
 import time
 
-from . import options, report
+from . import fault, fault_table, options, report
 from .command import Subcommand
 from .errors import RunFailure
 from .plan import build_plan, prepare_out_dir
@@ -21,8 +21,11 @@ Run a scenario to completion. The services of the compose file start in depends_
 the run succeeds when the plant exits with code 0. Any other service exiting (or the plant
 failing) that its restart policy does not restart fails the run: everything is stopped and
 the exit code is 1. Logs go to DIR/logs/<service>.log, the process table to
-DIR/processes.json. Exit codes: 0 success, 1 failure or timeout, 2 usage or configuration
-error, 128+N interrupted by signal N."""
+DIR/processes.json. --fault SPEC injects a fault (see docs/runner.md, "Fault injection"):
+kill:SERVICE@T, stop:SERVICE@T+D, restart:SERVICE@T at sim time T (D in wall seconds), and
+delay:TOPIC@T=MS, drop:TOPIC@T+D=P, corrupt:TOPIC@T+D passed to the services in
+TANDEM_FAULTS. An injected fault never fails the run by itself. Exit codes: 0 success,
+1 failure or timeout, 2 usage or configuration error, 128+N interrupted by signal N."""
 
 
 def configure(parser):
@@ -31,29 +34,40 @@ def configure(parser):
                         default=DEFAULT_TIMEOUT_S,
                         help=f"stop and fail after S seconds (default {DEFAULT_TIMEOUT_S:g})")
     parser.add_argument("--quiet", action="store_true", help="no end summary")
+    options.add_fault_option(parser)
 
 
 def run(args):
     out_dir = os.path.abspath(args.out)
     plan = build_plan(args, out_dir)
+    faults = fault.parse_all(args.faults, [spec.name for spec in plan.services])
     prepare_out_dir(out_dir)
+    fault.prepare(plan, os.path.join(out_dir, fault.CLOCK_FILE_NAME), faults)
     supervisor = Supervisor(plan.services, final_on_success={plan.plant})
+    injector = fault.Injector(supervisor, fault.clock_path_of(plan), faults,
+                              log=lambda message: _note(args, message))
     with StopSignals() as signals:
         started = time.monotonic()
         try:
             supervisor.start_all(should_abort=lambda: signals.received is not None)
-            failure = _watch(supervisor, plan, args, signals, started)
+            failure = _watch(supervisor, plan, args, signals, started, injector)
         except RunFailure as error:
             failure = str(error)
         finally:
+            injector.release()
             killed = supervisor.stop_all()
             report.write_processes(out_dir, supervisor.records())
     _report_sigkills(killed)
+    summary = _save_faults(out_dir, injector) if faults else None
     if not args.quiet:
         status = "failed" if failure or signals.received else "finished"
         print(f"tandem run: {status} after {time.monotonic() - started:.1f} s; "
               f"output in {out_dir}")
         print(report.summary_table(supervisor.records()))
+        if faults:
+            print()
+            print(fault_table.table(injector.records(), summary))
+    _report_unfired(injector)
     if signals.received:
         print(f"tandem run: interrupted by {signals.name}; all services stopped", file=sys.stderr)
         return signals.exit_code
@@ -63,7 +77,7 @@ def run(args):
     return 0
 
 
-def _watch(supervisor, plan, args, signals, started):
+def _watch(supervisor, plan, args, signals, started, injector):
     """Poll until the plant finishes (None), or a failure (its message), or a signal."""
     deadline = started + args.timeout_s
     clean_exit = None  # (Exit, when) of a non-plant service that exited with code 0
@@ -71,14 +85,24 @@ def _watch(supervisor, plan, args, signals, started):
     while signals.received is None:
         now = time.monotonic()
         exits = supervisor.check(now)
-        if any(e.name == plan.plant and e.clean for e in exits):
+        if any(e.name == plan.plant and e.clean and not e.restarting for e in exits):
             return None
         for event in exits:
             if event.restarting:
-                _note(args, f"service '{event.name}' {event.service.describe_exit()}; "
-                            f"restarting ({event.service.spec.restart.describe()})")
+                why = ("the restart fault" if event.injected == "restart"
+                       else event.service.spec.restart.describe())
+                cause = " by an injected fault" if event.injected == "kill" else ""
+                _note(args, f"service '{event.name}' {event.description}{cause}; "
+                            f"restarting ({why})")
+            elif event.injected and event.name != plan.plant:
+                # The system is expected to survive the loss (failsafe); only the plant's
+                # outcome decides the run.
+                _note(args, f"service '{event.name}' {event.description} by an "
+                            f"injected fault; not restarted (policy "
+                            f"{event.service.spec.restart.describe()})")
             elif not event.clean or event.name == plan.plant:
-                return _failure_message(event.service)
+                injected = " (after an injected fault)" if event.injected else ""
+                return _failure_message(event.service) + injected
             elif clean_exit is None:
                 clean_exit = (event, now)
         if clean_exit and now - clean_exit[1] > CLEAN_EXIT_GRACE_S:
@@ -89,7 +113,7 @@ def _watch(supervisor, plan, args, signals, started):
         if now >= deadline:
             running = ", ".join(supervisor.running()) or "nothing"
             return f"timed out after {args.timeout_s:g} s; still running: {running}"
-        time.sleep(POLL_S)
+        injector.wait(POLL_S)
     return None
 
 
@@ -102,6 +126,21 @@ def _report_sigkills(killed):
     if killed:
         names = ", ".join(f"{s.spec.name} (pid {s.pid})" for s in killed)
         print(f"tandem run: had to kill with SIGKILL: {names}", file=sys.stderr)
+
+
+def _save_faults(out_dir, injector):
+    """summary.json gains `faults`; returns the plant's summary (for the end table)."""
+    path, summary = fault_table.merge_summary(out_dir, injector.records())
+    if os.path.basename(path) != fault_table.SUMMARY_FILE:
+        print(f"tandem run: {os.path.join(out_dir, fault_table.SUMMARY_FILE)} is not a JSON "
+              f"object; the faults are in {path}", file=sys.stderr)
+    return summary
+
+
+def _report_unfired(injector):
+    for entry in injector.entries:
+        if entry.status == "not fired":
+            print(f"tandem run: fault {entry.fault.spec} {entry.detail}", file=sys.stderr)
 
 
 def _note(args, message):

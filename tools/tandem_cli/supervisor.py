@@ -87,6 +87,10 @@ class ServiceProcess:
         self.failures_in_a_row = 0
         self.restart_at = None
         self.stopped_with = None  # the strongest signal the stop sequence sent
+        # Set by fault injection before it signals the process: its exit is then expected.
+        self.injected = None  # "kill" or "restart"
+        self.fault_restart = False  # the next restart is a `restart:` fault's
+        self.fault_restarts = 0  # restarts done for faults; they use none of the policy's
         self.dds = DdsProbe()
 
     def start(self):
@@ -140,13 +144,20 @@ class ServiceProcess:
 
 
 class Exit:
-    """A service process that ended, and whether the supervisor will restart it."""
+    """A service process that ended, and whether the supervisor will restart it.
 
-    def __init__(self, service, restarting):
+    injected: the fault kind ("kill", "restart") that ended it, or None for an exit of its
+    own: an injected end is expected and never a failure by itself."""
+
+    def __init__(self, service, restarting, injected=None):
         self.service = service
         self.name = service.spec.name
         self.clean = service.exit_code == 0
         self.restarting = restarting
+        self.injected = injected
+        # Taken now: a restart without delay starts the new process (which clears the exit
+        # status) within the same check().
+        self.description = service.describe_exit()
 
 
 class Supervisor:
@@ -174,14 +185,22 @@ class Supervisor:
         for service in self.services:
             if service.reap() is None:
                 continue
-            restarting = not self.stopping and self._wants_restart(service)
-            if restarting:
-                service.status = "restarting"
-                service.restart_at = now + self._restart_delay(service, now)
-            exits.append(Exit(service, restarting))
+            injected, service.injected = service.injected, None
+            if injected == "restart" and not self.stopping:
+                self.restart_now(service, now)  # whatever the policy says, without back-off
+                restarting = True
+            else:
+                restarting = not self.stopping and self._wants_restart(service)
+                if restarting:
+                    service.status = "restarting"
+                    service.restart_at = now + self._restart_delay(service, now)
+            exits.append(Exit(service, restarting, injected))
         for service in self.services:
             if service.status == "restarting" and now >= service.restart_at and not self.stopping:
                 service.restarts += 1
+                if service.fault_restart:
+                    service.fault_restarts += 1
+                    service.fault_restart = False
                 try:
                     service.start()
                 except OSError as error:
@@ -192,7 +211,18 @@ class Supervisor:
     def _wants_restart(self, service):
         if service.exit_code == 0 and service.spec.name in self.final_on_success:
             return False
-        return service.spec.restart.allows(service.exit_code != 0, service.restarts)
+        return service.spec.restart.allows(service.exit_code != 0,
+                                           service.restarts - service.fault_restarts)
+
+    def service(self, name):
+        return next(service for service in self.services if service.spec.name == name)
+
+    def restart_now(self, service, now=None):
+        """Start a service that is not running again at the next check(), whatever its
+        policy (a `restart:` fault); the restart is not counted against the policy."""
+        service.status = "restarting"
+        service.restart_at = time.monotonic() if now is None else now
+        service.fault_restart = True
 
     @staticmethod
     def _restart_delay(service, now):

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-from . import options, paths, procinfo, report, state
+from . import chaos, fault, fault_table, options, paths, procinfo, report, state
 from .command import Subcommand
 from .compose import project_name
 from .errors import RunFailure, UsageError
@@ -27,7 +27,9 @@ Start the system in the background and return. A detached supervisor keeps the s
 running, restarting them by their restart policies; a service that exits and is not
 restarted stays exited (see 'tandem ps'). When the plant finishes its scenario (exit 0)
 the other services keep running until 'tandem down'. One system per compose project
-and domain: its state lives in $TANDEM_STATE_DIR or /tmp/tandem-$UID/<project>-<domain>."""
+and domain: its state lives in $TANDEM_STATE_DIR or /tmp/tandem-$UID/<project>-<domain>.
+The services get TANDEM_SIM_CLOCK_FILE=<state dir>/.sim_clock, the sim time that
+'tandem chaos' faults wait for."""
 
 DOWN_DESCRIPTION = """\
 Stop the system started with 'tandem up' (same --compose and --domain): the supervisor
@@ -49,6 +51,7 @@ def run_up(args):
     supervisor = None
     try:
         prepare_out_dir(out_dir)
+        fault.prepare(plan, os.path.join(state_dir, fault.CLOCK_FILE_NAME))
         state.write(state_dir, plan.to_dict(), state.PLAN_FILE)
         supervisor = _spawn_supervisor(state_dir)
         current = _wait_until_started(state_dir, supervisor)
@@ -134,25 +137,33 @@ def run_supervise(args):
         raise UsageError(f"{args.state_dir}: no readable {state.PLAN_FILE}")
     plan = Plan.from_dict(plan_data)
     supervisor = Supervisor(plan.services)
+    injector = fault.Injector(supervisor, fault.clock_path_of(plan), log=_log)
+    rejected = {}  # chaos request -> why the supervisor could not take it
     header = {"project": plan.project, "domain": plan.domain, "out_dir": plan.out_dir,
               "compose": plan.compose_path, "supervisor_pid": os.getpid(),
               "supervisor_ticks": procinfo.start_ticks(os.getpid()), "started_at": time.time()}
 
     def publish(status):
         state.write(args.state_dir, {**header, "status": status,
-                                     "services": supervisor.records()})
+                                     "services": supervisor.records(),
+                                     "faults": injector.state_records(),
+                                     "chaos_rejected": rejected})
 
     with StopSignals() as signals:
         publish("starting")
         try:
             supervisor.start_all(should_abort=lambda: signals.received is not None)
-            _keep_running(supervisor, plan, signals, publish)
+            _keep_running(supervisor, plan, signals, publish, injector, args.state_dir,
+                          rejected)
         except RunFailure as error:
             header["error"] = str(error)
             _log(str(error))
         finally:
+            injector.release()
             publish("stopping")
             killed = supervisor.stop_all()
+            if injector.entries:
+                fault_table.merge_summary(plan.out_dir, injector.records())
             if killed:
                 _log("had to kill with SIGKILL: " + ", ".join(s.spec.name for s in killed))
             report.write_processes(plan.out_dir, supervisor.records())
@@ -160,21 +171,35 @@ def run_supervise(args):
     return 0
 
 
-def _keep_running(supervisor, plan, signals, publish):
+def _keep_running(supervisor, plan, signals, publish, injector, state_dir, rejected):
     publish("running")
     last, sampled = None, False
+    services = [spec.name for spec in plan.services]
     while signals.received is None:
+        for tag, specs in chaos.take_requests(state_dir):
+            try:
+                injector.add(fault.parse_all(specs, services, source="chaos", allow_now=True,
+                                             process_only=True), tag)
+                _log(f"chaos request {tag}: {'; '.join(specs)}")
+            except UsageError as error:  # `tandem chaos` checked them: only a stray file
+                rejected[tag] = str(error)
+                _log(f"chaos request {tag} rejected: {error}")
         for event in supervisor.check():
             verb = "restarting" if event.restarting else "not restarted"
-            _log(f"service '{event.name}' {event.service.describe_exit()}; {verb}")
+            cause = f" (injected {event.injected})" if event.injected else ""
+            _log(f"service '{event.name}' {event.description}{cause}; {verb}")
+        # Fire what is due before publishing: `tandem chaos` then never sees a due fault as
+        # pending, in particular not after the plant's exit (its clock stands still, and a
+        # fault still pending then will not fire).
+        injector.poll()
         if not sampled and supervisor.sample_dds():
             report.write_processes(plan.out_dir, supervisor.records())
             sampled = True
-        records = supervisor.records()
+        records = (supervisor.records(), injector.state_records(), dict(rejected))
         if records != last:
             publish("running")
             last = records
-        time.sleep(POLL_S)
+        injector.wait(POLL_S)
     _log(f"received {signals.name}; stopping")
 
 

@@ -152,6 +152,21 @@ const Table<c::BridgeParams>& bridge_table() {
   return table;
 }
 
+const Table<c::FailsafeParams>& failsafe_table() {
+  using F = c::FailsafeParams;
+  static const Table<F> table{
+      field("stale_after_periods", &F::stale_after_periods, integer(1, 1000)),
+      field("handback_fresh_inputs", &F::handback_fresh_inputs, integer(1, 100000)),
+      field("lockstep_input_timeout_ms", &F::lockstep_input_timeout_ms, number(closed(0.1, 60000), "ms")),
+      field("emergency_hold_s", &F::emergency_hold_s, number(ge(0), "s")),
+      field("emergency_descent_speed_mps", &F::emergency_descent_speed_mps, number(left_open(0, 0.5), "m/s")),
+      field("state_loss_hold_s", &F::state_loss_hold_s, number(ge(0), "s")),
+      field("state_loss_ramp_s", &F::state_loss_ramp_s, number(gt(0), "s")),
+      field("handback_blend_steps", &F::handback_blend_steps, integer(1, 100000)),
+  };
+  return table;
+}
+
 const Table<c::ControlParams>& control_table() {
   using C = c::ControlParams;
   static const Table<C> table{
@@ -162,6 +177,7 @@ const Table<c::ControlParams>& control_table() {
       field("admittance", &C::admittance, section(admittance_table())),
       field("allocation", &C::allocation, section(allocation_table())),
       field("bridge", &C::bridge, section(bridge_table())),
+      field("failsafe", &C::failsafe, section(failsafe_table())),
   };
   return table;
 }

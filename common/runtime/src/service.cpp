@@ -34,6 +34,14 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
                                 o.sets);
   if (!o.scenario_file.empty()) scenario_ = config::load_scenario(o.scenario_file);
 
+  // Before any reader exists: readers take the plan when they subscribe.
+  const bus::FaultPlan faults = bus::FaultPlan::from_env();
+  if (!faults.empty()) {
+    bus::install_fault_plan(faults, params_.control.dt_s());
+    faults_active_ = true;
+    logger_->info("fault injection active: {}", faults.describe());
+  }
+
   const bus::Vendor vendor = bus::resolve_vendor(o.dds);
   bus::ParticipantConfig pc;
   pc.domain_id = bus::resolve_domain_id(0);
@@ -44,7 +52,28 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
 
   heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
+  status_writer_.emplace(participant_->writer<msg::FailsafeStatus>(topics::status, qos_for(topics::status, mode_, params_.control.rate_hz)));
   heartbeat_thread_ = std::thread([this] { heartbeat_loop(); });
+}
+
+void ServiceContext::report_transition(long long step, const std::string& input, const std::string& from,
+                                       const std::string& to, const std::string& reason) {
+  msg::FailsafeStatus st;
+  st.service = name_;
+  st.header.step = step;
+  st.header.stamp_ns = wall_clock_ns();
+  st.t_s = static_cast<double>(step) * params_.control.dt_s();
+  st.input = input;
+  st.from_mode = from;
+  st.to_mode = to;
+  st.reason = reason;
+  {
+    std::lock_guard lock(status_mutex_);
+    st.header.seq = ++status_seq_;
+    status_writer_->write(st);
+  }
+  set_mode_text(to);
+  logger_->warn("failsafe at t={:.3f} s: {} -> {} ({} {})", st.t_s, from, to, input, reason);
 }
 
 ServiceContext::~ServiceContext() {
@@ -54,8 +83,12 @@ ServiceContext::~ServiceContext() {
   publish_heartbeat();
   logger_->info("stopped: {} samples in, {} out, {} rejected", samples_in_.load(), samples_out_.load(),
                 samples_rejected_.load());
-  // Endpoints before the participant: their destructors call into it.
+  // Readers first (no more callbacks that could publish), then writers, then the participant.
+  for (auto& e : endpoints_) {
+    if (e.reader) e.owner.reset();
+  }
   endpoints_.clear();
+  status_writer_.reset();
   heartbeat_writer_.reset();
   participant_.reset();
   spdlog::drop(name_);
@@ -140,6 +173,11 @@ void ServiceContext::publish_heartbeat() {
     std::lock_guard lock(text_mutex_);
     hb.mode = mode_text_;
     hb.detail = detail_;
+  }
+  if (faults_active_) {
+    const bus::FaultCounters c = bus::fault_counters();
+    hb.detail += (hb.detail.empty() ? "" : "; ") + std::string("faults: dropped ") + std::to_string(c.dropped) +
+                 " corrupted " + std::to_string(c.corrupted) + " delayed " + std::to_string(c.delayed);
   }
   heartbeat_writer_->write(hb);
 }

@@ -20,6 +20,18 @@ bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
     q.history_depth = 1;
     return q;
   }
+  if (topic == topics::status) {
+    q.reliability = bus::Reliability::reliable;
+    q.history_depth = 64;
+    return q;
+  }
+  if (topic == topics::position_ctrl_state) {
+    // A restarted controller reads the last published state (restart with state).
+    q.reliability = bus::Reliability::reliable;
+    q.durability = bus::Durability::transient_local;
+    q.history_depth = 1;
+    return q;
+  }
   if (mode == Mode::lockstep) {
     q.reliability = bus::Reliability::reliable;
     q.history_depth = 64;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tandem/bus/backend.hpp"
+#include "tandem/bus/faults.hpp"
 
 namespace tandem::bus {
 
@@ -42,13 +43,40 @@ template <class T>
 class Reader {
  public:
   Reader() = default;
-  explicit Reader(std::unique_ptr<RawReader> raw) : raw_(std::move(raw)) {}
+  /// `topic` selects the faults of the installed plan (faults.hpp) that on_sample applies.
+  explicit Reader(std::unique_ptr<RawReader> raw, std::string topic = {})
+      : topic_(std::move(topic)), raw_(std::move(raw)) {}
+  Reader(Reader&&) noexcept = default;
+  /// The old raw reader goes first, as in the destructor: its callback may still push into
+  /// the old fault stage.
+  Reader& operator=(Reader&& other) noexcept {
+    if (this != &other) {
+      raw_.reset();
+      fault_stage_ = std::move(other.fault_stage_);
+      raw_ = std::move(other.raw_);
+      topic_ = std::move(other.topic_);
+    }
+    return *this;
+  }
+  /// Not decorated: faults apply to on_sample, the path services use.
   bool take(T& sample, SampleInfo* info = nullptr) { return raw_->take(&sample, info); }
   bool wait(Duration timeout) { return raw_->wait(timeout); }
-  /// Call `handler(sample, info)` for every sample, on the middleware's thread.
+  /// Call `handler(sample, info)` for every sample, on the middleware's thread, or on the
+  /// reader's delivery thread when the installed fault plan delays this topic.
   template <class Handler>
   void on_sample(Handler handler) {
     RawReader* raw = raw_.get();
+    // Decided once here, so a reader without faults has the same per-sample path as before.
+    if (auto faults = detail::faults_for_topic(topic_)) {
+      auto stage = std::make_shared<detail::FaultStage<T, Handler>>(std::move(faults), std::move(handler));
+      raw_->set_on_data([raw, s = stage.get()]() {
+        T sample;
+        SampleInfo info;
+        while (raw->take(&sample, &info)) s->push(sample, info);
+      });
+      fault_stage_ = std::move(stage);
+      return;
+    }
     raw_->set_on_data([raw, handler = std::move(handler)]() mutable {
       T sample;
       SampleInfo info;
@@ -58,9 +86,14 @@ class Reader {
   ReaderStatus status() const { return raw_->status(); }
   bool wait_for_writers(int count, Duration timeout) { return raw_->wait_for_writers(count, timeout); }
   RawReader* raw() { return raw_.get(); }
+  const std::string& topic() const { return topic_; }
   explicit operator bool() const { return static_cast<bool>(raw_); }
 
  private:
+  std::string topic_;
+  // Declared before raw_ so that it is destroyed after it: once the raw reader is gone no
+  // callback can push, and then the stage stops and joins its delivery thread.
+  std::shared_ptr<void> fault_stage_;
   std::unique_ptr<RawReader> raw_;
 };
 
@@ -80,7 +113,7 @@ class Participant {
   }
   template <class T>
   Reader<T> reader(const std::string& topic, const Qos& qos) {
-    return Reader<T>(raw_->create_reader(topic, T::kTypeName, qos));
+    return Reader<T>(raw_->create_reader(topic, T::kTypeName, qos), topic);
   }
   RawParticipant* raw() { return raw_.get(); }
 

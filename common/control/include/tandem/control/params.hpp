@@ -131,6 +131,18 @@ struct BridgeParams {
   double lowpass_time_constant_s = 0.0;           // 0: no filtering in the bridge
 };
 
+/// Freshness and failsafe (docs/failsafe.md).
+struct FailsafeParams {
+  int stale_after_periods = 3;                    // an input this many periods old is lost
+  int handback_fresh_inputs = 10;                 // consecutive fresh inputs before handing back
+  double lockstep_input_timeout_ms = 200.0;       // lockstep: wall time to wait for a step's input
+  double emergency_hold_s = 2.0;                  // agents' local controller: hold, then descend
+  double emergency_descent_speed_mps = 0.4;       // <= 0.5 m/s
+  double state_loss_hold_s = 0.5;                 // state lost: hold the last command this long
+  double state_loss_ramp_s = 2.0;                 // then ramp the thrust down over this time
+  int handback_blend_steps = 500;                 // bumpless: blend from local to chain command
+};
+
 struct ControlParams {
   double rate_hz = 1000.0;                        // outer and inner loops
   PositionControlParams position{};
@@ -139,6 +151,7 @@ struct ControlParams {
   AdmittanceParams admittance{};
   AllocationParams allocation{};
   BridgeParams bridge{};
+  FailsafeParams failsafe{};
   double dt_s() const { return 1.0 / rate_hz; }
 };
 

@@ -110,9 +110,22 @@ class ServiceContext {
         reject(topic, *bad);
         return;
       }
-      handler(sample, info);
+      if (auto bad = first_out_of_bounds(sample)) {
+        reject(topic, *bad);
+        return;
+      }
+      // An exception must never escape into the middleware's thread.
+      try {
+        handler(sample, info);
+      } catch (const std::exception& e) {
+        reject(topic, std::string("handling failed: ") + e.what());
+      }
     });
   }
+
+  /// Publish a failsafe transition on tandem/status and log it.
+  void report_transition(long long step, const std::string& input, const std::string& from,
+                         const std::string& to, const std::string& reason);
 
   /// Count and log a rejected sample (also for service-specific checks).
   void reject(const std::string& topic, const std::string& reason);
@@ -151,6 +164,9 @@ class ServiceContext {
   std::optional<bus::Participant> participant_;
   std::vector<Endpoint> endpoints_;
   std::optional<bus::Writer<msg::Heartbeat>> heartbeat_writer_;
+  std::optional<bus::Writer<msg::FailsafeStatus>> status_writer_;
+  std::mutex status_mutex_;
+  uint64_t status_seq_ = 0;
   std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0};
   std::atomic<uint8_t> state_{0};
   std::mutex text_mutex_;
@@ -162,6 +178,7 @@ class ServiceContext {
   std::condition_variable stop_cv_;
   std::thread heartbeat_thread_;
   std::chrono::steady_clock::time_point last_reject_log_{};
+  bool faults_active_ = false;   // TANDEM_FAULTS has bus faults: their totals go in the heartbeat
 };
 
 /// The entry point of a service: parses the command line (with the options every service

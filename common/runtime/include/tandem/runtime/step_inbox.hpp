@@ -35,6 +35,13 @@ class StepInbox {
     return it != pending_.end() && it->second.count == ids_per_step_;
   }
 
+  /// True if the sample of `id` for `step` has arrived.
+  bool has(long long step, int id = 0) const {
+    auto it = pending_.find(step);
+    const int slot = ids_per_step_ == 1 ? 0 : id - 1;
+    return it != pending_.end() && slot >= 0 && slot < ids_per_step_ && it->second.samples[slot].has_value();
+  }
+
   /// The oldest step held (complete or not).
   std::optional<long long> oldest() const {
     if (pending_.empty()) return std::nullopt;
@@ -57,6 +64,16 @@ class StepInbox {
       out.reserve(ids_per_step_);
       for (auto& s : it->second.samples) out.push_back(*s);
     }
+    pending_.erase(pending_.begin(), pending_.upper_bound(step));
+    consumed_ = step;
+    return out;
+  }
+
+  /// Takes whatever samples of `step` have arrived (one optional per id) and forgets it and
+  /// every older step.
+  std::vector<std::optional<T>> take_available(long long step) {
+    std::vector<std::optional<T>> out(ids_per_step_);
+    if (auto it = pending_.find(step); it != pending_.end()) out = it->second.samples;
     pending_.erase(pending_.begin(), pending_.upper_bound(step));
     consumed_ = step;
     return out;

@@ -21,6 +21,8 @@ inline const std::string allocation = "tandem/allocation";
 inline const std::string rotor_cmd = "tandem/rotor_cmd";
 inline const std::string state = "tandem/state";
 inline const std::string heartbeat = "tandem/heartbeat";
+inline const std::string status = "tandem/status";
+inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
 }  // namespace topics
 
 /// QoS of a topic in a mode. Lockstep: reliable with deep history (no sample of a step may be

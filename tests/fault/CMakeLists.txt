@@ -1,0 +1,10 @@
+# Fault-injection tests: real services, real SIGKILL, loopback-only DDS; label "fault".
+set(_domain 180)
+file(GLOB fault_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
+foreach(src ${fault_tests})
+  get_filename_component(name ${src} NAME_WE)
+  math(EXPR _domain "${_domain} + 1")
+  add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} ${src})
+  set_tests_properties(${name} PROPERTIES LABELS fault TIMEOUT 900 RUN_SERIAL TRUE
+                       ENVIRONMENT "TANDEM_DOMAIN_ID=${_domain};TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR};PYTHONPATH=${CMAKE_SOURCE_DIR}/tests/integration")
+endforeach()

@@ -1,0 +1,2 @@
+plant: {quad_mass_kg: 1.4
+  - [

@@ -1,0 +1,3 @@
+name: [x
+duration_s: : 3
+	- y

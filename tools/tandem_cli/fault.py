@@ -1,0 +1,413 @@
+"""Fault injection: parse and validate fault specs, and fire the process-level ones.
+
+Grammar (docs/runner.md, "Fault injection"):
+
+    kill:SERVICE@T         SIGKILL to the service's process group at sim time T
+    stop:SERVICE@T+D       SIGSTOP at sim time T, SIGCONT D seconds of wall time later
+    restart:SERVICE@T      SIGTERM, wait for the exit, start again (whatever the policy)
+    delay:TOPIC@T=MS       bus level: passed to the services in TANDEM_FAULTS
+    drop:TOPIC@T+D=P       bus level
+    corrupt:TOPIC@T+D      bus level
+
+T and D are seconds: `12`, `12.5` or `12s`. For `tandem chaos`, `@now` or no `@T` at all
+means immediately.
+
+Sim time is read from the file the plant keeps replacing (TANDEM_SIM_CLOCK_FILE): polling a
+small file every few milliseconds is the only coupling the runner needs with the plant, and
+it works the same whether the plant is a child of `run` or of the `up` supervisor."""
+
+import math
+import os
+import re
+import signal
+import time
+from dataclasses import dataclass
+
+from .errors import UsageError
+
+CLOCK_FILE_NAME = ".sim_clock"
+CLOCK_ENV = "TANDEM_SIM_CLOCK_FILE"
+FAULTS_ENV = "TANDEM_FAULTS"
+CLOCK_POLL_S = 0.005  # while faults are pending: fires within ~5 ms of the clock reaching T
+# A `restart:` target that ignores SIGTERM this long gets SIGKILL: the fault asks for a new
+# process, and a service that cannot be terminated must not stall it forever.
+RESTART_KILL_AFTER_S = 5.0
+
+
+@dataclass(frozen=True)
+class Kind:
+    name: str
+    process: bool  # fired by the runner (else passed to the services' bus layer)
+    duration: bool  # takes +D
+    value: str = ""  # what =VALUE is ("MS", "P"), or "" when it takes none
+
+    def form(self):
+        target = "SERVICE" if self.process else "TOPIC"
+        return (f"{self.name}:{target}@T" + ("+D" if self.duration else "")
+                + (f"={self.value}" if self.value else ""))
+
+
+KINDS = {kind.name: kind for kind in (
+    Kind("kill", process=True, duration=False),
+    Kind("stop", process=True, duration=True),
+    Kind("restart", process=True, duration=False),
+    Kind("delay", process=False, duration=False, value="MS"),
+    Kind("drop", process=False, duration=True, value="P"),
+    Kind("corrupt", process=False, duration=True),
+)}
+PROCESS_KINDS = tuple(name for name, kind in KINDS.items() if kind.process)
+
+_SECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)s?$")
+_MILLISECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)(?:ms)?$")
+_NUMBER = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)$")
+# Topic names as the bus layer's parser accepts them (common/bus/src/faults.cpp): letters,
+# digits, '_' and inner '/'; a name without '/' is short for tandem/NAME there.
+_TOPIC = re.compile(r"^[A-Za-z0-9_](?:[A-Za-z0-9_/]*[A-Za-z0-9_])?$")
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str
+    target: str
+    t_s: float | None  # sim time; None: immediately (`tandem chaos ...@now`)
+    duration_s: float | None = None
+    value: float | None = None  # delay: milliseconds; drop: probability
+    spec: str = ""  # as written
+
+    @property
+    def process(self):
+        return KINDS[self.kind].process
+
+    def canonical(self):
+        """The spec with plain decimal numbers (seconds, milliseconds, probability), no units:
+        the form TANDEM_FAULTS carries, so the services' parser needs no unit handling."""
+        text = f"{self.kind}:{self.target}@{'now' if self.t_s is None else _plain(self.t_s)}"
+        if self.duration_s is not None:
+            text += f"+{_plain(self.duration_s)}"
+        if self.value is not None:
+            text += f"={_plain(self.value)}"
+        return text
+
+
+def _plain(number):
+    # Fixed notation: an exponent such as 1e+20 would read as T+D.
+    return f"{number:.6f}".rstrip("0").rstrip(".")
+
+
+def grammar():
+    return ", ".join(kind.form() for kind in KINDS.values())
+
+
+def parse(text, services, source="--fault", allow_now=False, process_only=False):
+    """One spec as a Fault; a UsageError naming source, the spec and the expected form."""
+    where = f"{source} {text!r}"
+    name, sep, rest = text.strip().partition(":")
+    if not sep:
+        raise UsageError(f"{where}: expected KIND:TARGET@T...; forms are: {grammar()}")
+    if name not in KINDS:
+        raise UsageError(f"{where}: unknown fault kind {name!r}; kinds are: "
+                         f"{', '.join(KINDS)}")
+    kind = KINDS[name]
+    if process_only and not kind.process:
+        raise UsageError(f"{where}: {name!r} is a bus-level fault, which the services apply "
+                         f"from TANDEM_FAULTS when they start: give it to 'tandem run --fault'; "
+                         f"here the kinds are: {', '.join(PROCESS_KINDS)}")
+    form = f"expected {kind.form()}"
+    value_text = None
+    if kind.value:
+        rest, sep, value_text = rest.rpartition("=")
+        if not sep:
+            raise UsageError(f"{where}: missing '={kind.value}'; {form}")
+    elif "=" in rest:
+        raise UsageError(f"{where}: {name} takes no '=VALUE'; {form}")
+    target, at, when = rest.partition("@")
+    duration_text = None
+    if not at and allow_now:
+        # `stop:SERVICE+D` without @T: a service name cannot contain '+'.
+        target, plus, duration_text = target.partition("+")
+        when = "now"
+        if not plus:
+            duration_text = None
+    elif not at:
+        raise UsageError(f"{where}: missing '@T' (the sim time in seconds, e.g. @12.5); {form}")
+    elif kind.duration or "+" in when:
+        when, plus, duration_text = when.partition("+")
+        if not plus:
+            duration_text = None
+    _check_target(target, kind, services, where, form)
+    t_s = _time(when, "time", where, form, allow_now)
+    duration_s = None
+    if kind.duration:
+        if duration_text is None:
+            raise UsageError(f"{where}: missing '+D' (the duration in seconds); {form}")
+        duration_s = _time(duration_text, "duration", where, form, allow_now=False)
+        if duration_s <= 0:
+            raise UsageError(f"{where}: duration {duration_text!r} must be greater than 0")
+    elif duration_text is not None:
+        raise UsageError(f"{where}: {name} takes no '+D'; {form}")
+    value = _value(kind, value_text, where, form) if kind.value else None
+    return Fault(kind=name, target=target, t_s=t_s, duration_s=duration_s, value=value,
+                 spec=text.strip())
+
+
+def parse_all(texts, services, source="--fault", allow_now=False, process_only=False):
+    return [parse(text, services, source, allow_now, process_only) for text in texts]
+
+
+def _check_target(target, kind, services, where, form):
+    if not target:
+        raise UsageError(f"{where}: missing the {'service' if kind.process else 'topic'}; "
+                         f"{form}")
+    if kind.process and target not in services:
+        raise UsageError(f"{where}: unknown service {target!r}; services are: "
+                         f"{', '.join(services)}")
+    if not kind.process and not _TOPIC.match(target):
+        raise UsageError(f"{where}: topic {target!r}: expected letters, digits, '_' and '/' "
+                         f"inside (e.g. tandem/state, or state for tandem/state)")
+
+
+def _time(text, what, where, form, allow_now):
+    text = text.strip()
+    if allow_now and text in ("now", ""):
+        return None
+    if text == "now":
+        raise UsageError(f"{where}: '@now' is only for 'tandem chaos'; give the sim time in "
+                         f"seconds; {form}")
+    if text.startswith("-") and _SECONDS.match(text[1:]):
+        raise UsageError(f"{where}: {what} {text!r} must not be negative")
+    match = _SECONDS.match(text)
+    if not match:
+        now = " or 'now'" if allow_now and what == "time" else ""
+        raise UsageError(f"{where}: {what} {text!r} is not a number of seconds (e.g. 12, 12.5, "
+                         f"12s{now}); {form}")
+    return float(match.group(1))
+
+
+def _value(kind, text, where, form):
+    text = text.strip()
+    if kind.value == "MS":
+        match = _MILLISECONDS.match(text)
+        if not match or float(match.group(1)) <= 0:
+            raise UsageError(f"{where}: delay {text!r} is not a positive number of "
+                             f"milliseconds (e.g. 50 or 50ms); {form}")
+        return float(match.group(1))
+    match = _NUMBER.match(text)
+    if not match or not 0.0 <= float(text) <= 1.0:
+        raise UsageError(f"{where}: probability {text!r} is not a number from 0 to 1; {form}")
+    return float(text)
+
+
+def bus_env(faults):
+    """The TANDEM_FAULTS value for the bus-level faults, or None when there are none."""
+    bus = [fault.canonical() for fault in faults if not fault.process]
+    return ";".join(bus) if bus else None
+
+
+def read_clock(path):
+    """The sim time in the clock file, or None while it is missing or not a number."""
+    if not path:
+        return None
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read(64)
+    except OSError:
+        return None
+    try:
+        value = float(text.strip())
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+class Entry:
+    """One fault and what became of it: pending, fired, skipped, passed (bus), not fired."""
+
+    def __init__(self, fault, tag=None):
+        self.fault = fault
+        self.tag = tag  # groups the faults of one `tandem chaos` request
+        self.status = "pending" if fault.process else "passed"
+        self.fired_t_s = None
+        self.wall_time = None
+        self.detail = ("passed to every service in TANDEM_FAULTS (applied by their bus layer)"
+                       if not fault.process else "")
+
+    def record(self):
+        """The public form (summary.json `faults`)."""
+        fault = self.fault
+        return {"kind": fault.kind, "target": fault.target, "t_s": fault.t_s,
+                "fired_t_s": self.fired_t_s, "wall_time": self.wall_time,
+                "detail": self.detail, "spec": fault.canonical()}
+
+    def state_record(self):
+        """The public form plus what `tandem chaos` waits on."""
+        return {**self.record(), "status": self.status, "request": self.tag}
+
+
+class Injector:
+    """Fires the process-level faults on the services of a Supervisor, by sim time.
+
+    Single-threaded like the supervisor: the caller's loop calls wait() instead of sleeping."""
+
+    def __init__(self, supervisor, clock_path, faults=(), log=lambda message: None):
+        self.supervisor = supervisor
+        self.clock_path = clock_path
+        self.log = log
+        self.entries = []
+        self.clock_seen = None  # the last sim time read
+        self._resume = []  # (wall deadline, entry, pid) of stopped groups awaiting SIGCONT
+        self._restarts = []  # (entry, service, old pid, SIGKILL deadline) awaiting the exit
+        self.add(faults)
+
+    def add(self, faults, tag=None):
+        self.entries.extend(Entry(fault, tag) for fault in faults)
+
+    def busy(self):
+        return bool(self._resume or self._restarts
+                    or any(entry.status == "pending" for entry in self.entries))
+
+    def wait(self, seconds):
+        """Sleep for seconds, firing due faults meanwhile (every CLOCK_POLL_S while busy)."""
+        deadline = time.monotonic() + seconds
+        while True:
+            self.poll()
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return
+            time.sleep(min(remaining, CLOCK_POLL_S) if self.busy() else remaining)
+
+    def poll(self):
+        now = time.monotonic()
+        pending = [entry for entry in self.entries if entry.status == "pending"]
+        if pending:
+            self._read_clock()
+        for entry in pending:
+            due = entry.fault.t_s is None or (self.clock_seen is not None
+                                              and self.clock_seen >= entry.fault.t_s)
+            if due:
+                self._fire(entry, now)
+        self._resume_due(now)
+        self._follow_restarts(now)
+
+    def _read_clock(self):
+        clock = read_clock(self.clock_path)
+        if clock is not None:  # a missing file (between plant restarts) keeps the last value
+            self.clock_seen = clock
+
+    def _fire(self, entry, now):
+        fault = entry.fault
+        service = self.supervisor.service(fault.target)
+        entry.wall_time = time.time()
+        when = "" if self.clock_seen is None else f" at sim t={self.clock_seen:.3f} s"
+        if fault.kind == "restart" and service.status not in ("running", "stopping"):
+            # Not running (exited, or waiting for a policy restart): start it now.
+            self.supervisor.restart_now(service)
+            self._mark(entry, f"was {service.status}; started again")
+            self.log(f"fault {fault.spec}: {fault.target} was not running; starting it{when}")
+            return
+        if service.status != "running":
+            entry.status = "skipped"
+            entry.detail = f"skipped: {fault.target} was not running ({service.status})"
+            self.log(f"fault {fault.spec}: {entry.detail}")
+            return
+        pid = service.pid
+        if fault.kind == "kill":
+            service.injected = "kill"
+            _signal_group(pid, signal.SIGKILL)
+            self._mark(entry, f"SIGKILL to pid {pid}")
+        elif fault.kind == "stop":
+            _signal_group(pid, signal.SIGSTOP)
+            self._resume.append((now + fault.duration_s, entry, pid))
+            self._mark(entry, f"SIGSTOP to pid {pid} for {_plain(fault.duration_s)} s "
+                              f"(wall time)")
+        elif fault.kind == "restart":
+            service.injected = "restart"
+            _signal_group(pid, signal.SIGTERM)
+            if any(stopped_pid == pid for _, _, stopped_pid in self._resume):
+                _signal_group(pid, signal.SIGCONT)  # a stopped process cannot act on SIGTERM
+            self._restarts.append((entry, service, pid, now + RESTART_KILL_AFTER_S))
+            self._mark(entry, f"SIGTERM to pid {pid}")
+        self.log(f"fault {fault.spec}: {entry.detail}{when}")
+
+    def _mark(self, entry, detail):
+        entry.status = "fired"
+        entry.fired_t_s = self.clock_seen
+        entry.detail = detail
+
+    def _resume_due(self, now):
+        for item in [item for item in self._resume if now >= item[0]]:
+            _, entry, pid = item
+            self._resume.remove(item)
+            _signal_group(pid, signal.SIGCONT)
+            entry.detail += "; SIGCONT"
+            self.log(f"fault {entry.fault.spec}: SIGCONT to pid {pid}")
+
+    def _follow_restarts(self, now):
+        for item in list(self._restarts):
+            entry, service, old_pid, kill_at = item
+            if service.pid != old_pid:
+                self._restarts.remove(item)
+                entry.detail += f"; restarted as pid {service.pid}"
+                self.log(f"fault {entry.fault.spec}: restarted as pid {service.pid}")
+            elif service.status in ("exited", "stopped") or self.supervisor.stopping:
+                self._restarts.remove(item)  # the runner is stopping: no new process
+            elif now >= kill_at and service.status == "running":
+                _signal_group(old_pid, signal.SIGKILL)
+                entry.detail += f"; SIGKILL after {RESTART_KILL_AFTER_S:g} s"
+                self._restarts[self._restarts.index(item)] = (entry, service, old_pid,
+                                                               float("inf"))
+
+    def release(self):
+        """Before stopping everything: resume every stopped group (a stopped process would
+        not act on SIGINT/SIGTERM and could only be SIGKILLed), and note what never fired."""
+        for _, entry, pid in self._resume:
+            _signal_group(pid, signal.SIGCONT)
+            entry.detail += "; SIGCONT (early: stopping)"
+        self._resume = []
+        self._read_clock()
+        for entry in self.entries:
+            if entry.status == "pending":
+                entry.status = "not fired"
+                if self.clock_seen is None:
+                    entry.detail = (f"not fired: the sim clock file {self.clock_path} never "
+                                    f"appeared")
+                else:
+                    entry.detail = f"not fired: sim time reached only {self.clock_seen:.3f} s"
+
+    def records(self):
+        return [entry.record() for entry in self.entries]
+
+    def state_records(self):
+        return [entry.state_record() for entry in self.entries]
+
+
+def _signal_group(pgid, signum):
+    try:
+        os.killpg(pgid, signum)
+    except ProcessLookupError:
+        pass
+
+
+def prepare(plan, clock_path, faults=()):
+    """Give every service of plan TANDEM_SIM_CLOCK_FILE (and TANDEM_FAULTS when there are
+    bus-level faults), and remove a clock file left by an earlier run in the same place:
+    its final time would fire every fault at once."""
+    bus = bus_env(faults)
+    for spec in plan.services:
+        spec.env[CLOCK_ENV] = clock_path
+        if bus is not None:
+            spec.env[FAULTS_ENV] = bus
+    try:
+        os.unlink(clock_path)
+    except FileNotFoundError:
+        pass
+    except OSError as error:
+        raise UsageError(f"cannot remove the stale sim clock file {clock_path!r}: "
+                         f"{error.strerror}") from None
+
+
+def clock_path_of(plan):
+    """The clock file the services of plan were given (see prepare())."""
+    for spec in plan.services:
+        if CLOCK_ENV in spec.env:
+            return spec.env[CLOCK_ENV]
+    return None
