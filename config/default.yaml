@@ -85,6 +85,7 @@ control:
     lowpass_time_constant_s: 0.0   # [s]; 0: no filtering in the bridge
   failsafe:                        # freshness and failsafe (docs/failsafe.md)
     stale_after_periods: 3         # an input this many control periods old is lost
+    realtime_min_stale_ms: 50      # realtime: never declare a loss before this wall time [ms]
     handback_fresh_inputs: 10      # consecutive fresh inputs before control is handed back
     lockstep_input_timeout_ms: 200 # lockstep: wall time to wait for a step's input [ms]
     emergency_hold_s: 2.0          # agents' local controller: hold position this long [s]

@@ -27,7 +27,7 @@ struct Agent {
         stage(ctx.params(), uav), local(ctx.params(), uav),
         // Tolerance 1 in both modes: while the local controller flies, the chain's allocation of
         // a step arrives only after this agent has already answered that step.
-        alloc_live(fs.stale_after_periods, fs.handback_fresh_inputs, 1),
+        alloc_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, 1),
         out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)) {}
 
   void on_allocation(const msg::Allocation& a) {

@@ -17,7 +17,7 @@ namespace {
 struct Position {
   explicit Position(runtime::ServiceContext& ctx)
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
-        stage(ctx.params()), ref_live(fs.stale_after_periods, fs.handback_fresh_inputs, lockstep ? 0 : 1),
+        stage(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)) {}
 

@@ -27,6 +27,8 @@ class RealtimeOneKilohertz(unittest.TestCase):
         self.assertGreater(impulse, 7.5, "the push did not reach the admittance")
         self.assertAlmostEqual(summary["final_position_m"][0], impulse / DAMPING_NSPM, delta=0.02)
         self.assertAlmostEqual(summary["final_position_m"][2], 1.5, delta=0.02)
+        # A healthy realtime run must not trip a failsafe.
+        self.assertEqual(summary.get("failsafe_events"), [], summary.get("failsafe_events"))
         timing = summary["timing"]
         lat = timing["state_to_rotor_cmd_latency_us"]
         for key in ("p50", "p99", "max"):

@@ -105,6 +105,7 @@ void expect_params_eq(const c::Params& a, const c::Params& b) {
   EXPECT_EQ(ca.bridge.tare_duration_s, cb.bridge.tare_duration_s);
   EXPECT_EQ(ca.bridge.lowpass_time_constant_s, cb.bridge.lowpass_time_constant_s);
   EXPECT_EQ(ca.failsafe.stale_after_periods, cb.failsafe.stale_after_periods);
+  EXPECT_EQ(ca.failsafe.realtime_min_stale_ms, cb.failsafe.realtime_min_stale_ms);
   EXPECT_EQ(ca.failsafe.handback_fresh_inputs, cb.failsafe.handback_fresh_inputs);
   EXPECT_EQ(ca.failsafe.lockstep_input_timeout_ms, cb.failsafe.lockstep_input_timeout_ms);
   EXPECT_EQ(ca.failsafe.emergency_hold_s, cb.failsafe.emergency_hold_s);

@@ -156,6 +156,7 @@ const Table<c::FailsafeParams>& failsafe_table() {
   using F = c::FailsafeParams;
   static const Table<F> table{
       field("stale_after_periods", &F::stale_after_periods, integer(1, 1000)),
+      field("realtime_min_stale_ms", &F::realtime_min_stale_ms, number(closed(0, 60000), "ms")),
       field("handback_fresh_inputs", &F::handback_fresh_inputs, integer(1, 100000)),
       field("lockstep_input_timeout_ms", &F::lockstep_input_timeout_ms, number(closed(0.1, 60000), "ms")),
       field("emergency_hold_s", &F::emergency_hold_s, number(ge(0), "s")),

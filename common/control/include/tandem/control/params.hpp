@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -134,6 +135,10 @@ struct BridgeParams {
 /// Freshness and failsafe (docs/failsafe.md).
 struct FailsafeParams {
   int stale_after_periods = 3;                    // an input this many periods old is lost
+  /// Realtime: never declare an input lost before this much wall time. The chain's latency on a
+  /// shared 2-core machine reaches several milliseconds (docs/benchmarks.md); a false alarm
+  /// costs a failsafe and a hand-back.
+  double realtime_min_stale_ms = 50.0;
   int handback_fresh_inputs = 10;                 // consecutive fresh inputs before handing back
   double lockstep_input_timeout_ms = 200.0;       // lockstep: wall time to wait for a step's input
   double emergency_hold_s = 2.0;                  // agents' local controller: hold, then descend
@@ -153,6 +158,12 @@ struct ControlParams {
   BridgeParams bridge{};
   FailsafeParams failsafe{};
   double dt_s() const { return 1.0 / rate_hz; }
+  /// Periods after which an input is lost in the given timing mode.
+  int stale_after_periods(bool realtime) const {
+    if (!realtime) return failsafe.stale_after_periods;
+    const int floor_periods = static_cast<int>(std::ceil(failsafe.realtime_min_stale_ms * rate_hz / 1000.0));
+    return std::max(failsafe.stale_after_periods, floor_periods);
+  }
 };
 
 /// Everything a run needs besides the scenario.
