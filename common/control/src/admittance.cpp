@@ -1,3 +1,4 @@
+#include "parameter_error.hpp"
 #include "tandem/control/admittance.hpp"
 
 #include <cmath>
@@ -9,13 +10,10 @@
 namespace tandem::control {
 namespace {
 
-constexpr const char* kAxis[3] = {"x", "y", "z"};
+using detail::kAxis;
 
 [[noreturn]] void reject(const std::string& name, double value, const char* expected) {
-  std::ostringstream msg;
-  msg.precision(17);
-  msg << "Admittance: " << name << " = " << value << " (expected " << expected << ")";
-  throw std::invalid_argument(msg.str());
+  detail::reject_parameter("Admittance", name, value, expected);
 }
 
 // Negated comparisons so that NaN is rejected too.

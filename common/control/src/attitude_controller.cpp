@@ -1,3 +1,4 @@
+#include "parameter_error.hpp"
 #include "tandem/control/attitude_controller.hpp"
 
 #include <algorithm>
@@ -9,13 +10,10 @@
 namespace tandem::control {
 namespace {
 
-constexpr const char* kAxis[3] = {"x", "y", "z"};
+using detail::kAxis;
 
 [[noreturn]] void reject(const std::string& name, double value, const char* expected) {
-  std::ostringstream msg;
-  msg.precision(17);
-  msg << "AttitudeController: " << name << " = " << value << " (expected " << expected << ")";
-  throw std::invalid_argument(msg.str());
+  detail::reject_parameter("AttitudeController", name, value, expected);
 }
 
 double sign(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }

@@ -1,3 +1,4 @@
+#include "parameter_error.hpp"
 #include "tandem/control/command_filter.hpp"
 
 #include <cmath>
@@ -10,10 +11,7 @@ namespace tandem::control {
 namespace {
 
 [[noreturn]] void reject(const std::string& name, double value, const char* expected) {
-  std::ostringstream msg;
-  msg.precision(17);
-  msg << "CommandFilter: " << name << " = " << value << " (expected " << expected << ")";
-  throw std::invalid_argument(msg.str());
+  detail::reject_parameter("CommandFilter", name, value, expected);
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+#include "parameter_error.hpp"
 #include "tandem/control/position_controller.hpp"
 
 #include <algorithm>
@@ -9,13 +10,10 @@
 namespace tandem::control {
 namespace {
 
-constexpr const char* kAxis[3] = {"x", "y", "z"};
+using detail::kAxis;
 
 [[noreturn]] void reject(const std::string& name, double value, const char* expected) {
-  std::ostringstream msg;
-  msg.precision(17);
-  msg << "PositionController: " << name << " = " << value << " (expected " << expected << ")";
-  throw std::invalid_argument(msg.str());
+  detail::reject_parameter("PositionController", name, value, expected);
 }
 
 void validate(const PositionControlParams& p, const VehicleParams& model, double dt_s) {

@@ -1,3 +1,4 @@
+#include "parameter_error.hpp"
 #include "tandem/control/reference_generator.hpp"
 
 #include <cmath>
@@ -9,10 +10,7 @@ namespace tandem::control {
 namespace {
 
 [[noreturn]] void reject(const std::string& name, double value, const char* expected) {
-  std::ostringstream msg;
-  msg.precision(17);
-  msg << "ReferenceGenerator: " << name << " = " << value << " (expected " << expected << ")";
-  throw std::invalid_argument(msg.str());
+  detail::reject_parameter("ReferenceGenerator", name, value, expected);
 }
 
 const Scenario& validated(const Scenario& s, double dt_s) {
