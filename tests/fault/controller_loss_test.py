@@ -31,8 +31,9 @@ class ControllerLoss(unittest.TestCase):
         for e in events:
             self.assertIn("no sample for 3 periods", e["reason"])
             self.assertGreaterEqual(e["t_s"], fired)
-        # Both agents switch at the same step: they compute the same thing from the same state.
-        self.assertEqual(events[0]["t_s"], events[1]["t_s"])
+        # Both agents switch within one step of each other: a kill of the allocator can fall
+        # between its two per-UAV samples of a step, so one agent saw one more allocation.
+        self.assertLessEqual(abs(events[0]["t_s"] - events[1]["t_s"]), 0.001 + 1e-9)
         self.assertFalse(summary["crashed"], summary)
         self.assertIsNotNone(summary["touchdown_speed_mps"], "never landed")
         self.assertLess(summary["touchdown_speed_mps"], 0.5)
