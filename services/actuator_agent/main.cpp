@@ -3,13 +3,13 @@
 // it flies on its local emergency controller and hands back, blended, after enough fresh
 // allocations (docs/failsafe.md). Wiring only: chain::AgentStage, chain::EmergencyController,
 // runtime::InputLiveness.
-#include <condition_variable>
 #include <mutex>
 
 #include "tandem/chain/emergency.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/step_deadline.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
@@ -28,7 +28,8 @@ struct Agent {
         // Tolerance 1 in both modes: while the local controller flies, the chain's allocation of
         // a step arrives only after this agent has already answered that step.
         alloc_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, 1),
-        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)) {}
+        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)),
+        deadline(fs.lockstep_input_timeout_ms) {}
 
   void on_allocation(const msg::Allocation& a) {
     // The allocation topic carries every UAV's instance; this agent takes only its own.
@@ -50,8 +51,7 @@ struct Agent {
     if (latest_state && s.header.step <= latest_state->header.step) return ctx.reject(state, "out of order");
     latest_state = s;
     if (lockstep) {
-      pending_since = std::chrono::steady_clock::now();
-    wake.notify_one();
+      deadline.start();
       try_lockstep_step(false);
     } else {
       decide(s.header.step);
@@ -77,20 +77,14 @@ struct Agent {
     done_step = k;
   }
 
-  /// The service's main thread: sleeps until the pending step's input timeout, then decides
-  /// the step without that input (woken early by every new state).
+  /// The service's main thread: decides a pending lockstep step without its input once the
+  /// input timeout has passed.
   void run_until_stopped() {
     std::unique_lock lock(mutex);
-    while (!ctx.stop_requested()) {
-      const bool waiting = lockstep && latest_state && latest_state->header.step > done_step && alloc_live.established();
-      if (!waiting) {
-        wake.wait_for(lock, std::chrono::milliseconds(100));
-        continue;
-      }
-      const auto deadline = pending_since + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms));
-      if (wake.wait_until(lock, deadline) == std::cv_status::timeout) try_lockstep_step(true);
-    }
+    deadline.run(
+        lock, [this] { return ctx.stop_requested(); },
+        [this] { return lockstep && latest_state && latest_state->header.step > done_step && alloc_live.established(); },
+        [this] { try_lockstep_step(true); });
   }
 
   void decide(long long k) {
@@ -140,7 +134,6 @@ struct Agent {
   const control::FailsafeParams fs;
   const bool lockstep;
   std::mutex mutex;
-  std::condition_variable wake;
   chain::AgentStage stage;
   chain::EmergencyController local;
   runtime::InputLiveness alloc_live;
@@ -148,7 +141,7 @@ struct Agent {
   runtime::Publisher<msg::RotorCmd> out;
   std::optional<msg::PlantState> latest_state;
   std::optional<msg::RotorCmd> last_cmd;
-  std::chrono::steady_clock::time_point pending_since{};
+  runtime::StepDeadline deadline;
   long long done_step = -1;
   Mode mode = Mode::normal;
   int blend_step = 0;

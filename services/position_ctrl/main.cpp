@@ -2,12 +2,12 @@
 // If the reference goes stale (admittance lost) it holds the last reference (docs/failsafe.md);
 // it publishes its own state (K_v hat, command filter) on a TRANSIENT_LOCAL topic and resumes
 // from it after a restart. Wiring only; the controller is chain::PositionStage.
-#include <condition_variable>
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/step_deadline.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
@@ -19,7 +19,8 @@ struct Position {
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
         stage(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
-        state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)) {}
+        state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
+        deadline(fs.lockstep_input_timeout_ms) {}
 
   void on_reference(const msg::Reference& r) {
     std::lock_guard lock(mutex);
@@ -42,24 +43,17 @@ struct Position {
       stage.restore(c, f);
     }
     latest_state = s;
-    pending_since = std::chrono::steady_clock::now();
-    wake.notify_one();
+    deadline.start();
     try_step(false);
   }
-  /// The service's main thread: sleeps until the pending step's input timeout, then decides
-  /// the step without that input (woken early by every new state).
+  /// The service's main thread: decides a pending lockstep step without its input once the
+  /// input timeout has passed.
   void run_until_stopped() {
     std::unique_lock lock(mutex);
-    while (!ctx.stop_requested()) {
-      const bool waiting = lockstep && latest_state && latest_state->header.step > done_step && ref_live.established();
-      if (!waiting) {
-        wake.wait_for(lock, std::chrono::milliseconds(100));
-        continue;
-      }
-      const auto deadline = pending_since + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms));
-      if (wake.wait_until(lock, deadline) == std::cv_status::timeout) try_step(true);
-    }
+    deadline.run(
+        lock, [this] { return ctx.stop_requested(); },
+        [this] { return lockstep && latest_state && latest_state->header.step > done_step && ref_live.established(); },
+        [this] { try_step(true); });
   }
 
   // Lockstep: step k from reference k and state k (waiting for the reference while it is live).
@@ -107,7 +101,6 @@ struct Position {
   const control::FailsafeParams fs;
   const bool lockstep;
   std::mutex mutex;
-  std::condition_variable wake;
   chain::PositionStage stage;
   runtime::InputLiveness ref_live;
   runtime::StepInbox<msg::Reference> references;
@@ -115,7 +108,7 @@ struct Position {
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::AttitudeSetpoint> out;
   runtime::Publisher<msg::PositionCtrlState> state_out;
-  std::chrono::steady_clock::time_point pending_since{};
+  runtime::StepDeadline deadline;
   long long done_step = -1;
   std::optional<control::Vec3> restored_kv;
 };

@@ -1,4 +1,5 @@
 // Writers and readers on the Cyclone C API.
+#include "tandem/bus/wait.hpp"
 #include <time.h>
 
 #include <algorithm>
@@ -25,18 +26,6 @@ int64_t realtime_ns() {
 dds_duration_t to_timeout(Duration timeout) {
   if (timeout <= Duration::zero()) return 0;
   return static_cast<dds_duration_t>(std::min<Duration::rep>(timeout.count(), DDS_INFINITY));
-}
-
-// Polls `matched()` every millisecond: matching is a discovery event with no waitable condition
-// in the vendor-neutral interface, and 1 ms is far below discovery times.
-template <class Matched>
-bool poll_until(Matched matched, int count, Duration timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  for (;;) {
-    if (matched() >= count) return true;
-    if (std::chrono::steady_clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
 }
 
 struct QosDeleter {
@@ -80,7 +69,7 @@ class CycloneWriter final : public RawWriter {
   }
 
   bool wait_for_readers(int count, Duration timeout) override {
-    return poll_until([this] { return status().matched_readers; }, count, timeout);
+    return wait_for_matched([this] { return status().matched_readers; }, count, timeout);
   }
 
  private:
@@ -185,7 +174,7 @@ class CycloneReader final : public RawReader {
   }
 
   bool wait_for_writers(int count, Duration timeout) override {
-    return poll_until([this] { return status().matched_writers; }, count, timeout);
+    return wait_for_matched([this] { return status().matched_writers; }, count, timeout);
   }
 
  private:

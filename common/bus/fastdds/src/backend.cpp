@@ -1,6 +1,7 @@
 // The Fast DDS 2.9 implementation of the bus backend interface (backend.hpp), on the DDS API
 // (eprosima::fastdds::dds). Samples are converted between tandem::msg structs and fastddsgen's
 // types with the code emit_fastdds.py generates from the IDL.
+#include "tandem/bus/wait.hpp"
 #include <arpa/inet.h>
 #include <fastrtps/config.h>
 #include <netinet/in.h>
@@ -43,7 +44,6 @@ using eprosima::fastrtps::Duration_t;
 using eprosima::fastrtps::types::ReturnCode_t;
 using fastdds_gen::TypeEntry;
 
-constexpr auto kPollPeriod = std::chrono::milliseconds(1);
 
 // Fast DDS durations; zero means "not set" in tandem::bus::Qos, i.e. infinite.
 Duration_t to_duration(Duration d) {
@@ -265,12 +265,7 @@ class FastWriter final : public RawWriter {
   }
 
   bool wait_for_readers(int count, Duration timeout) override {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      if (status().matched_readers >= count) return true;
-      if (std::chrono::steady_clock::now() >= until) return false;
-      std::this_thread::sleep_for(kPollPeriod);
-    }
+    return wait_for_matched([this] { return status().matched_readers; }, count, timeout);
   }
 
  private:
@@ -400,12 +395,7 @@ class FastReader final : public RawReader {
   }
 
   bool wait_for_writers(int count, Duration timeout) override {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      if (status().matched_writers >= count) return true;
-      if (std::chrono::steady_clock::now() >= until) return false;
-      std::this_thread::sleep_for(kPollPeriod);
-    }
+    return wait_for_matched([this] { return status().matched_writers; }, count, timeout);
   }
 
  private:
