@@ -93,3 +93,5 @@ control:
     state_loss_hold_s: 0.5         # state lost: agents hold the last command this long [s]
     state_loss_ramp_s: 2.0         # then ramp the thrust down over this time [s]
     handback_blend_steps: 500      # bumpless hand-back: blend over this many steps
+    watchdog_max_tilt_deg: 35      # loss of control (agents): tilt above this lands [deg]
+    watchdog_max_body_rate_radps: 4.0  # ... or a roll/pitch rate above this [rad/s]

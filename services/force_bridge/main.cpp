@@ -1,5 +1,6 @@
 // tandem-force-bridge: the force-torque sensors' raw readings and the state -> the estimated
-// human wrench (world frame). Wiring only; the estimator is chain::ForceBridgeStage.
+// human wrench (world frame). Once tared it publishes its tare (TRANSIENT_LOCAL); a restarted
+// bridge resumes with it (docs/failsafe.md). Wiring only; the estimator is chain::ForceBridgeStage.
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
@@ -17,7 +18,8 @@ struct Bridge {
       : ctx(ctx),
         stage(ctx.params()),
         readings(ctx.params().controller_model.uav_count()),
-        out(ctx.publisher<msg::HumanWrench>(human_wrench, 1)) {}
+        out(ctx.publisher<msg::HumanWrench>(human_wrench, 1)),
+        tare_out(ctx.publisher<msg::BridgeState>(runtime::topics::bridge_state, 0)) {}
 
   // Both inputs of a step come from the plant's same tick; compute once both are complete.
   void try_step() {
@@ -25,8 +27,19 @@ struct Bridge {
     if (!k || !readings.complete(*k) || !states.complete(*k)) return;
     const auto ft = readings.take(*k);
     const auto s = states.take(*k);
+    const bool was_tared = stage.tared();
     msg::HumanWrench w = stage.step(ft, s.front());
     out.publish(w);
+    if (stage.tared() && !was_tared) {
+      msg::BridgeState tare = stage.tare_message(*k);
+      tare_out.publish(tare);
+    }
+  }
+
+  void restore(const msg::BridgeState& tare) {
+    std::lock_guard lock(mutex);
+    stage.restore(tare);
+    ctx.log().warn("resuming with the tare published at step {}", tare.header.step);
   }
 
   runtime::ServiceContext& ctx;
@@ -35,6 +48,7 @@ struct Bridge {
   runtime::StepInbox<msg::FtRaw> readings;
   runtime::StepInbox<msg::PlantState> states;
   runtime::Publisher<msg::HumanWrench> out;
+  runtime::Publisher<msg::BridgeState> tare_out;
 };
 }  // namespace
 
@@ -42,6 +56,7 @@ int main(int argc, char** argv) {
   runtime::ServiceMain svc("force-bridge", "tandem-force-bridge: estimate the human wrench from the force-torque sensors");
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto b = std::make_shared<Bridge>(ctx);
+    if (auto previous = runtime::read_last<msg::BridgeState>(ctx, runtime::topics::bridge_state)) b->restore(*previous);
     ctx.subscribe<msg::FtRaw>(ft_raw, 1, [b](const msg::FtRaw& r, const bus::SampleInfo&) {
       std::lock_guard lock(b->mutex);
       if (!b->readings.put(r, r.sensor_id)) b->ctx.reject(ft_raw, "stale, repeated or unknown sensor id " + std::to_string(r.sensor_id));

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
+#include <thread>
 #include <time.h>
 
 #include "tandem/chain/flight_log.hpp"
@@ -26,13 +27,45 @@ using namespace tandem;
 namespace topics = runtime::topics;
 
 namespace {
-constexpr std::size_t kRing = 4096;   // steps of publication times kept for latency matching
+constexpr std::size_t kRing = 4096;
+constexpr long long kKeepEverySteps = 10;
+
+// Restart with state needs the last state sample after its writer died: TRANSIENT_LOCAL data
+// lives only as long as its writer. The plant (the world: it outlives every other service)
+// keeps the newest sample of each state topic and republishes it every kKeepEverySteps steps,
+// so a restarted service finds it (docs/failsafe.md).
+template <class T>
+struct KeptState {
+  KeptState(runtime::ServiceContext& ctx, const std::string& topic) : out(ctx.publisher<T>(topic, 0)) {}
+  void saw(const T& sample) {
+    if (!latest || sample.header.step > latest->header.step) latest = sample;
+  }
+  void republish() {
+    if (!latest || latest->header.step <= republished) return;
+    T copy = *latest;
+    republished = copy.header.step;
+    out.publish(copy);
+  }
+  runtime::Publisher<T> out;
+  std::optional<T> latest;
+  long long republished = -1;
+};   // steps of publication times kept for latency matching
 
 struct Plant {
   Plant(runtime::ServiceContext& ctx, int n)
       : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), log(ctx.params(), ctx.scenario()), rotors(n),
         latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 3 + n)),
-        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 1)), publish_ns(kRing, 0), arrivals(kRing, 0) {}
+        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 1)), publish_ns(kRing, 0), arrivals(kRing, 0),
+        kept_position(ctx, topics::position_ctrl_state), kept_admittance(ctx, topics::admittance_state),
+        kept_bridge(ctx, topics::bridge_state) {}
+
+  void keep_states(long long k) {
+    if (k % kKeepEverySteps != 0) return;
+    std::lock_guard lock(mutex);
+    kept_position.republish();
+    kept_admittance.republish();
+    kept_bridge.republish();
+  }
 
   template <class T>
   void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
@@ -72,11 +105,13 @@ struct Plant {
   void on_heartbeat(const msg::Heartbeat& hb) {
     std::lock_guard lock(mutex);
     service_state[hb.service] = hb.state;
+    rejected_by_service[hb.service] = hb.samples_rejected;
     cv.notify_all();
   }
 
   msg::PlantState publish_step() {
     msg::PlantState s = stage.state_message();
+    s.control_mode = applied_mode;
     for (msg::FtRaw& f : stage.sensor_messages(s)) ft_out.publish(f);
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
@@ -117,7 +152,11 @@ struct Plant {
     msg::Reference r;
     msg::AttitudeSetpoint sp;
     msg::WrenchCmd w;
+    const auto started = std::chrono::steady_clock::now();
     for (long long k = 0; k < steps && !ctx.stop_requested(); ++k) {
+      // Paced (e.g. 1x for restart tests): a restart then costs sim time as it would in flight.
+      if (pace > 0.0) std::this_thread::sleep_until(started + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                                  std::chrono::duration<double>(k * ctx.params().control.dt_s() / pace)));
       const msg::PlantState s = publish_step();
       std::unique_lock lock(mutex);
       // Wait for every input that is live; a lost one is not waited for.
@@ -182,9 +221,18 @@ struct Plant {
       }
       if (all_in_once(got)) record_hops(s, r, sp, w, cmds);
       log.record({s, r, sp, w, cmds, stage.human_force()});
-      stage.apply(cmds);
+      apply(cmds);
       publish_sim_clock(k + 1);
+      keep_states(k);
     }
+  }
+
+  /// Applies the step's commands; the next state says who flew it (the chain or the agents'
+  /// failsafes), which the admittance needs for a bumpless hand-back.
+  void apply(const std::vector<msg::RotorCmd>& cmds) {
+    stage.apply(cmds);
+    applied_mode = 0;
+    for (const auto& c : cmds) applied_mode = std::max(applied_mode, c.mode);
   }
 
   static bool all_in_once(const std::vector<std::optional<msg::RotorCmd>>& got) {
@@ -220,6 +268,15 @@ struct Plant {
     for (long long k = 1; k < steps && !ctx.stop_requested(); ++k) {
       next.tv_nsec += period_ns;
       while (next.tv_nsec >= 1'000'000'000) { next.tv_nsec -= 1'000'000'000; ++next.tv_sec; }
+      // Far behind (the process was stopped or starved): the world does not catch up in a burst
+      // of steps nobody could answer; it resumes from now.
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      const int64_t behind_ns = (now.tv_sec - next.tv_sec) * 1'000'000'000LL + (now.tv_nsec - next.tv_nsec);
+      if (behind_ns > 10 * period_ns) {
+        next = now;
+        ++overruns;
+      }
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
       std::vector<msg::RotorCmd> cmds(n);
       msg::Reference r; msg::AttitudeSetpoint sp; msg::WrenchCmd w;
@@ -243,8 +300,9 @@ struct Plant {
         if (latest_wrench) w = *latest_wrench;
       }
       log.record({s, r, sp, w, cmds, stage.human_force()});
-      stage.apply(cmds);
+      apply(cmds);
       publish_sim_clock(k);
+      keep_states(k);
       s = publish_step();
     }
   }
@@ -273,7 +331,13 @@ struct Plant {
   std::vector<int> arrivals;
   std::vector<int64_t> latencies_ns;
   std::array<std::vector<int64_t>, 5> hop_ns;
-  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0;
+  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
+  std::uint8_t applied_mode = 0;
+  double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
+  std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
+  KeptState<msg::PositionCtrlState> kept_position;
+  KeptState<msg::AdmittanceState> kept_admittance;
+  KeptState<msg::BridgeState> kept_bridge;
 };
 
 std::vector<std::string> expected_services(const std::string& spec, int n) {
@@ -296,16 +360,25 @@ int main(int argc, char** argv) {
   std::string out_dir = ".";
   std::string expect = "default";
   svc.cli().add_option("--out", out_dir, "directory for trajectory.csv and summary.json")->capture_default_str();
+  double pace = 0.0;
+  svc.cli()
+      .add_option("--pace", pace, "lockstep: run at most this many times faster than real time (0: as fast as it goes)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   svc.cli().add_option("--expect", expect, "services to wait for before starting: default, none, or a comma list")
       ->capture_default_str();
   return svc.run(argc, argv, [&](runtime::ServiceContext& ctx) {
     const int n = ctx.params().plant.vehicle.uav_count();
     auto p = std::make_shared<Plant>(ctx, n);
+    p->pace = pace;
     ctx.subscribe<msg::RotorCmd>(topics::rotor_cmd, n, [p](const msg::RotorCmd& c, const bus::SampleInfo&) { p->on_rotor(c); });
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->keep(p->refs, p->latest_ref, r, topics::reference); });
     ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
     ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
     ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->on_status(st); });
+    ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0, [p](const msg::PositionCtrlState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_position.saw(m); });
+    ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_admittance.saw(m); });
+    ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_bridge.saw(m); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
     if (!ctx.wait_ready()) return;
 
@@ -348,6 +421,7 @@ int main(int argc, char** argv) {
       timing["deadline_misses"] = p->deadline_misses;
       timing["late_commands"] = p->late_commands;
       timing["missing_commands"] = p->missing_commands;
+      timing["overruns"] = p->overruns;   // times the loop was > 10 periods behind and resumed from now
       timing["rate_hz"] = ctx.params().control.rate_hz;
     }
     summary["timing"] = timing;
@@ -362,6 +436,10 @@ int main(int argc, char** argv) {
       }
       summary["failsafe_events"] = events;
       summary["missing_rotor_commands"] = p->missing_commands;
+      // Rejected input samples per service (the last heartbeat of each, the plant's own now).
+      nlohmann::json rejected(p->rejected_by_service);
+      rejected[ctx.name()] = ctx.samples_rejected();
+      summary["samples_rejected"] = rejected;
     }
     const std::filesystem::path out(out_dir);
     std::filesystem::create_directories(out);

@@ -17,7 +17,7 @@ namespace {
 struct Position {
   explicit Position(runtime::ServiceContext& ctx)
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
-        stage(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
+        stage(ctx.params()), coast(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
         deadline(fs.lockstep_input_timeout_ms) {}
@@ -71,10 +71,15 @@ struct Position {
     if (lockstep && have) {
       r = references.take(k).front();
     } else if (latest_reference) {
-      r = *latest_reference;
       references.drop_before(k);
-      // Admittance lost: hold the last reference where it was, at rest.
-      if (!ref_live.live()) r.velocity_mps = r.accel_mps2 = {0.0, 0.0, 0.0};
+      // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
+      if (!ref_live.live()) {
+        if (!coasting) coast.start(*latest_reference);
+        r = coast.next(k);
+      } else {
+        r = *latest_reference;
+      }
+      coasting = !ref_live.live();
     } else {
       return;   // nothing to track yet
     }
@@ -102,6 +107,8 @@ struct Position {
   const bool lockstep;
   std::mutex mutex;
   chain::PositionStage stage;
+  chain::ReferenceCoast coast;
+  bool coasting = false;
   runtime::InputLiveness ref_live;
   runtime::StepInbox<msg::Reference> references;
   std::optional<msg::Reference> latest_reference;
@@ -119,12 +126,7 @@ int main(int argc, char** argv) {
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto p = std::make_shared<Position>(ctx);
     // Read the previous instance's state (if any) before taking part in the chain.
-    auto previous = ctx.participant().reader<msg::PositionCtrlState>(
-        topics::position_ctrl_state, runtime::qos_for(topics::position_ctrl_state, ctx.mode(), ctx.params().control.rate_hz));
-    if (previous.wait(std::chrono::milliseconds(300))) {
-      msg::PositionCtrlState st;
-      if (previous.take(st)) p->restore(st);
-    }
+    if (auto previous = runtime::read_last<msg::PositionCtrlState>(ctx, topics::position_ctrl_state)) p->restore(*previous);
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->on_reference(r); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) { p->on_state(s); });
     if (!ctx.wait_ready()) return;

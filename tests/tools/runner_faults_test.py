@@ -16,7 +16,7 @@ from runner_test import RUN_LIMIT_S, TOOLS_DIR, RunnerCase, fake
 
 sys.path.insert(0, TOOLS_DIR)
 
-from tandem_cli import fault, fault_table, procinfo  # noqa: E402
+from tandem_cli import fault, fault_table, procinfo, recovery  # noqa: E402
 from tandem_cli.errors import UsageError  # noqa: E402
 
 FAKE_PLANT = """\
@@ -158,7 +158,7 @@ class SpecTest(unittest.TestCase):
     def test_table_pairs_each_fault_with_the_next_failsafe(self):
         records = [
             {"kind": "kill", "target": "ctrl", "t_s": 5.0, "fired_t_s": 5.02, "detail": "x",
-             "wall_time": 1.0},
+             "wall_time": 1.0, "recovered_s": 2.5},
             {"kind": "drop", "target": "tandem/state", "t_s": 7.0, "fired_t_s": None,
              "wall_time": None, "detail": "passed to every service"},
             {"kind": "stop", "target": "ctrl", "t_s": 50.0, "fired_t_s": None,
@@ -166,18 +166,49 @@ class SpecTest(unittest.TestCase):
         ]
         summary = {"failsafe_events": [
             {"t_s": 7.5, "service": "agent-1", "from": "active", "to": "hold", "reason": "r"},
-            {"t_s": 5.27, "service": "allocator", "from": "active", "to": "standby"}],
-            "recovered_s": 2.5}
+            {"t_s": 5.27, "service": "allocator", "from": "active", "to": "standby"}]}
         text = fault_table.table(records, summary)
         self.assertRegex(text, r"KIND\s+TARGET\s+T \(s\)\s+FIRED AT \(s\)\s+FAILSAFE AT \(s\)"
                                r"\s+SERVICE\s+TO\s+DELAY \(s\)")
         self.assertRegex(text, r"kill\s+ctrl\s+5\.000\s+5\.020\s+5\.270\s+allocator\s+standby"
-                               r"\s+0\.250")
+                               r"\s+0\.250\s+2\.500")
         self.assertRegex(text, r"drop\s+tandem/state\s+7\.000\s+\(bus\)\s+7\.500\s+agent-1\s+"
                                r"hold\s+0\.500")
         self.assertRegex(text, r"stop\s+ctrl\s+50\.000\s+not fired\s+-")
-        self.assertIn("recovered_s: 2.500", text)
+        self.assertIn("RECOVERED (s)", text)
         self.assertNotIn("FAILSAFE", fault_table.table(records, {}))
+
+
+class RecoveryTest(unittest.TestCase):
+    """recovered_s from (t_s, position error, control_mode) rows at 100 Hz."""
+
+    @staticmethod
+    def rows(spans):
+        out, t = [], 0.0
+        for duration, error, mode in spans:
+            for _ in range(round(duration * 100)):
+                out.append((round(t, 2), error, mode))
+                t += 0.01
+        return out
+
+    def test_failsafe_then_chain_back(self):
+        # fault at 1.0; the agents fly on their own for 1.2 s, then the chain is back.
+        rows = self.rows([(1.0, 0.01, 0), (0.02, 0.01, 0), (1.2, 0.0, 1), (2.0, 0.02, 0)])
+        self.assertAlmostEqual(recovery.recovered_after(rows, 1.0), 1.22, places=6)
+
+    def test_large_error_then_settles(self):
+        rows = self.rows([(1.0, 0.0, 0), (0.3, 0.2, 0), (0.3, 0.01, 0), (0.1, 0.07, 0),
+                          (1.0, 0.01, 0)])
+        # 0.3 s under the limit is not enough: recovery is after the second excursion.
+        self.assertAlmostEqual(recovery.recovered_after(rows, 1.0), 0.7, places=6)
+
+    def test_never_back_and_never_disturbed(self):
+        landing = self.rows([(1.0, 0.0, 0), (3.0, 0.0, 1)])
+        self.assertIsNone(recovery.recovered_after(landing, 1.0))
+        calm = self.rows([(3.0, 0.01, 0)])
+        self.assertEqual(recovery.recovered_after(calm, 1.0), 0.0)
+        self.assertIsNone(recovery.recovered_after(None, 1.0))
+        self.assertIsNone(recovery.recovered_after(calm, None))
 
 
 class RunFaultTest(FaultCase):
@@ -197,7 +228,7 @@ class RunFaultTest(FaultCase):
         self.assertEqual(self.recorded(), {}, "a service started despite a bad --fault")
 
     def test_kill_restart_and_bus_faults(self):
-        summary = {"scenario": "fake", "recovered_s": 1.25, "failsafe_events": [
+        summary = {"scenario": "fake", "failsafe_events": [
             {"t_s": 8.9, "service": "ctrl-watch", "from": "active", "to": "standby",
              "reason": "ctrl silent"},
             {"t_s": 12.0, "service": "agent-1-watch", "from": "active", "to": "hold",
@@ -269,7 +300,9 @@ class RunFaultTest(FaultCase):
         self.assertRegex(result.stdout, r"\nkill\s+agent-1\s+10\.000\s+1[01]\.\d{3}\s+12\.000"
                                         r"\s+agent-1-watch\s+hold\s+[12]\.\d{3}\n")
         self.assertRegex(result.stdout, r"\ndelay\s+tandem/state\s+2\.000\s+\(bus\)\s+8\.900")
-        self.assertIn("recovered_s: 1.250", result.stdout)
+        # The fake plant writes no trajectory: recovery is unknown (no column in the table).
+        self.assertIsNone(self.summary()["recovered_s"])
+        self.assertNotIn("RECOVERED", result.stdout)
         self.assert_all_gone()
 
     def test_stop_suspends_then_resumes(self):

@@ -196,3 +196,31 @@ TEST(ReferenceGenerator, RejectsInvalidScenarios) {
   EXPECT_THROW(tc::ReferenceGenerator(basic_scenario(), tc::AdmittanceParams{}, 0.0),
                std::invalid_argument);
 }
+
+TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhases) {
+  const tc::ReferenceGenerator gen(basic_scenario(), tc::AdmittanceParams{}, kDt);
+  tc::ReferenceState st = gen.initial_state();
+  const long long takeoff_steps = std::llround(basic_scenario().takeoff.duration_s / kDt);
+  gen.step(st, 0, tc::Vec3::Zero());   // take-off: the clock drives it, re-anchoring does nothing
+  const tc::ReferenceState during_takeoff = st;
+  gen.reanchor(st, tc::Vec3(5, 5, 5), tc::Vec3(1, 1, 1));
+  EXPECT_EQ(st.admittance.position_m, during_takeoff.admittance.position_m);
+  // Interactive: push for a while, then re-anchor to a measured state elsewhere.
+  long long k = takeoff_steps;
+  for (; k < takeoff_steps + 500; ++k) gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
+  ASSERT_GT(st.admittance.filtered_force_n.x(), 1.0);
+  const tc::Vec3 hold = st.admittance.hold_point_m;
+  gen.reanchor(st, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.1, 0.0, -0.05));
+  EXPECT_EQ(st.admittance.position_m, tc::Vec3(0.3, -0.2, 1.4));
+  EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3(0.1, 0.0, -0.05));
+  EXPECT_EQ(st.admittance.filtered_force_n, tc::Vec3::Zero());
+  EXPECT_EQ(st.admittance.hold_point_m, hold);
+  // The next reference starts exactly there: no jump at the hand-back.
+  const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3::Zero());
+  EXPECT_EQ(r.position_m, tc::Vec3(0.3, -0.2, 1.4));
+  EXPECT_EQ(r.velocity_mps, tc::Vec3(0.1, 0.0, -0.05));
+  // A non-finite measurement keeps the last good state.
+  const tc::ReferenceState before = st;
+  gen.reanchor(st, tc::Vec3(std::nan(""), 0, 0), tc::Vec3::Zero());
+  EXPECT_EQ(st.admittance.position_m, before.admittance.position_m);
+}

@@ -9,6 +9,7 @@ import json
 import math
 import os
 
+from . import recovery
 from .report import format_table, write_json
 
 SUMMARY_FILE = "summary.json"
@@ -37,8 +38,16 @@ def merge_summary(out_dir, records):
         path = os.path.join(out_dir, FALLBACK_FILE)
         write_json(path, {"faults": records})
         return path, {}
+    # Recovery, per fault and for the first fault that took effect (summary `recovered_s`).
+    rows = recovery.read_rows(out_dir)
+    records = [{**record, "recovered_s": recovery.recovered_after(rows, _reference(record))}
+               for record in records]
+    effective = [r for r in records if _reference(r) is not None]
+    first = min(effective, key=_reference) if effective else None
+    summary = {**summary, "faults": records,
+               "recovered_s": first["recovered_s"] if first else None}
     path = os.path.join(out_dir, SUMMARY_FILE)
-    write_json(path, {**summary, "faults": records})
+    write_json(path, summary)
     return path, summary
 
 
@@ -94,8 +103,8 @@ def table(records, summary):
     headers = ["KIND", "TARGET", "T (s)", "FIRED AT (s)"]
     if events is not None:
         headers += ["FAILSAFE AT (s)", "SERVICE", "TO", "DELAY (s)"]
-    recovered = summary.get("recovered_s")
-    per_fault = isinstance(recovered, list) and len(recovered) == len(records)
+    recovered = [record.get("recovered_s") for record in records]
+    per_fault = any(_number(value) is not None for value in recovered)
     if per_fault:
         headers.append("RECOVERED (s)")
     rows = []
@@ -107,11 +116,7 @@ def table(records, summary):
         if per_fault:
             row.append(_seconds(recovered[index]))
         rows.append(row)
-    text = format_table(headers, rows)
-    if recovered is not None and not per_fault:
-        shown = _seconds(recovered) if _number(recovered) is not None else recovered
-        text += f"\nrecovered_s: {shown}"
-    return text
+    return format_table(headers, rows)
 
 
 def _first_failsafe(events, reference):

@@ -66,7 +66,7 @@ def run(args):
         print(report.summary_table(supervisor.records()))
         if faults:
             print()
-            print(fault_table.table(injector.records(), summary))
+            print(fault_table.table((summary or {}).get("faults") or injector.records(), summary))
     _report_unfired(injector)
     if signals.received:
         print(f"tandem run: interrupted by {signals.name}; all services stopped", file=sys.stderr)

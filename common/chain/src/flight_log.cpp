@@ -31,7 +31,7 @@ FlightLog::FlightLog(const control::Params& params, const control::Scenario& /*s
     for (int j = 1; j <= 4; ++j) columns_.push_back("w_" + std::to_string(i) + "_" + std::to_string(j) + "_radps");
   }
   for (const char* extra : {"vx_ref_mps", "vy_ref_mps", "vz_ref_mps", "phi_cmd_rad", "theta_cmd_rad", "psi_cmd_rad",
-                            "fh_gated_x_n", "fh_gated_y_n", "fh_gated_z_n", "phase"}) {
+                            "fh_gated_x_n", "fh_gated_y_n", "fh_gated_z_n", "phase", "control_mode"}) {
     columns_.push_back(extra);
   }
   summary_.rotor_speed_min_radps = std::numeric_limits<double>::infinity();
@@ -123,6 +123,10 @@ void FlightLog::record(const StepRecord& r) {
   for (double v : r.setpoint.attitude_cmd_rad) row.push_back(v);
   for (double v : r.reference.gated_force_n) row.push_back(v);
   row.push_back(static_cast<double>(r.reference.phase));
+  // Who flew this step: 0 the chain, else the highest failsafe mode of an agent (RotorMode).
+  int mode = 0;
+  for (const auto& c : r.rotor_commands) mode = std::max(mode, static_cast<int>(c.mode));
+  row.push_back(static_cast<double>(mode));
   rows_.push_back(std::move(row));
 }
 

@@ -139,6 +139,35 @@ msg::HumanWrench ForceBridgeStage::step(const std::vector<msg::FtRaw>& readings,
   return out;
 }
 
+msg::BridgeState ForceBridgeStage::tare_message(long long step) const {
+  msg::BridgeState m;
+  m.header.step = step;
+  m.sensor_count = static_cast<std::uint8_t>(sensor_count_);
+  for (int i = 0; i < sensor_count_ && estimator_state_.tared; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      m.force_bias_n[3 * i + a] = estimator_state_.force_bias[i](a);
+      m.torque_bias_nm[3 * i + a] = estimator_state_.torque_bias[i](a);
+    }
+  }
+  return m;
+}
+
+void ForceBridgeStage::restore(const msg::BridgeState& m) {
+  if (m.sensor_count != sensor_count_) {
+    throw std::invalid_argument("bridge state for " + std::to_string(m.sensor_count) + " sensors, expected " +
+                                std::to_string(sensor_count_));
+  }
+  estimator_state_.force_bias.assign(sensor_count_, Vec3::Zero());
+  estimator_state_.torque_bias.assign(sensor_count_, Vec3::Zero());
+  for (int i = 0; i < sensor_count_; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      estimator_state_.force_bias[i](a) = m.force_bias_n[3 * i + a];
+      estimator_state_.torque_bias[i](a) = m.torque_bias_nm[3 * i + a];
+    }
+  }
+  estimator_state_.tared = true;
+}
+
 // ---------------------------------------------------------------- admittance
 
 AdmittanceStage::AdmittanceStage(const control::Params& params, const control::Scenario& scenario)
@@ -162,7 +191,58 @@ msg::Reference AdmittanceStage::step(const msg::HumanWrench& wrench) {
   return out;
 }
 
+void AdmittanceStage::reanchor(const msg::PlantState& state) {
+  generator_.reanchor(state_, vec(state.position_m), vec(state.velocity_mps));
+}
+
+msg::AdmittanceState AdmittanceStage::state_message(long long step) const {
+  msg::AdmittanceState m;
+  m.header.step = step;
+  m.phase = static_cast<std::uint8_t>(state_.phase);
+  m.position_m = to_array(state_.admittance.position_m);
+  m.velocity_mps = to_array(state_.admittance.velocity_mps);
+  m.filtered_force_n = to_array(state_.admittance.filtered_force_n);
+  m.hold_point_m = to_array(state_.admittance.hold_point_m);
+  m.gated_impulse_ns = to_array(state_.admittance.gated_impulse_ns);
+  m.landing_start_m = to_array(state_.landing_start_m);
+  return m;
+}
+
+void AdmittanceStage::restore(const msg::AdmittanceState& m) {
+  state_.phase = static_cast<control::MissionPhase>(std::min<int>(m.phase, static_cast<int>(control::MissionPhase::landed)));
+  state_.admittance.position_m = vec(m.position_m);
+  state_.admittance.velocity_mps = vec(m.velocity_mps);
+  state_.admittance.filtered_force_n = vec(m.filtered_force_n);
+  state_.admittance.hold_point_m = vec(m.hold_point_m);
+  state_.admittance.gated_impulse_ns = vec(m.gated_impulse_ns);
+  state_.landing_start_m = vec(m.landing_start_m);
+}
+
 // ---------------------------------------------------------------- position
+
+ReferenceCoast::ReferenceCoast(const control::Params& params)
+    : admittance_(params.control.admittance, params.control.dt_s()) {}
+
+void ReferenceCoast::start(const msg::Reference& last) {
+  last_ = last;
+  state_ = control::Admittance::at_rest(vec(last.hold_point_m));
+  state_.position_m = vec(last.position_m);
+  state_.velocity_mps = vec(last.velocity_mps);
+  // The filtered force decays as well: the admittance with zero input.
+  state_.filtered_force_n = vec(last.filtered_force_n);
+}
+
+msg::Reference ReferenceCoast::next(long long step) {
+  msg::Reference r = last_;
+  r.header.step = step;
+  r.position_m = to_array(state_.position_m);
+  r.velocity_mps = to_array(state_.velocity_mps);
+  r.accel_mps2 = to_array(admittance_.acceleration(state_));
+  r.gated_force_n = {0.0, 0.0, 0.0};
+  admittance_.advance(state_, Vec3::Zero());
+  r.filtered_force_n = to_array(state_.filtered_force_n);
+  return r;
+}
 
 PositionStage::PositionStage(const control::Params& params)
     : controller_(params.control.position, params.controller_model, params.control.dt_s()),

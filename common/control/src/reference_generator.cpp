@@ -133,4 +133,13 @@ ReferenceOutput ReferenceGenerator::step(ReferenceState& state, long long step,
   return out;
 }
 
+void ReferenceGenerator::reanchor(ReferenceState& state, const Vec3& position_m,
+                                  const Vec3& velocity_mps) const {
+  if (state.phase != MissionPhase::interactive && state.phase != MissionPhase::landing) return;
+  if (!position_m.allFinite() || !velocity_mps.allFinite()) return;   // keep the last good state
+  state.admittance.position_m = position_m;
+  state.admittance.velocity_mps = velocity_mps;
+  state.admittance.filtered_force_n = Vec3::Zero();
+}
+
 }  // namespace tandem::control

@@ -102,9 +102,12 @@ const control::Scenario& ServiceContext::scenario() const {
 void ServiceContext::reject(const std::string& topic, const std::string& reason) {
   const uint64_t n = samples_rejected_.fetch_add(1) + 1;
   const auto now = std::chrono::steady_clock::now();
-  // Rate-limited: a flood of bad samples must not flood the log (the count is in the heartbeat).
-  if (now - last_reject_log_ > std::chrono::seconds(1)) {
-    last_reject_log_ = now;
+  // Rate-limited per topic: a flood of bad samples must not flood the log (the count is in the
+  // heartbeat), but every topic that had a bad sample shows up.
+  std::lock_guard lock(reject_log_mutex_);
+  auto [it, first] = last_reject_log_.try_emplace(topic, now);
+  if (first || now - it->second > std::chrono::seconds(1)) {
+    it->second = now;
     logger_->warn("rejected a sample on {}: {} ({} rejected so far)", topic, reason, n);
   }
 }

@@ -25,7 +25,8 @@ bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
     q.history_depth = 64;
     return q;
   }
-  if (topic == topics::position_ctrl_state) {
+  if (topic == topics::position_ctrl_state || topic == topics::admittance_state ||
+      topic == topics::bridge_state) {
     // A restarted controller reads the last published state (restart with state).
     q.reliability = bus::Reliability::reliable;
     q.durability = bus::Durability::transient_local;

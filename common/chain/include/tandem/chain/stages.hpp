@@ -75,6 +75,11 @@ class ForceBridgeStage {
   explicit ForceBridgeStage(const control::Params& params);
   /// `readings` holds one sample per sensor (any order, ids 1..N).
   msg::HumanWrench step(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state);
+  bool tared() const { return estimator_state_.tared; }
+  /// The tare (for tandem/bridge_state) once tared, and back: a restarted bridge resumes with
+  /// its predecessor's biases instead of taring in flight (which would take a push for a bias).
+  msg::BridgeState tare_message(long long step) const;
+  void restore(const msg::BridgeState& tare);
 
  private:
   control::WrenchEstimator estimator_;
@@ -89,10 +94,30 @@ class AdmittanceStage {
   msg::Reference step(const msg::HumanWrench& wrench);
   const control::ReferenceState& state() const { return state_; }
   void restore(const control::ReferenceState& state) { state_ = state; }
+  /// Follow the measured motion while the chain is not in control (ReferenceGenerator::reanchor).
+  void reanchor(const msg::PlantState& state);
+  /// The generator's state after the last step (for tandem/admittance_state) and back.
+  msg::AdmittanceState state_message(long long step) const;
+  void restore(const msg::AdmittanceState& state);
 
  private:
   control::ReferenceGenerator generator_;
   control::ReferenceState state_;
+};
+
+/// The position controller's reference while the admittance is lost: from the last reference
+/// the admittance would go on with no force — it comes to rest with its own time constant M/C
+/// instead of stopping dead (a velocity step asks for a tilt step the rotors cannot deliver).
+class ReferenceCoast {
+ public:
+  explicit ReferenceCoast(const control::Params& params);
+  void start(const msg::Reference& last);
+  msg::Reference next(long long step);
+
+ private:
+  control::Admittance admittance_;
+  control::AdmittanceState state_;
+  msg::Reference last_;
 };
 
 /// Adaptive backstepping position controller plus the attitude command filter.

@@ -146,6 +146,10 @@ struct FailsafeParams {
   double state_loss_hold_s = 0.5;                 // state lost: hold the last command this long
   double state_loss_ramp_s = 2.0;                 // then ramp the thrust down over this time
   int handback_blend_steps = 500;                 // bumpless: blend from local to chain command
+  /// Loss-of-control watchdog of the agents (e.g. too much delay in the loop): above either
+  /// limit the chain no longer flies the vehicle and the agents land on their local controller.
+  double watchdog_max_tilt_deg = 35.0;
+  double watchdog_max_body_rate_radps = 4.0;
 };
 
 struct ControlParams {

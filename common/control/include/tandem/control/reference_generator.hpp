@@ -35,6 +35,13 @@ class ReferenceGenerator {
   /// landing x and y follow the admittance with zero force (coming smoothly to rest) and z
   /// descends on a quintic to slightly below the ground.
   ReferenceOutput step(ReferenceState& state, long long step, const Vec3& measured_force_n) const;
+  /// Bumpless re-entry after a failsafe: while the chain is not flying the vehicle (the agents'
+  /// local emergency controllers are), the admittance follows the measured motion instead of
+  /// integrating a force nobody acts on, so that the chain's reference equals the vehicle's
+  /// state when control is handed back. Only the admittance part (interactive phase; x and y
+  /// while landing) is re-anchored; take-off and the landing's z profile run on the clock.
+  /// The filtered force restarts at zero; the hold point R_d is kept.
+  void reanchor(ReferenceState& state, const Vec3& position_m, const Vec3& velocity_mps) const;
 
  private:
   Scenario scenario_;

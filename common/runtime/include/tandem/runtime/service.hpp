@@ -10,6 +10,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -177,9 +178,30 @@ class ServiceContext {
   std::mutex stop_mutex_;
   std::condition_variable stop_cv_;
   std::thread heartbeat_thread_;
-  std::chrono::steady_clock::time_point last_reject_log_{};
+  std::mutex reject_log_mutex_;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_reject_log_;   // per topic
   bool faults_active_ = false;   // TANDEM_FAULTS has bus faults: their totals go in the heartbeat
 };
+
+/// Restart with state: the last sample a previous instance of this service left on a
+/// TRANSIENT_LOCAL state topic, if one arrives within `wait` (none on a first start). The sample
+/// is validated like every other input; a bad one is rejected and not used.
+template <class T>
+std::optional<T> read_last(ServiceContext& ctx, const std::string& topic,
+                           std::chrono::milliseconds wait = std::chrono::milliseconds(300)) {
+  auto reader = ctx.participant().reader<T>(topic, qos_for(topic, ctx.mode(), ctx.params().control.rate_hz));
+  T sample{};
+  if (!reader.wait(wait) || !reader.take(sample)) return std::nullopt;
+  if (auto bad = first_non_finite(sample)) {
+    ctx.reject(topic, *bad);
+    return std::nullopt;
+  }
+  if (auto bad = first_out_of_bounds(sample)) {
+    ctx.reject(topic, *bad);
+    return std::nullopt;
+  }
+  return sample;
+}
 
 /// The entry point of a service: parses the command line (with the options every service
 /// shares), builds the context and runs `body`. Exit codes: 0 clean stop, 1 runtime error,

@@ -23,6 +23,8 @@ inline const std::string state = "tandem/state";
 inline const std::string heartbeat = "tandem/heartbeat";
 inline const std::string status = "tandem/status";
 inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
+inline const std::string admittance_state = "tandem/admittance_state";
+inline const std::string bridge_state = "tandem/bridge_state";
 }  // namespace topics
 
 /// QoS of a topic in a mode. Lockstep: reliable with deep history (no sample of a step may be

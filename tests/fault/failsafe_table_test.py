@@ -1,0 +1,273 @@
+"""The failsafe table, service by service, on real processes and both vendors (label fault).
+
+Kills with restart run in lockstep paced at real time (`plant --pace 1`): the detection is exact
+in steps, and the restart costs sim time as it would in flight. SIGSTOP, link delay and the
+plant's loss need the wall clock, so they run in realtime at 1 kHz. docs/failsafe.md holds the
+figures these tests print."""
+import math
+import re
+import unittest
+from pathlib import Path
+
+import yaml
+
+import tandem_testlib as t
+
+PUSH = """
+name: failsafe-push
+duration_s: {duration}
+takeoff: {{altitude_m: 1.5, duration_s: 3.0}}
+forces:
+  - {{start_s: 4.0, duration_s: 2.0, force_n: [4.0, 0.0, 0.0]}}
+"""
+FAULT_T = 4.5
+PERIOD_S = 0.001
+# Paced lockstep: a missing input counts after 20 ms of wall time instead of 200 ms, so that a
+# restart (about 0.5 s) is seen as the loss it is rather than as three slow steps.
+FAST_TIMEOUT = ["--set", "control.failsafe.lockstep_input_timeout_ms=20"]
+
+
+def compose_file(root: Path, restart=(), plant_args=()) -> Path:
+    """deploy/compose.yaml with some services restarted on failure and extra plant options."""
+    data = yaml.safe_load((t.SOURCE / "deploy" / "compose.yaml").read_text())
+    for name in restart:
+        data["services"][name]["restart"] = "on-failure"
+    data["services"]["plant"]["command"] = list(data["services"]["plant"]["command"]) + list(plant_args)
+    path = root / "compose.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def events_of(summary, service=None, to=None):
+    return [e for e in summary["failsafe_events"]
+            if (service is None or e["service"] == service) and (to is None or e["to"] == to)]
+
+
+class FailsafeCase(unittest.TestCase):
+    def fly(self, vendor, *faults, mode="lockstep", duration=9.0, restart=(), pace=False, extra=()):
+        with t.tempdir() as tmp:
+            root = Path(tmp)
+            scenario = t.write_scenario(root, PUSH.format(duration=duration))
+            compose = compose_file(root, restart, ["--pace", "1"] if pace else [])
+            args = ["--mode", mode, "--dds", vendor, "--compose", str(compose), *extra]
+            for spec in faults:
+                args += ["--fault", spec]
+            res = t.tandem_run(scenario, root / "out", *args, timeout=600)
+            self.assertEqual(res.returncode, 0, res.stdout[-3000:] + res.stderr[-3000:])
+            summary = t.load_json(root / "out" / "summary.json")
+            header, rows = t.read_csv(root / "out" / "trajectory.csv")
+            logs = {p.stem: p.read_text(errors="replace") for p in (root / "out" / "logs").glob("*.log")}
+        self.stdout = res.stdout
+        self.assertIn("KIND", res.stdout, "no fault table at the end of the run")
+        return summary, dict(zip(header, zip(*rows))), logs
+
+    def assert_no_crash(self, summary):
+        self.assertFalse(summary["crashed"], {k: summary[k] for k in ("crashed", "max_tilt_deg", "min_altitude_m")})
+        self.assertFalse(summary["diverged"])
+
+    def fired(self, summary, index=0):
+        fired = summary["faults"][index]["fired_t_s"]
+        self.assertIsNotNone(fired, summary["faults"])
+        return fired
+
+
+class KillAndRestart(FailsafeCase):
+    """SIGKILL during a push; the runner restarts the service (restart: on-failure)."""
+
+    def restart_case(self, vendor, service, noticed_by, to_mode):
+        summary, traj, _ = self.fly(vendor, f"kill:{service}@{FAULT_T}", restart=[service], pace=True,
+                                    extra=FAST_TIMEOUT)
+        fired = self.fired(summary)
+        lost = [e for e in events_of(summary, to=to_mode) if e["t_s"] >= fired - PERIOD_S]
+        self.assertEqual(sorted(e["service"] for e in lost), sorted(noticed_by), summary["failsafe_events"])
+        for e in lost:
+            self.assertIn("no sample for 3 periods", e["reason"])
+        # Handed back after the restart: every noticing service returns to normal.
+        for name in noticed_by:
+            back = [e for e in events_of(summary, name, "normal") if e["t_s"] > lost[0]["t_s"]]
+            self.assertTrue(back, f"{name} never handed back: {summary['failsafe_events']}")
+        self.assert_no_crash(summary)
+        self.assertIsNotNone(summary["recovered_s"], "never back under 5 cm with the chain in control")
+        self.assertLessEqual(summary["recovered_s"], 2.0)
+        print(f"{vendor} kill+restart {service}: noticed at t={lost[0]['t_s']:.3f} s (kill {fired:.3f} s), "
+              f"recovered after {summary['recovered_s']:.2f} s, max error {summary['max_position_error_m'] * 100:.1f} cm")
+        return summary, traj
+
+    def test_position_ctrl_cyclonedds_and_kv_continuity(self):
+        _, traj = self.restart_case("cyclonedds", "position-ctrl", ["agent-1", "agent-2"], "emergency")
+        # K_v hat resumes from the published state: no row-to-row jump anywhere, and never
+        # back to K_v hat(0) = 2 after adapting away from it.
+        for axis in ("kv1", "kv2", "kv3"):
+            values = traj[axis]
+            jump = max(abs(b - a) for a, b in zip(values, values[1:]))
+            self.assertLess(jump, 1e-3, f"{axis} jumps by {jump}")
+            self.assertGreater(abs(values[-1] - 2.0), 10 * jump + 1e-6, f"{axis} did not adapt measurably")
+
+    def test_attitude_ctrl_fastdds(self):
+        self.restart_case("fastdds", "attitude-ctrl", ["agent-1", "agent-2"], "emergency")
+
+    def test_allocator_cyclonedds(self):
+        self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency")
+
+    def test_admittance_fastdds(self):
+        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference")
+
+    def test_force_bridge_cyclonedds(self):
+        summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "zero-force")
+
+    def test_agent_cyclonedds(self):
+        summary, traj, _ = self.fly("cyclonedds", f"kill:agent-1@{FAULT_T}", restart=["agent-1"], pace=True,
+                                    extra=FAST_TIMEOUT)
+        fired = self.fired(summary)
+        held = events_of(summary, "plant", "hold-command")
+        self.assertTrue(held, summary["failsafe_events"])
+        self.assertGreaterEqual(held[0]["t_s"], fired - PERIOD_S)
+        self.assertLessEqual(held[0]["t_s"], fired + 3 * PERIOD_S + 0.02)   # clock file: every 20 steps
+        self.assertTrue([e for e in events_of(summary, "plant", "normal") if e["t_s"] > held[0]["t_s"]])
+        self.assert_no_crash(summary)
+        self.assertIsNotNone(summary["recovered_s"])
+        self.assertLessEqual(summary["recovered_s"], 2.0)
+        print(f"cyclonedds kill+restart agent-1: plant holds at t={held[0]['t_s']:.3f} s, recovered after "
+              f"{summary['recovered_s']:.2f} s")
+
+
+class KillWithoutRestart(FailsafeCase):
+    """The upstream stages' failsafes hold the vehicle where it is (lockstep, exact)."""
+
+    def test_force_bridge_lost_means_zero_force_and_hold(self):
+        summary, traj, _ = self.fly("fastdds", f"kill:force-bridge@{FAULT_T}")
+        fired = self.fired(summary)
+        lost = events_of(summary, "admittance", "zero-force")
+        self.assertEqual(len(lost), 1, summary["failsafe_events"])
+        self.assertIn("no sample for 3 periods", lost[0]["reason"])
+        self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
+        self.assert_no_crash(summary)
+        # Zero force from the loss on: the rest of the push (4 N until t = 6 s, 5.2 m in all
+        # with C = 1.54) no longer moves the reference, which comes to rest and holds.
+        xr, vxr = traj["x_ref_m"], traj["vx_ref_mps"]
+        self.assertLess(xr[-1], 0.5 * 4.0 * 2.0 / 1.54)
+        self.assertLess(abs(vxr[-1]), 0.01)
+        self.assertLess(abs(summary["final_position_m"][0] - xr[-1]), 0.05)
+
+    def test_admittance_lost_means_hold_the_last_reference(self):
+        summary, traj, _ = self.fly("cyclonedds", f"kill:admittance@{FAULT_T}")
+        fired = self.fired(summary)
+        lost = events_of(summary, "position-ctrl", "hold-reference")
+        self.assertEqual(len(lost), 1, summary["failsafe_events"])
+        self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
+        self.assert_no_crash(summary)
+        # The controller's reference coasts to rest (the plant's record keeps the last
+        # reference it received, so the recorded error is not the controller's): the vehicle
+        # comes to rest, smoothly.
+        self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.01)
+        self.assertLess(summary["max_tilt_deg"], 15.0)
+
+
+class StopAndContinue(FailsafeCase):
+    """SIGSTOP of a controller for 200 ms during a push (realtime 1 kHz): noticed, handed back
+    after SIGCONT, no crash."""
+
+    def stop_case(self, vendor, service):
+        summary, _, _ = self.fly(vendor, f"stop:{service}@{FAULT_T}+0.2", mode="realtime")
+        fired = self.fired(summary)
+        lost = [e for e in events_of(summary, to="emergency") if e["t_s"] >= fired - 0.01]
+        self.assertEqual(sorted(e["service"] for e in lost), ["agent-1", "agent-2"], summary["failsafe_events"])
+        for e in lost:
+            self.assertRegex(e["reason"], r"no sample for \d+ periods")
+            self.assertLess(e["t_s"] - fired, 0.2, "noticed only after the stop ended")
+        for name in ("agent-1", "agent-2"):
+            self.assertTrue(events_of(summary, name, "handback"), summary["failsafe_events"])
+            self.assertTrue(events_of(summary, name, "normal"), summary["failsafe_events"])
+        self.assert_no_crash(summary)
+        print(f"{vendor} stop {service} 200 ms: noticed after {(lost[0]['t_s'] - fired) * 1000:.0f} ms, "
+              f"recovered after {summary['recovered_s']} s")
+
+    def test_position_ctrl_cyclonedds(self):
+        self.stop_case("cyclonedds", "position-ctrl")
+
+    def test_attitude_ctrl_fastdds(self):
+        self.stop_case("fastdds", "attitude-ctrl")
+
+    def test_allocator_cyclonedds(self):
+        self.stop_case("cyclonedds", "allocator")
+
+
+class ActuatorDelay(FailsafeCase):
+    """Delay on the actuator path (tandem/allocation, into the agents), realtime 1 kHz
+    (ERRATA "Delay tolerance": clean to about 5 ms, diverging beyond about 16 ms)."""
+
+    def test_5_ms_keeps_the_error_under_5_cm(self):
+        summary, _, _ = self.fly("cyclonedds", "delay:tandem/allocation@3.5=5", mode="realtime")
+        self.assertEqual(summary["failsafe_events"], [])
+        self.assertLess(summary["max_position_error_m"], 0.05)
+        self.assert_no_crash(summary)
+        print(f"delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm")
+
+    def test_20_ms_is_detected_and_the_agents_land(self):
+        summary, _, logs = self.fly("cyclonedds", "delay:tandem/allocation@3.5=20", mode="realtime",
+                                    duration=11.0, extra=["--set", "control.failsafe.emergency_hold_s=0.5"])
+        lost = events_of(summary, to="emergency")
+        self.assertEqual(sorted(e["service"] for e in lost), ["agent-1", "agent-2"], summary["failsafe_events"])
+        for e in lost:
+            self.assertIn("loss of control", e["reason"])
+        self.assertEqual(events_of(summary, to="handback"), [], "handed back to a chain that cannot fly")
+        self.assert_no_crash(summary)
+        self.assertIsNotNone(summary["touchdown_speed_mps"], "did not land")
+        self.assertLess(summary["touchdown_speed_mps"], 0.5)
+        print(f"delay 20 ms: {lost[0]['reason']} at t={lost[0]['t_s']:.3f} s; touchdown "
+              f"{summary['touchdown_speed_mps']:.2f} m/s, max tilt {summary['max_tilt_deg']:.1f} deg")
+
+
+class PlantLoss(FailsafeCase):
+    def test_agents_hold_then_ramp_down_and_resume(self):
+        # SIGSTOP, not SIGKILL: the plant is the simulated world (its summary is the record).
+        summary, traj, logs = self.fly("fastdds", f"stop:plant@{FAULT_T}+3.5", mode="realtime")
+        for name in ("agent-1", "agent-2"):
+            lost = events_of(summary, name, "state-lost")
+            self.assertEqual(len(lost), 1, summary["failsafe_events"])
+            ms = int(re.search(r"no plant state for (\d+) ms", lost[0]["reason"]).group(1))
+            self.assertGreaterEqual(ms, 50)
+            self.assertLess(ms, 200)
+            self.assertTrue(events_of(summary, name, "normal"), "the agent never resumed")
+            self.assertIn("rotors stopped", logs[name])
+        # The first commands the world saw after resuming were the ramped-down ones.
+        modes = traj["control_mode"]
+        self.assertIn(3.0, modes)   # RotorMode::ramp_down
+
+
+class CorruptEveryTopic(FailsafeCase):
+    """NaN, Inf and absurd values on every topic: rejected and counted where they arrive; none
+    reaches a rotor command."""
+
+    TOPICS = {"tandem/ft_raw": ["force-bridge"], "tandem/state": ["force-bridge", "admittance", "position-ctrl",
+                                                                  "attitude-ctrl", "agent-1", "agent-2"],
+              "tandem/human_wrench": ["admittance"], "tandem/reference": ["position-ctrl", "plant"],
+              "tandem/setpoint": ["attitude-ctrl", "plant"], "tandem/wrench_cmd": ["allocator", "plant"],
+              "tandem/allocation": ["agent-1", "agent-2"], "tandem/rotor_cmd": ["plant"]}
+    # Not here: tandem/heartbeat has no floating-point field to corrupt, tandem/status is sent
+    # only on a transition (nothing may be in flight in a window), and the *_state topics are
+    # read once at a start.
+
+    def corrupt_case(self, vendor):
+        # Three steps each (fewer than the 3 stale periods would be; three periods make a
+        # failsafe likely on the state), one topic after the other.
+        faults = [f"corrupt:{topic}@{4.2 + 0.3 * i:.1f}+0.003" for i, topic in enumerate(self.TOPICS)]
+        summary, traj, logs = self.fly(vendor, *faults)
+        rejected = summary["samples_rejected"]
+        for topic, consumers in self.TOPICS.items():
+            for service in consumers:
+                self.assertIn(topic, logs[service], f"{service} logged no rejection on {topic}")
+            self.assertTrue(any(rejected.get(s, 0) > 0 for s in consumers), (topic, rejected))
+        for column, values in traj.items():
+            self.assertTrue(all(math.isfinite(v) for v in values), f"non-finite value in {column}")
+        for column in [c for c in traj if c.startswith("w_")]:
+            self.assertLess(max(traj[column]), 1e4)
+        self.assert_no_crash(summary)
+        print(f"{vendor} corrupt on every topic: rejected {rejected}")
+
+    def test_fastdds(self):
+        self.corrupt_case("fastdds")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
