@@ -7,6 +7,13 @@
 # for a container run, export them (TANDEM_SCENARIO is required).
 name: tandem
 
+# Topics: each service's x-tandem block lists the topics it publishes and subscribes to,
+# and every-service those that every service uses (runtime/service.cpp). `tandem keystore`
+# turns them into the DDS Security permissions of each service, granting exactly these
+# (docs/security.md): a new service needs its block, then `tandem keystore add-service`.
+x-tandem:
+  every-service: {publishes: [tandem/heartbeat, tandem/status]}
+
 # Shared settings, merged into each service with `<<: *service` (plain YAML merge keys).
 x-service: &service
   image: localhost/tandem:latest
@@ -24,7 +31,10 @@ services:
     command: ["tandem-force-bridge",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: bridge}
+    x-tandem:
+      role: bridge
+      publishes: [tandem/human_wrench]
+      subscribes: [tandem/ft_raw, tandem/state]
 
   admittance:
     <<: *service
@@ -32,42 +42,62 @@ services:
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}",
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/reference]
+      subscribes: [tandem/human_wrench]
 
   position-ctrl:
     <<: *service
     command: ["tandem-position-ctrl",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/setpoint, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
 
   attitude-ctrl:
     <<: *service
     command: ["tandem-attitude-ctrl",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/wrench_cmd]
+      subscribes: [tandem/setpoint, tandem/state]
 
   allocator:
     <<: *service
     command: ["tandem-allocator",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: allocator}
+    x-tandem:
+      role: allocator
+      publishes: [tandem/allocation]
+      subscribes: [tandem/wrench_cmd]
 
   agent-1:
     <<: *service
     command: ["tandem-actuator-agent", "--uav", "1",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: agent, uav: 1}
+    x-tandem:
+      role: agent
+      uav: 1
+      publishes: [tandem/rotor_cmd]
+      subscribes: [tandem/allocation, tandem/state]
 
   agent-2:
     <<: *service
     command: ["tandem-actuator-agent", "--uav", "2",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: agent, uav: 2}
+    x-tandem:
+      role: agent
+      uav: 2
+      publishes: [tandem/rotor_cmd]
+      subscribes: [tandem/allocation, tandem/state]
 
   # The plant starts last and begins the lockstep once every other service is ready; a run
   # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
@@ -80,7 +110,11 @@ services:
               "--out", "${TANDEM_OUT:-/out}"]
     depends_on: [force-bridge, admittance, position-ctrl, attitude-ctrl, allocator,
                  agent-1, agent-2]
-    x-tandem: {role: plant}
+    x-tandem:
+      role: plant
+      publishes: [tandem/state, tandem/ft_raw]
+      subscribes: [tandem/rotor_cmd, tandem/reference, tandem/setpoint, tandem/wrench_cmd,
+                           tandem/status, tandem/heartbeat]
 
 networks:
   tandem:

@@ -254,3 +254,51 @@ def dependency_order(dependencies):
     for name in dependencies:
         visit(name)
     return order
+
+
+@dataclass(frozen=True)
+class TopicGrant:
+    publishes: list
+    subscribes: list
+
+
+_TOPIC_NAME = re.compile(r"^[A-Za-z_/][A-Za-z0-9_/]*$")
+
+
+def _topic_list(value, where):
+    if value is None:
+        return []
+    if not isinstance(value, list) or not all(isinstance(item, str) for item in value):
+        raise UsageError(f"{where}: expected a list of topic names, got {value!r}")
+    for topic in value:
+        if not _TOPIC_NAME.match(topic):
+            raise UsageError(f"{where}: topic {topic!r}: expected letters, digits, '_' and '/' "
+                             f"(e.g. tandem/human_wrench)")
+    return value
+
+
+def load_topic_grants(path):
+    """{service: TopicGrant}: the topics each service publishes and subscribes to, from its
+    x-tandem block plus the top-level x-tandem.every-service block. The keystore grants
+    exactly these (docs/security.md); the values are literal, nothing is interpolated."""
+    document = read_yaml(path)
+    services = document.get("services")
+    if not isinstance(services, dict) or not services:
+        raise UsageError(f"compose file {path!r}: expected a non-empty 'services' mapping")
+    top = _mapping(document.get("x-tandem"), f"{path}: x-tandem")
+    every = _mapping(top.get("every-service"), f"{path}: x-tandem.every-service")
+    common_pub = _topic_list(every.get("publishes"), f"{path}: x-tandem.every-service.publishes")
+    common_sub = _topic_list(every.get("subscribes"), f"{path}: x-tandem.every-service.subscribes")
+    grants = {}
+    for name, raw in services.items():
+        where = f"{path}: service '{name}': x-tandem"
+        block = _mapping(raw.get("x-tandem") if isinstance(raw, dict) else None, where)
+        if "publishes" not in block and "subscribes" not in block:
+            raise UsageError(f"{where}: no 'publishes'/'subscribes': expected the topics the "
+                             f"service uses (its DDS Security permissions grant exactly those)")
+        publishes = _topic_list(block.get("publishes"), f"{where}.publishes")
+        subscribes = _topic_list(block.get("subscribes"), f"{where}.subscribes")
+        grants[name] = TopicGrant(
+            publishes=sorted(set(publishes) | set(common_pub)),
+            subscribes=sorted(set(subscribes) | set(common_sub)))
+    return grants

@@ -28,8 +28,10 @@ COMMANDS = {
     "ps": Entry("tandem_cli.ps", "list the services of a system started with 'up'"),
     "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
     "chaos": Entry("tandem_cli.chaos", "inject faults into a system started with 'up'"),
+    "keystore": Entry("tandem_cli.keystore", "create a DDS Security keystore, issue or rotate "
+                      "a service's identity and permissions"),
     "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
-    # Later: "monitor", "record", "bench", "keystore", "deploy" -- one line each.
+    # Later: "monitor", "record", "bench", "deploy" -- one line each.
 }
 
 
