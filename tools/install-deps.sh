@@ -9,6 +9,7 @@ base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
+      openssl libssl-dev
       iproute2 procps)
 net=(tshark iptables)
 compose=(podman podman-compose runc debootstrap)

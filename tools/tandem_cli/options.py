@@ -46,6 +46,10 @@ def add_system_options(parser, out_required):
                                                "(repeatable)")
     parser.add_argument("--log-level", metavar="LEVEL", choices=LOG_LEVELS,
                         help=f"log level passed to every service: {', '.join(LOG_LEVELS)}")
+    parser.add_argument("--secure", metavar="DIR",
+                        help="DDS Security with the keystore DIR ('tandem keystore create'): "
+                             "each service runs as its own identity with only the topics its "
+                             "x-tandem block lists; single-vendor only (docs/security.md)")
 
 
 def add_fault_option(parser):

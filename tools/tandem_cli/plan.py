@@ -5,7 +5,7 @@ import os
 from dataclasses import asdict, dataclass
 
 from . import options, paths
-from .compose import RestartPolicy, load_compose
+from .compose import RestartPolicy, load_compose, load_topic_grants
 from .errors import UsageError
 
 
@@ -59,6 +59,7 @@ def build_plan(args, out_dir):
                "TANDEM_MODE": mode, "TANDEM_DOMAIN_ID": str(domain)}
     compose = load_compose(compose_path(args), {**os.environ, **run_env})
     vendors = options.vendors_of(args.dds_of, list(compose.services))
+    secure_dir = _secure_dir(args, compose, vendors, default_vendor)
     bin_dir = paths.bin_dir(args.invoked_as)
     specs = []
     for name in compose.start_order():
@@ -70,6 +71,11 @@ def build_plan(args, out_dir):
             argv += ["--set", pair]
         if args.log_level:
             argv += ["--log-level", args.log_level]
+        if secure_dir:
+            # The service finds its identity by its name: make it the compose name.
+            argv += ["--secure", secure_dir]
+            if "--name" not in service.command:
+                argv += ["--name", name]
         env = {**run_env, **service.environment,
                "TANDEM_DOMAIN_ID": str(domain), "TANDEM_DDS": vendor}
         specs.append(ServiceSpec(name=name, argv=argv, env=env, vendor=vendor,
@@ -77,6 +83,25 @@ def build_plan(args, out_dir):
                                  log_path=os.path.join(out_dir, "logs", f"{name}.log")))
     return Plan(project=compose.project, domain=domain, compose_path=compose.path,
                 out_dir=out_dir, plant=compose.plant(), services=specs)
+
+
+def _secure_dir(args, compose, vendors, default_vendor):
+    """--secure DIR checked before anything starts: one vendor, a keystore whose grants match
+    the compose file's x-tandem blocks. None without --secure."""
+    if not getattr(args, "secure", None):
+        return None
+    used = {vendors.get(name, default_vendor) for name in compose.services}
+    if len(used) > 1:
+        raise UsageError(
+            "--secure with mixed DDS vendors is refused: the DDS Security handshake between "
+            "Fast DDS 2.9 and Cyclone DDS fails (Fast DDS 2.9 encodes its key agreement "
+            "value in a form Cyclone DDS cannot parse), so secure services of different "
+            "vendors would never talk; run every service on one vendor (--dds fastdds or "
+            "--dds cyclonedds, no --dds-of). See docs/security.md")
+    secure_dir = os.path.abspath(args.secure)
+    from .keystore import check_for_run  # only a secure run needs it
+    check_for_run(secure_dir, load_topic_grants(compose.path))
+    return secure_dir
 
 
 def executable(service, program, bin_dir):

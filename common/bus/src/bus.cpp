@@ -8,6 +8,8 @@
 #include <map>
 #include <mutex>
 
+#include "tandem/bus/security.hpp"
+
 namespace tandem::bus {
 
 Vendor parse_vendor(std::string_view name) {
@@ -81,9 +83,47 @@ std::shared_ptr<Backend> load_backend(Vendor vendor) {
 
 }  // namespace
 
+namespace {
+
+std::string joined(const std::vector<std::string>& items) {
+  std::string text;
+  for (const auto& item : items) text += (text.empty() ? "" : "; ") + item;
+  return text;
+}
+
+// Security asked for: the enclave must be complete, the vendor must accept it, and then
+// security must really be on in the participant it created. Never silently off.
+std::unique_ptr<RawParticipant> create_secure(Backend& backend, Vendor vendor, ParticipantConfig config) {
+  config.security_dir = std::filesystem::absolute(config.security_dir).lexically_normal().string();
+  check_enclave(config.security_dir);
+  const std::string who = std::string(to_string(vendor)) + " participant '" + config.name + "'";
+  std::unique_ptr<RawParticipant> raw;
+  try {
+    raw = backend.create_participant(config);
+  } catch (const BusError& e) {
+    const auto problems = diagnose_enclave(config.security_dir);
+    if (problems.empty()) throw;
+    throw BusError("DDS Security refused the " + who + ": " + joined(problems) + " [" + e.what() + "]");
+  }
+  if (!raw) throw BusError("the " + std::string(to_string(vendor)) + " backend returned no participant");
+  // A vendor that accepts what the keystore says is invalid is not trusted either.
+  if (const auto problems = diagnose_enclave(config.security_dir); !problems.empty()) {
+    throw BusError("refusing to run the " + who + " with DDS Security from " + config.security_dir +
+                   ": " + joined(problems) + " (the vendor accepted it; Tandem does not)");
+  }
+  if (!raw->security_active()) {
+    throw BusError("DDS Security was asked for (" + config.security_dir + ") but is not active on the " + who +
+                   ": refusing to run without it");
+  }
+  return raw;
+}
+
+}  // namespace
+
 Participant Participant::create(Vendor vendor, const ParticipantConfig& config) {
   auto backend = load_backend(vendor);
-  auto raw = backend->create_participant(config);
+  auto raw = config.security_dir.empty() ? backend->create_participant(config)
+                                         : create_secure(*backend, vendor, config);
   if (!raw) throw BusError("the " + std::string(to_string(vendor)) + " backend returned no participant");
   return Participant(vendor, std::move(backend), std::move(raw));
 }

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <ctime>
+#include <filesystem>
 #include <iostream>
 
 #include "tandem/config/config.hpp"
@@ -48,8 +49,18 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   pc.name = name_;
   pc.network_profile = o.network_profile;
   pc.profile_file = o.dds_profile_file;
+  if (!o.secure_dir.empty()) {
+    const std::filesystem::path enclave = std::filesystem::path(o.secure_dir) / "enclaves" / name_;
+    if (!std::filesystem::is_directory(enclave)) {
+      throw bus::BusError("--secure " + o.secure_dir + ": no identity for '" + name_ + "' (" + enclave.string() +
+                          "): create it with 'tandem keystore add-service " + o.secure_dir + " " + name_ + "'");
+    }
+    pc.security_dir = enclave.string();
+  }
+  // With --secure, create() refuses unless security is active on the participant it made.
   participant_.emplace(bus::Participant::create(vendor, pc));
-  logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
+  logger_->info("{} on {} (domain {}, {} mode{})", name_, participant_->library_version(), pc.domain_id,
+                to_string(mode_), participant_->security_active() ? ", DDS Security active" : "");
 
   heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
   status_writer_.emplace(participant_->writer<msg::FailsafeStatus>(topics::status, qos_for(topics::status, mode_, params_.control.rate_hz)));
@@ -214,6 +225,9 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
       ->capture_default_str();
   app_.add_option("--network-profile", options_.network_profile, "localhost (default) or lan")->capture_default_str();
   app_.add_option("--dds-profile", options_.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
+  app_.add_option("--secure", options_.secure_dir,
+                  "DDS Security: keystore directory (tandem keystore); the service runs as its identity "
+                  "enclaves/<name> and refuses to start if security is not active");
 }
 
 void ServiceMain::require_scenario() {

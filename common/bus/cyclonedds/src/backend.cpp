@@ -1,8 +1,10 @@
 // The Cyclone DDS backend: plugin entry point, domains and participants.
 #include <dds/version.h>
+#include <dlfcn.h>
 #include <unistd.h>
 
 #include <climits>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -93,7 +95,7 @@ dds_entity_t ParticipantCore::topic(const std::string& name, const CycloneType& 
   const dds_entity_t t = dds_create_topic(participant_, type.desc, name.c_str(), nullptr, nullptr);
   if (t < 0) {
     fail("cannot create topic '" + name + "' of type " + type.type_name + " on participant '" + name_ +
-             "' (a topic name carries one type)",
+             "' (a topic name carries one type" + security_hint_ + ")",
          t);
   }
   topics_.emplace(key, t);
@@ -120,7 +122,14 @@ class CycloneParticipant final : public RawParticipant {
                                            const Qos& qos) override {
     return make_reader(core_, topic, lookup(type_name, topic), qos);
   }
-  bool security_active() const override { return false; }
+  // Asked of the participant itself: the authentication plugin replaces the GUID prefix of a
+  // participant it validated with one derived from its certificate, whose first bit is 1
+  // (DDS Security 1.1, 9.3.3); Cyclone's own prefixes start with its vendor id 0x01 0x10.
+  bool security_active() const override {
+    dds_guid_t guid{};
+    if (dds_get_guid(core_->participant(), &guid) != DDS_RETCODE_OK) return false;
+    return (guid.v[0] & 0x80) != 0;
+  }
 
  private:
   static const CycloneType& lookup(const std::string& type_name, const std::string& topic) {
@@ -135,15 +144,53 @@ class CycloneParticipant final : public RawParticipant {
   std::shared_ptr<ParticipantCore> core_;
 };
 
+// Debian ships the security plugins in a directory of their own beside libddsc, which is not
+// on the loader's path: find them from where libddsc itself was loaded.
+std::string security_plugin(const std::string& stem) {
+  Dl_info info{};
+  std::filesystem::path dir = "/usr/lib";
+  if (dladdr(reinterpret_cast<void*>(&dds_create_participant), &info) && info.dli_fname) {
+    dir = std::filesystem::path(info.dli_fname).parent_path();
+  }
+  const std::string file = "lib" + stem + ".so";
+  for (const auto& candidate : {dir / "libddsc0debian" / file, dir / file}) {
+    if (std::filesystem::exists(candidate)) return candidate.string();
+  }
+  throw BusError("DDS Security was asked for but the Cyclone DDS security plugin " + file +
+                 " is not installed (looked in " + (dir / "libddsc0debian").string() + " and " +
+                 dir.string() + "): expected the libddsc0debian package");
+}
+
+// The DDS Security plugins and the enclave's files (docs/security.md), as participant QoS
+// properties: per participant, whatever configuration the domain was created with.
+void add_security_properties(dds_qos_t* qos, const std::string& dir) {
+  auto file = [&dir](const char* name) { return "file:" + dir + "/" + name; };
+  const std::pair<std::string, std::string> props[] = {
+      {"dds.sec.auth.library.path", security_plugin("dds_security_auth")},
+      {"dds.sec.auth.library.init", "init_authentication"},
+      {"dds.sec.auth.library.finalize", "finalize_authentication"},
+      {"dds.sec.crypto.library.path", security_plugin("dds_security_crypto")},
+      {"dds.sec.crypto.library.init", "init_crypto"},
+      {"dds.sec.crypto.library.finalize", "finalize_crypto"},
+      {"dds.sec.access.library.path", security_plugin("dds_security_ac")},
+      {"dds.sec.access.library.init", "init_access_control"},
+      {"dds.sec.access.library.finalize", "finalize_access_control"},
+      {"dds.sec.auth.identity_ca", file("identity_ca.cert.pem")},
+      {"dds.sec.auth.identity_certificate", file("cert.pem")},
+      {"dds.sec.auth.private_key", file("key.pem")},
+      {"dds.sec.access.permissions_ca", file("permissions_ca.cert.pem")},
+      {"dds.sec.access.governance", file("governance.p7s")},
+      {"dds.sec.access.permissions", file("permissions.p7s")},
+  };
+  for (const auto& [name, value] : props) dds_qset_prop(qos, name.c_str(), value.c_str());
+}
+
 class CycloneBackend final : public Backend {
  public:
   std::string vendor() const override { return "cyclonedds"; }
   std::string library_version() const override { return std::string("Cyclone DDS ") + DDS_VERSION; }
 
   std::unique_ptr<RawParticipant> create_participant(const ParticipantConfig& config) override {
-    if (!config.security_dir.empty()) {
-      throw BusError("DDS Security is not available in this build of the Cyclone DDS backend yet");
-    }
     const int domain_id = config.domain_id;
     // 232 is the highest id whose ports fit the default port mapping (7400 + 250 * id + ...).
     if (domain_id < 0 || domain_id > 232) {
@@ -159,16 +206,36 @@ class CycloneBackend final : public Backend {
     const std::string user_data = "tandem;name=" + config.name + ";pid=" + std::to_string(getpid()) +
                                   ";host=" + host_name() + ";vendor=cyclonedds";
     dds_qset_userdata(qos, user_data.data(), user_data.size());
+    if (!config.security_dir.empty()) {
+      try {
+        add_security_properties(qos, config.security_dir);
+      } catch (...) {
+        dds_delete_qos(qos);
+        release_domain(domain_id);
+        throw;
+      }
+    }
     const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain_id), qos, nullptr);
     dds_delete_qos(qos);
     if (participant < 0) {
       release_domain(domain_id);
       fail("cannot create the Cyclone DDS participant '" + config.name + "' on domain " +
-               std::to_string(domain_id),
+               std::to_string(domain_id) +
+               (config.security_dir.empty()
+                    ? std::string()
+                    : " with DDS Security from " + config.security_dir +
+                          " (the security plugins refused the identity, governance or "
+                          "permissions; Cyclone says why on stderr above)"),
            participant);
     }
     return std::make_unique<CycloneParticipant>(
-        std::make_shared<ParticipantCore>(participant, domain_id, config.name));
+        std::make_shared<ParticipantCore>(
+            participant, domain_id, config.name,
+            config.security_dir.empty()
+                ? std::string()
+                : "; DDS Security is on: does the grant in " + config.security_dir +
+                      "/permissions.xml allow this topic? (the keystore grants what the service's "
+                      "x-tandem block in the compose file lists)"));
   }
 };
 

@@ -30,14 +30,18 @@ dds_qos_t* make_qos(const Qos& qos, bool for_writer, const std::string& topic);
 /// the application destroys things in.
 class ParticipantCore {
  public:
-  ParticipantCore(dds_entity_t participant, int domain_id, std::string name)
-      : participant_(participant), domain_id_(domain_id), name_(std::move(name)) {}
+  ParticipantCore(dds_entity_t participant, int domain_id, std::string name, std::string security_hint = {})
+      : participant_(participant), domain_id_(domain_id), name_(std::move(name)),
+        security_hint_(std::move(security_hint)) {}
   ~ParticipantCore();
   ParticipantCore(const ParticipantCore&) = delete;
   ParticipantCore& operator=(const ParticipantCore&) = delete;
 
   dds_entity_t participant() const { return participant_; }
   int domain_id() const { return domain_id_; }
+  /// Appended to endpoint creation errors when DDS Security is on (access control refuses
+  /// topics the permissions do not grant); empty otherwise.
+  const std::string& security_hint() const { return security_hint_; }
   /// The topic (name, type), created on first use.
   dds_entity_t topic(const std::string& name, const CycloneType& type);
 
@@ -45,6 +49,7 @@ class ParticipantCore {
   dds_entity_t participant_;
   int domain_id_;
   std::string name_;
+  std::string security_hint_;
   std::mutex mutex_;
   std::map<std::pair<std::string, std::string>, dds_entity_t> topics_;
 };

@@ -41,7 +41,7 @@ class CycloneWriter final : public RawWriter {
       : core_(std::move(core)), topic_(topic), type_(type) {
     std::unique_ptr<dds_qos_t, QosDeleter> q(make_qos(qos, /*for_writer=*/true, topic));
     writer_ = dds_create_writer(core_->participant(), core_->topic(topic, type), q.get(), nullptr);
-    if (writer_ < 0) fail("cannot create a Cyclone DDS writer on topic '" + topic_ + "'", writer_);
+    if (writer_ < 0) fail("cannot create a Cyclone DDS writer on topic '" + topic_ + "'" + core_->security_hint(), writer_);
   }
   ~CycloneWriter() override { dds_delete(writer_); }
 
@@ -98,7 +98,7 @@ class CycloneReader final : public RawReader {
     reader_ = dds_create_reader(core_->participant(), t, q.get(), listener_);
     if (reader_ < 0) {
       dds_delete_listener(listener_);
-      fail("cannot create a Cyclone DDS reader on topic '" + topic_ + "'", reader_);
+      fail("cannot create a Cyclone DDS reader on topic '" + topic_ + "'" + core_->security_hint(), reader_);
     }
   }
 

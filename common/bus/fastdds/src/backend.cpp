@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
@@ -30,6 +31,7 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "fastdds_types.hpp"
@@ -152,11 +154,36 @@ void release_participant_id(int id) {
 
 // What a participant's writers and readers share; it lives until the last of them is gone,
 // whatever order the application destroys them in.
+// Says on stderr (the service's log) which remote participants DDS Security turned away:
+// the only trace an intruder leaves, since it never matches an endpoint.
+class SecurityListener final : public dds::DomainParticipantListener {
+ public:
+  explicit SecurityListener(std::string name) : name_(std::move(name)) {}
+#if HAVE_SECURITY
+  void onParticipantAuthentication(dds::DomainParticipant*,
+                                     eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+    std::ostringstream guid;
+    guid << info.guid.guidPrefix;
+    std::fprintf(stderr, "tandem bus (fastdds): participant '%s': DDS Security rejected remote participant %s "
+                 "(authentication failed: no valid identity from this keystore's CA)\n",
+                 name_.c_str(), guid.str().c_str());
+  }
+#endif
+
+ private:
+  std::string name_;
+};
+
 struct ParticipantState {
   dds::DomainParticipant* participant = nullptr;
+  std::unique_ptr<SecurityListener> listener;  // outlives the participant (deleted after it)
   dds::Publisher* publisher = nullptr;
   dds::Subscriber* subscriber = nullptr;
   int participant_id = -1;  // reserved by reserve_participant_id, or -1
+  // Appended to endpoint creation errors when DDS Security is on: access control refuses
+  // topics the participant's permissions do not grant.
+  std::string security_hint;
   std::mutex mutex;
   struct TopicEntry {
     dds::Topic* topic;
@@ -199,12 +226,12 @@ struct ParticipantState {
       support->auto_fill_type_information(false);
       support->auto_fill_type_object(false);
       if (support.register_type(participant) != ReturnCode_t::RETCODE_OK) {
-        throw BusError("Fast DDS could not register type " + type_name + " for topic '" + name + "'");
+        throw BusError("Fast DDS could not register type " + type_name + " for topic '" + name + "'" + security_hint);
       }
     }
     dds::Topic* t = participant->create_topic(name, type->name, dds::TOPIC_QOS_DEFAULT);
     if (!t) {
-      throw BusError("Fast DDS could not create topic '" + name + "' of type " + type_name);
+      throw BusError("Fast DDS could not create topic '" + name + "' of type " + type_name + security_hint);
     }
     return topics.emplace(name, TopicEntry{t, type}).first->second;
   }
@@ -233,7 +260,7 @@ class FastWriter final : public RawWriter {
     if (!writer_) {
       type_->delete_sample(sample_);
       throw BusError("Fast DDS could not create a writer on topic '" + topic + "' (type " +
-                     type_name + "): see the Fast DDS log for the QoS it rejected");
+                     type_name + "): see the Fast DDS log for the QoS it rejected" + state_->security_hint);
     }
   }
 
@@ -347,7 +374,7 @@ class FastReader final : public RawReader {
     if (!reader_) {
       type_->delete_sample(sample_);
       throw BusError("Fast DDS could not create a reader on topic '" + topic + "' (type " +
-                     type_name + "): see the Fast DDS log for the QoS it rejected");
+                     type_name + "): see the Fast DDS log for the QoS it rejected" + state_->security_hint);
     }
   }
 
@@ -420,11 +447,43 @@ class FastParticipant final : public RawParticipant {
                                            const Qos& qos) override {
     return std::make_unique<FastReader>(state_, topic, type_name, qos);
   }
-  bool security_active() const override { return false; }
+  // Asked of the participant itself, not of the configuration: the authentication plugin
+  // replaces the GUID prefix of a participant it validated with one derived from its
+  // certificate, whose first bit is 1 (DDS Security 1.1, 9.3.3). Fast DDS's own prefixes start
+  // with its vendor id 0x01 0x0f, so the bit is 0 on every participant without security.
+  bool security_active() const override {
+#if HAVE_SECURITY
+    return (state_->participant->guid().guidPrefix.value[0] & 0x80) != 0;
+#else
+    return false;
+#endif
+  }
 
  private:
   std::shared_ptr<ParticipantState> state_;
 };
+
+// The DDS Security plugins and the enclave's files (docs/security.md), as participant
+// properties. Fast DDS ignores an XML profile it did not load, so security is configured here
+// in code, and then checked on the created participant (security_active).
+void add_security_properties(dds::DomainParticipantQos& qos, const std::string& dir) {
+#if HAVE_SECURITY
+  auto file = [&dir](const char* name) { return "file:" + dir + "/" + name; };
+  auto& props = qos.properties().properties();
+  props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file("identity_ca.cert.pem"));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file("cert.pem"));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file("key.pem"));
+  props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file("permissions_ca.cert.pem"));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file("governance.p7s"));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file("permissions.p7s"));
+  props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+#else
+  (void)qos;
+  throw BusError("DDS Security was asked for (" + dir + ") but this Fast DDS library was built without it");
+#endif
+}
 
 std::string user_data(const std::string& name) {
   char host[256] = {};
@@ -453,9 +512,6 @@ class FastBackend final : public Backend {
   }
 
   std::unique_ptr<RawParticipant> create_participant(const ParticipantConfig& config) override {
-    if (!config.security_dir.empty()) {
-      throw BusError("DDS Security is not available in this build of the Fast DDS backend yet");
-    }
     if (config.domain_id < 0 || config.domain_id > 232) {
       throw BusError("DDS domain id " + std::to_string(config.domain_id) +
                      " is out of range: expected 0..232");
@@ -465,6 +521,7 @@ class FastBackend final : public Backend {
     // A monitor reads who is who from built-in discovery.
     const std::string data = user_data(config.name);
     qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(data.begin(), data.end()));
+    if (!config.security_dir.empty()) add_security_properties(qos, config.security_dir);
 
     auto state = std::make_shared<ParticipantState>();
     if (qos.wire_protocol().participant_id < 0) {
@@ -472,11 +529,23 @@ class FastBackend final : public Backend {
       qos.wire_protocol().participant_id = state->participant_id;
     }
     auto* factory = dds::DomainParticipantFactory::get_instance();
-    state->participant =
-        factory->create_participant(config.domain_id, qos, nullptr, dds::StatusMask::none());
+    state->listener = std::make_unique<SecurityListener>(config.name);
+    if (!config.security_dir.empty()) {
+      state->security_hint = "; DDS Security is on: does the grant in " + config.security_dir +
+                             "/permissions.xml allow this topic? (the keystore grants what the service's "
+                             "x-tandem block in the compose file lists)";
+    }
+    state->participant = factory->create_participant(
+        config.domain_id, qos, config.security_dir.empty() ? nullptr : state->listener.get(),
+        dds::StatusMask::none());
     if (!state->participant) {
       throw BusError("Fast DDS could not create participant '" + config.name + "' on domain " +
-                     std::to_string(config.domain_id) + " (see the Fast DDS log)");
+                     std::to_string(config.domain_id) +
+                     (config.security_dir.empty()
+                          ? std::string(" (see the Fast DDS log)")
+                          : " with DDS Security from " + config.security_dir +
+                                " (the security plugins refused the identity, governance or "
+                                "permissions; see the Fast DDS log above)"));
     }
     state->publisher = state->participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
     state->subscriber = state->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);

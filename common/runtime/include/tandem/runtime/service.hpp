@@ -48,6 +48,8 @@ struct ServiceOptions {
   std::string network_profile = "localhost";
   std::string dds_profile_file;
   std::string scenario_file;
+  /// A tandem keystore: run with DDS Security as the identity enclaves/<name> of it.
+  std::string secure_dir;
 };
 
 class ServiceContext;
