@@ -172,9 +172,13 @@ class Security(unittest.TestCase):
             self.assertEqual(rejected, 0, name)
             if name != "plant":  # the plant also counts heartbeats, which depend on wall time
                 self.assertEqual(taken, self.counters(secure, name)[0], f"{name} took extra samples")
-        # The participant from another CA left a trace in the services' logs.
-        rejections = [n for n in t.SERVICES if "rejected remote participant" in self.log(attacked, n)]
+        # The participant from another CA left a trace in the services' logs: the backend's
+        # line on Fast DDS, Cyclone's own handshake error (naming the impostor) on Cyclone.
+        trace = (re.compile(r"DDS Security rejected remote participant") if vendor == "fastdds" else
+                 re.compile(r"handshake .*failed: Certificate not valid.*CN=agent-1"))
+        rejections = [n for n in t.SERVICES if trace.search(self.log(attacked, n))]
         self.assertTrue(rejections, "no service logged the rejected participant")
+        print(f"{vendor}: services that logged the rejection: {', '.join(rejections)}")
 
     def check_refusals(self, vendor: str):
         res = self.service("tandem-allocator", vendor, "expired-cert")

@@ -31,8 +31,10 @@ from .errors import TandemError, UsageError
 
 ORGANIZATION = "Tandem"
 DEFAULT_DAYS = 365
-# Every domain id the RTPS port mapping allows: the keystore is not tied to one domain.
-DOMAIN_MIN, DOMAIN_MAX = 0, 232
+# Every domain id Cyclone DDS accepts in a governance or permissions document (its parser
+# refuses 231 and 232, which the RTPS port mapping would allow): a keystore is not tied to one
+# domain.
+DOMAIN_MIN, DOMAIN_MAX = 0, 230
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _TOPIC = re.compile(r"^[A-Za-z_/][A-Za-z0-9_/]*$")
 

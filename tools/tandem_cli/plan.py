@@ -59,7 +59,7 @@ def build_plan(args, out_dir):
                "TANDEM_MODE": mode, "TANDEM_DOMAIN_ID": str(domain)}
     compose = load_compose(compose_path(args), {**os.environ, **run_env})
     vendors = options.vendors_of(args.dds_of, list(compose.services))
-    secure_dir = _secure_dir(args, compose, vendors, default_vendor)
+    secure_dir = _secure_dir(args, compose, vendors, default_vendor, domain)
     bin_dir = paths.bin_dir(args.invoked_as)
     specs = []
     for name in compose.start_order():
@@ -85,7 +85,7 @@ def build_plan(args, out_dir):
                 out_dir=out_dir, plant=compose.plant(), services=specs)
 
 
-def _secure_dir(args, compose, vendors, default_vendor):
+def _secure_dir(args, compose, vendors, default_vendor, domain):
     """--secure DIR checked before anything starts: one vendor, a keystore whose grants match
     the compose file's x-tandem blocks. None without --secure."""
     if not getattr(args, "secure", None):
@@ -98,8 +98,11 @@ def _secure_dir(args, compose, vendors, default_vendor):
             "value in a form Cyclone DDS cannot parse), so secure services of different "
             "vendors would never talk; run every service on one vendor (--dds fastdds or "
             "--dds cyclonedds, no --dds-of). See docs/security.md")
+    from .keystore import DOMAIN_MAX, check_for_run  # only a secure run needs them
+    if domain > DOMAIN_MAX:
+        raise UsageError(f"--secure on domain {domain}: the keystore's documents cover domains "
+                         f"0..{DOMAIN_MAX} (the most Cyclone DDS accepts in them)")
     secure_dir = os.path.abspath(args.secure)
-    from .keystore import check_for_run  # only a secure run needs it
     check_for_run(secure_dir, load_topic_grants(compose.path))
     return secure_dir
 

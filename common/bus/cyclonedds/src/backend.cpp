@@ -93,9 +93,12 @@ dds_entity_t ParticipantCore::topic(const std::string& name, const CycloneType& 
                    "not starting with a digit (e.g. tandem/ft_raw)");
   }
   const dds_entity_t t = dds_create_topic(participant_, type.desc, name.c_str(), nullptr, nullptr);
+  if (t == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+    fail("cannot create topic '" + name + "' on participant '" + name_ + "'" + security_hint_, t);
+  }
   if (t < 0) {
     fail("cannot create topic '" + name + "' of type " + type.type_name + " on participant '" + name_ +
-             "' (a topic name carries one type" + security_hint_ + ")",
+             "' (a topic name carries one type)",
          t);
   }
   topics_.emplace(key, t);

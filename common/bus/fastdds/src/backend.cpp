@@ -468,7 +468,7 @@ class FastParticipant final : public RawParticipant {
 // in code, and then checked on the created participant (security_active).
 void add_security_properties(dds::DomainParticipantQos& qos, const std::string& dir) {
 #if HAVE_SECURITY
-  auto file = [&dir](const char* name) { return "file:" + dir + "/" + name; };
+  auto file = [&dir](const char* name) { return "file://" + dir + "/" + name; };
   auto& props = qos.properties().properties();
   props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
   props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file("identity_ca.cert.pem"));
