@@ -16,6 +16,7 @@ import json
 import re
 import signal
 import subprocess
+import time
 import unittest
 from pathlib import Path
 
@@ -102,18 +103,30 @@ class Security(unittest.TestCase):
 
     def fly(self, vendor: str, name: str, *extra: str) -> Path:
         out = self.root / f"{vendor}-{name}"
+        started = time.monotonic()
+        # A lockstep stage waits 200 ms of wall time for an input before it counts as lost; on
+        # a machine this busy (8 processes, handshakes, other builds) that can pass, and the
+        # failsafe would then change the trajectory for reasons that have nothing to do with
+        # security. The comparison is about security, so the wait is longer here (not much
+        # longer: a stage blocked in that wait at the end of the run only sees the stop request
+        # when it runs out, and the runner escalates to SIGTERM after a few seconds).
         res = t.tandem_run(self.scenario, out, "--mode", "lockstep", "--dds", vendor,
-                           "--log-level", "info", *extra, timeout=300)
+                           "--log-level", "info", "--set", "control.failsafe.lockstep_input_timeout_ms=1500",
+                           *extra, timeout=300)
         self.assertEqual(res.returncode, 0, f"{name} run failed:\n{res.stdout}\n{res.stderr}")
+        print(f"{vendor} {name} run: {time.monotonic() - started:.1f} s wall")
         return out
 
     def log(self, out: Path, service: str) -> str:
         return (out / "logs" / f"{service}.log").read_text()
 
+    def failsafe_events(self, out: Path) -> list[str]:
+        return [line for name in t.SERVICES for line in self.log(out, name).splitlines() if "failsafe at" in line]
+
     def counters(self, out: Path, service: str) -> tuple[int, int]:
         """(samples in, samples rejected) from the service's last words."""
         m = re.search(r"stopped: (\d+) samples in, \d+ out, (\d+) rejected", self.log(out, service))
-        self.assertIsNotNone(m, f"{service}: no 'stopped' line in its log")
+        self.assertIsNotNone(m, f"{service}: no 'stopped' line in its log {out}: ...{self.log(out, service)[-600:]}")
         return int(m[1]), int(m[2])
 
     def service(self, program: str, vendor: str, name: str, *extra: str) -> subprocess.CompletedProcess:
@@ -132,7 +145,8 @@ class Security(unittest.TestCase):
 
         secure = self.fly(vendor, "secure", "--secure", str(self.ks))
         worst, where = t.max_abs_difference(insecure / "trajectory.csv", secure / "trajectory.csv")
-        self.assertLessEqual(worst, 1e-9, f"secure differs from insecure by {worst} at {where}")
+        self.assertLessEqual(worst, 1e-9, f"secure differs from insecure by {worst} at {where}; failsafe "
+                             f"events: {self.failsafe_events(insecure) + self.failsafe_events(secure)}")
         for name in t.SERVICES:
             self.assertIn("DDS Security active", self.log(secure, name), name)
             self.assertNotIn("DDS Security active", self.log(insecure, name), name)
@@ -181,12 +195,15 @@ class Security(unittest.TestCase):
         print(f"{vendor}: services that logged the rejection: {', '.join(rejections)}")
 
     def check_refusals(self, vendor: str):
+        # Refused by the vendor's plugins themselves ("DDS Security refused"), explained by Tandem.
         res = self.service("tandem-allocator", vendor, "expired-cert")
         self.assertEqual(res.returncode, 2, res.stderr)
+        self.assertIn(f"DDS Security refused the {vendor} participant 'expired-cert'", res.stderr)
         self.assertIn("identity certificate", res.stderr)
         self.assertIn("expired on 2021-01-01", res.stderr)
         res = self.service("tandem-allocator", vendor, "expired-grant")
         self.assertEqual(res.returncode, 2, res.stderr)
+        self.assertIn(f"DDS Security refused the {vendor} participant 'expired-grant'", res.stderr)
         self.assertIn("permissions grant", res.stderr)
         self.assertIn("ended on 2021-01-01", res.stderr)
         res = self.service("tandem-admittance", vendor, "narrow", "--scenario", str(self.scenario))
