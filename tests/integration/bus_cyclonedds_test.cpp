@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "tandem/bus/bus.hpp"
+#include "test_keystore.hpp"
 #include "tandem/msg/messages.hpp"
 
 namespace bus = tandem::bus;
@@ -594,9 +595,9 @@ TEST(BusCyclone, ProfileErrorsAreBusErrors) {
   EXPECT_NE(e4.find("233"), std::string::npos) << e4;
 
   auto secure = config("secure");
-  secure.security_dir = "/tmp/keystore";
+  secure.security_dir = "/tmp/no-such-tandem-enclave";
   const auto e5 = bus_error_of([&] { bus::Participant::create(bus::Vendor::cyclonedds, secure); });
-  EXPECT_NE(e5.find("DDS Security is not available"), std::string::npos) << e5;
+  EXPECT_NE(e5.find("/tmp/no-such-tandem-enclave/identity_ca.cert.pem is missing"), std::string::npos) << e5;
 
   auto bad_peer = config("bad-peer");
   bad_peer.network_profile = "lan";
@@ -650,4 +651,20 @@ TEST(BusCyclone, CrossVendorPingPongWithFastDds) {
     GTEST_SKIP() << "the Fast DDS backend is not built (" << plugin.string() << "): no cross-vendor test";
   }
   ping_pong_through_echo("fastdds", "xvendor", 100, config("pinger-xvendor"));
+}
+
+// Security really is on in the participant (asked of the participant, not of the
+// configuration), off without it, and the grant is enforced on this participant's endpoints.
+TEST(BusCyclone, SecurityIsActiveAndTheGrantIsEnforced) {
+  {
+    auto c = config("bus-secure");
+    c.security_dir = tandem::test::test_keystore() + "/enclaves/bus-secure";
+    auto p = bus::Participant::create(bus::Vendor::cyclonedds, c);
+    EXPECT_TRUE(p.security_active());
+    auto granted = p.writer<msg::Heartbeat>("test/secure", reliable());
+    EXPECT_TRUE(static_cast<bool>(granted));
+    const auto e = bus_error_of([&] { p.writer<msg::Heartbeat>("test/not_granted", reliable()); });
+    EXPECT_NE(e.find("permissions.xml"), std::string::npos) << e;
+  }
+  EXPECT_FALSE(participant("plain").security_active());
 }

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "tandem/bus/bus.hpp"
+#include "test_keystore.hpp"
 #include "tandem/msg/messages.hpp"
 
 namespace {
@@ -493,10 +494,31 @@ TEST_F(FastBus, LanProfileWithUnicastPeersWorksOnLoopback) {
   EXPECT_NE(error_of(bad).find("'not-an-address' is not an IPv4 address"), std::string::npos);
 }
 
-TEST_F(FastBus, SecurityIsRefusedUntilSupported) {
+TEST_F(FastBus, IncompleteEnclaveIsRefusedNamingTheFile) {
   auto c = config("secure");
-  c.security_dir = "/tmp/keystore";
-  EXPECT_EQ(error_of(c), "DDS Security is not available in this build of the Fast DDS backend yet");
+  c.security_dir = "/tmp/no-such-tandem-enclave";
+  const std::string e = error_of(c);
+  EXPECT_NE(e.find("/tmp/no-such-tandem-enclave/identity_ca.cert.pem is missing"), std::string::npos) << e;
+}
+
+// Security really is on in the participant (asked of the participant, not of the
+// configuration), off without it, and the grant is enforced on this participant's endpoints.
+TEST_F(FastBus, SecurityIsActiveAndTheGrantIsEnforced) {
+  {
+    auto c = config("bus-secure");
+    c.security_dir = tandem::test::test_keystore() + "/enclaves/bus-secure";
+    auto p = Participant::create(Vendor::fastdds, c);
+    EXPECT_TRUE(p.security_active());
+    auto granted = p.writer<msg::Heartbeat>("test/secure", Qos{});
+    EXPECT_TRUE(static_cast<bool>(granted));
+    try {
+      p.writer<msg::Heartbeat>("test/not_granted", Qos{});
+      ADD_FAILURE() << "a writer on a topic outside the grant was created";
+    } catch (const BusError& e) {
+      EXPECT_NE(std::string(e.what()).find("permissions.xml"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_FALSE(participant("plain").security_active());
 }
 
 TEST_F(FastBus, UnknownTypeAndBadQosAreRefused) {
