@@ -54,7 +54,9 @@ struct ParticipantConfig {
   /// unicast peers (may be empty: multicast discovery on that interface).
   std::string lan_interface;
   std::vector<std::string> lan_peers;
-  /// Directory of a Tandem keystore for DDS Security; empty: no security.
+  /// DDS Security: the enclave directory of this participant's identity in a Tandem keystore
+  /// (KEYSTORE/enclaves/NAME, files in security.hpp); empty: no security. Participant::create
+  /// refuses to return a participant on which security is not then active.
   std::string security_dir;
 };
 
