@@ -115,6 +115,10 @@ class Security(unittest.TestCase):
                            *extra, timeout=300)
         self.assertEqual(res.returncode, 0, f"{name} run failed:\n{res.stdout}\n{res.stderr}")
         print(f"{vendor} {name} run: {time.monotonic() - started:.1f} s wall")
+        # Each process really ran on the vendor claimed.
+        for p in t.load_json(out / "processes.json"):
+            self.assertEqual(p["vendor"], vendor, p)
+            self.assertIn(t.VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
         return out
 
     def log(self, out: Path, service: str) -> str:
