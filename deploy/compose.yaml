@@ -33,8 +33,8 @@ services:
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem:
       role: bridge
-      publishes: [tandem/human_wrench]
-      subscribes: [tandem/ft_raw, tandem/state]
+      publishes: [tandem/human_wrench, tandem/bridge_state]
+      subscribes: [tandem/ft_raw, tandem/state, tandem/bridge_state]
 
   admittance:
     <<: *service
@@ -44,8 +44,8 @@ services:
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
     x-tandem:
       role: controller
-      publishes: [tandem/reference]
-      subscribes: [tandem/human_wrench]
+      publishes: [tandem/reference, tandem/admittance_state]
+      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state]
 
   position-ctrl:
     <<: *service
@@ -112,9 +112,12 @@ services:
                  agent-1, agent-2]
     x-tandem:
       role: plant
-      publishes: [tandem/state, tandem/ft_raw]
+      # The plant also keeps the services' state topics for their restarted successors.
+      publishes: [tandem/state, tandem/ft_raw, tandem/position_ctrl_state, tandem/admittance_state,
+                  tandem/bridge_state]
       subscribes: [tandem/rotor_cmd, tandem/reference, tandem/setpoint, tandem/wrench_cmd,
-                           tandem/status, tandem/heartbeat]
+                   tandem/status, tandem/heartbeat, tandem/position_ctrl_state,
+                   tandem/admittance_state, tandem/bridge_state]
 
 networks:
   tandem:
