@@ -64,6 +64,7 @@ inline constexpr const char kLanXml[] = R\"tandemxml(@TANDEM_FAST_LAN_XML@)tande
 add_library(tandem_bus_fastdds MODULE
   src/backend.cpp
   src/profiles.cpp
+  src/discovery.cpp
   ${conv_source}
   ${fast_gen_sources})
 set_target_properties(tandem_bus_fastdds PROPERTIES PREFIX "lib" CXX_VISIBILITY_PRESET hidden)

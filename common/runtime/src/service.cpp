@@ -48,6 +48,11 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   pc.name = name_;
   pc.network_profile = o.network_profile;
   pc.profile_file = o.dds_profile_file;
+  pc.fast_statistics = o.fast_statistics;
+  if (o.fast_statistics && vendor != bus::Vendor::fastdds) {
+    logger_->warn("--fast-statistics has no effect on {}: only Fast DDS has statistics topics",
+                  bus::to_string(vendor));
+  }
   participant_.emplace(bus::Participant::create(vendor, pc));
   logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
 
@@ -214,6 +219,9 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
       ->capture_default_str();
   app_.add_option("--network-profile", options_.network_profile, "localhost (default) or lan")->capture_default_str();
   app_.add_option("--dds-profile", options_.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
+  app_.add_flag("--fast-statistics", options_.fast_statistics,
+                "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
+      ->envname("TANDEM_FAST_STATISTICS");
 }
 
 void ServiceMain::require_scenario() {

@@ -122,6 +122,13 @@ class CycloneParticipant final : public RawParticipant {
   }
   bool security_active() const override { return false; }
 
+  DiscoverySnapshot discovery() override {
+    std::lock_guard lock(discovery_mutex_);
+    // Created on first use: Cyclone's built-in topics hold what is already known.
+    if (!discovery_) discovery_ = std::make_unique<DiscoveryReaders>(core_->participant());
+    return discovery_->snapshot();
+  }
+
  private:
   static const CycloneType& lookup(const std::string& type_name, const std::string& topic) {
     const CycloneType* type = find_type(type_name);
@@ -133,6 +140,9 @@ class CycloneParticipant final : public RawParticipant {
   }
 
   std::shared_ptr<ParticipantCore> core_;
+  std::mutex discovery_mutex_;
+  // Declared after core_, so deleted before the participant.
+  std::unique_ptr<DiscoveryReaders> discovery_;
 };
 
 class CycloneBackend final : public Backend {

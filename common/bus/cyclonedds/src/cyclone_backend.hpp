@@ -54,6 +54,21 @@ std::unique_ptr<RawWriter> make_writer(std::shared_ptr<ParticipantCore> core, co
 std::unique_ptr<RawReader> make_reader(std::shared_ptr<ParticipantCore> core, const std::string& topic,
                                        const CycloneType& type, const Qos& qos);
 
+/// Readers of the DCPSParticipant/DCPSPublication/DCPSSubscription built-in topics of a
+/// participant, for RawParticipant::discovery().
+class DiscoveryReaders {
+ public:
+  explicit DiscoveryReaders(dds_entity_t participant);
+  ~DiscoveryReaders();
+  DiscoveryReaders(const DiscoveryReaders&) = delete;
+  DiscoveryReaders& operator=(const DiscoveryReaders&) = delete;
+  DiscoverySnapshot snapshot();
+
+ private:
+  dds_entity_t participant_;
+  dds_entity_t readers_[3] = {0, 0, 0};
+};
+
 /// Process-wide: one Cyclone domain per domain id, shared by every participant of the process
 /// on that id and deleted with the last of them.
 dds_entity_t acquire_domain(int domain_id, const std::string& xml, const std::string& source);

@@ -103,7 +103,9 @@ class CycloneReader final : public RawReader {
   }
 
   ~CycloneReader() override {
-    // Deleting the reader waits for listener calls in progress, so `this` stays valid for them.
+    // Deleting the reader waits for listener calls in progress, so `this` stays valid for them;
+    // but a take() in such a call fails once the deletion has begun (see take()).
+    closing_.store(true);
     if (waitset_ > 0) dds_delete(waitset_);
     dds_delete(reader_);
     dds_delete_listener(listener_);
@@ -114,7 +116,12 @@ class CycloneReader final : public RawReader {
       void* samples[1] = {nullptr};   // null: Cyclone lends its own sample
       dds_sample_info_t infos[1];
       const dds_return_t n = dds_take(reader_, samples, infos, 1, 1);
-      if (n < 0) fail("dds_take on topic '" + topic_ + "' failed", n);
+      if (n < 0) {
+        // A data callback still running while the reader is deleted: no more data, not an
+        // error (it would escape into Cyclone's thread and end the process).
+        if (closing_.load()) return false;
+        fail("dds_take on topic '" + topic_ + "' failed", n);
+      }
       if (n == 0) return false;
       struct Loan {
         dds_entity_t reader;
@@ -217,6 +224,7 @@ class CycloneReader final : public RawReader {
   std::atomic<uint64_t> deadline_missed_{0};
   std::atomic<uint64_t> liveliness_changes_{0};
   std::atomic<uint64_t> samples_lost_{0};
+  std::atomic<bool> closing_{false};   // set by the destructor before dds_delete
 };
 
 }  // namespace

@@ -32,6 +32,7 @@
 #include <set>
 #include <thread>
 
+#include "discovery.hpp"
 #include "fastdds_types.hpp"
 #include "profiles.hpp"
 #include "tandem/bus/backend.hpp"
@@ -163,6 +164,10 @@ struct ParticipantState {
     const TypeEntry* type;
   };
   std::map<std::string, TopicEntry> topics;
+  // Set when the participant was created with track_discovery; outlives the participant (the
+  // destructor body deletes the participant before members go).
+  std::unique_ptr<DiscoveryListener> discovery;
+  std::string user_data;
 
   ~ParticipantState() {
     if (participant) {
@@ -422,9 +427,39 @@ class FastParticipant final : public RawParticipant {
   }
   bool security_active() const override { return false; }
 
+  DiscoverySnapshot discovery() override {
+    if (!state_->discovery) {
+      throw BusError("this Fast DDS participant was created without track_discovery: Fast DDS "
+                     "reports discovery only to a listener installed at creation");
+    }
+    const std::string self = guid_text(state_->participant->guid());
+    DiscoverySnapshot s = state_->discovery->snapshot(self);
+    // Fast DDS does not report a participant to its own listener: add it, as Cyclone does.
+    bool have_self = false;
+    for (const auto& p : s.participants) have_self = have_self || p.local;
+    if (!have_self) {
+      DiscoveredParticipant p;
+      p.guid = self;
+      p.vendor_id = 0x010f;
+      p.name = state_->participant->get_qos().name().to_string();
+      p.user_data = state_->user_data;
+      p.local = true;
+      s.participants.insert(s.participants.begin(), std::move(p));
+    }
+    return s;
+  }
+
  private:
   std::shared_ptr<ParticipantState> state_;
 };
+
+// Every statistics topic of Fast DDS 2.9 (fastdds/statistics/topic_names.hpp), by the names
+// the "fastdds.statistics" property takes.
+constexpr const char* kStatisticsTopics =
+    "HISTORY_LATENCY_TOPIC;NETWORK_LATENCY_TOPIC;PUBLICATION_THROUGHPUT_TOPIC;"
+    "SUBSCRIPTION_THROUGHPUT_TOPIC;RTPS_SENT_TOPIC;RTPS_LOST_TOPIC;HEARTBEAT_COUNT_TOPIC;"
+    "ACKNACK_COUNT_TOPIC;NACKFRAG_COUNT_TOPIC;GAP_COUNT_TOPIC;DATA_COUNT_TOPIC;RESENT_DATAS_TOPIC;"
+    "SAMPLE_DATAS_TOPIC;PDP_PACKETS_TOPIC;EDP_PACKETS_TOPIC;DISCOVERY_TOPIC;PHYSICAL_DATA_TOPIC";
 
 std::string user_data(const std::string& name) {
   char host[256] = {};
@@ -466,14 +501,21 @@ class FastBackend final : public Backend {
     const std::string data = user_data(config.name);
     qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(data.begin(), data.end()));
 
+    if (config.fast_statistics) {
+      // Fast DDS creates the statistics writers itself when it sees this property.
+      qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
+    }
+
     auto state = std::make_shared<ParticipantState>();
+    state->user_data = data;
+    if (config.track_discovery) state->discovery = std::make_unique<DiscoveryListener>();
     if (qos.wire_protocol().participant_id < 0) {
       state->participant_id = reserve_participant_id(qos, config.domain_id);
       qos.wire_protocol().participant_id = state->participant_id;
     }
     auto* factory = dds::DomainParticipantFactory::get_instance();
     state->participant =
-        factory->create_participant(config.domain_id, qos, nullptr, dds::StatusMask::none());
+        factory->create_participant(config.domain_id, qos, state->discovery.get(), dds::StatusMask::none());
     if (!state->participant) {
       throw BusError("Fast DDS could not create participant '" + config.name + "' on domain " +
                      std::to_string(config.domain_id) + " (see the Fast DDS log)");

@@ -56,6 +56,42 @@ struct ParticipantConfig {
   std::vector<std::string> lan_peers;
   /// Directory of a Tandem keystore for DDS Security; empty: no security.
   std::string security_dir;
+  /// Keep a view of the domain from DDS built-in discovery (RawParticipant::discovery()).
+  /// Fast DDS only reports discovery to a listener installed when the participant is created,
+  /// so a participant that wants the view must say so up front; Cyclone ignores it.
+  bool track_discovery = false;
+  /// Fast DDS only: switch on every Fast DDS statistics topic (_fastdds_statistics_*) of this
+  /// participant. Cyclone has no statistics topics and ignores it.
+  bool fast_statistics = false;
+};
+
+/// What DDS built-in discovery says about the domain (the SPDP/SEDP data every vendor sends).
+enum class EndpointKind { writer, reader };
+
+struct DiscoveredParticipant {
+  std::string guid;         // 32 hex digits: GUID prefix (12 bytes) + entity id
+  /// RTPS vendor id (0x010f eProsima Fast DDS, 0x0110 Eclipse Cyclone DDS, ...): from the
+  /// participant's announced vendor id where the backend exposes it, else from the first two
+  /// bytes of the GUID prefix (RTPS 2.3, 8.2.4.2, which both vendors follow).
+  uint16_t vendor_id = 0;
+  std::string name;         // ENTITY_NAME QoS; may be empty
+  std::string user_data;    // USER_DATA QoS as bytes; Tandem puts "tandem;name=..;pid=..;host=..;vendor=.."
+  bool local = false;       // the participant asking
+};
+
+struct DiscoveredEndpoint {
+  std::string guid;
+  std::string participant_guid;
+  EndpointKind kind = EndpointKind::writer;
+  std::string topic;
+  std::string type_name;
+  Reliability reliability = Reliability::best_effort;
+  Durability durability = Durability::volatile_;
+};
+
+struct DiscoverySnapshot {
+  std::vector<DiscoveredParticipant> participants;
+  std::vector<DiscoveredEndpoint> endpoints;
 };
 
 struct SampleInfo {
@@ -111,6 +147,11 @@ class RawParticipant {
   /// True when DDS Security (authentication, access control, crypto) is active on this
   /// participant. Used to refuse to run when security was asked for but is not on.
   virtual bool security_active() const = 0;
+  /// Every participant and endpoint of the domain that discovery currently knows (this
+  /// participant included, marked local). Throws BusError if the backend cannot tell.
+  virtual DiscoverySnapshot discovery() {
+    throw BusError("this bus backend does not report DDS discovery");
+  }
 };
 
 class Backend {

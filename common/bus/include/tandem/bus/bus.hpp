@@ -115,6 +115,8 @@ class Participant {
   Reader<T> reader(const std::string& topic, const Qos& qos) {
     return Reader<T>(raw_->create_reader(topic, T::kTypeName, qos), topic);
   }
+  /// The domain as DDS built-in discovery sees it (backend.hpp).
+  DiscoverySnapshot discovery() { return raw_->discovery(); }
   RawParticipant* raw() { return raw_.get(); }
 
  private:

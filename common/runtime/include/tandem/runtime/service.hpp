@@ -48,6 +48,7 @@ struct ServiceOptions {
   std::string network_profile = "localhost";
   std::string dds_profile_file;
   std::string scenario_file;
+  bool fast_statistics = false;         // Fast DDS statistics topics (docs/monitoring.md)
 };
 
 class ServiceContext;
