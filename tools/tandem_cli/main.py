@@ -28,8 +28,10 @@ COMMANDS = {
     "ps": Entry("tandem_cli.ps", "list the services of a system started with 'up'"),
     "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
     "chaos": Entry("tandem_cli.chaos", "inject faults into a system started with 'up'"),
+    "monitor": Entry("tandem_cli.monitor", "watch a running system over DDS: list, hz, echo, latency, "
+                     "health"),
     "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
-    # Later: "monitor", "record", "bench", "keystore", "deploy" -- one line each.
+    # Later: "record", "bench", "keystore", "deploy" -- one line each.
 }
 
 
@@ -62,6 +64,13 @@ def main(argv, invoked_as):
               f"(see 'tandem --help')", file=sys.stderr)
         return USAGE_EXIT
     command = load(name)
+    if getattr(command, "passthrough", False):
+        # A command that parses its own arguments (a program of its own, e.g. tandem-monitor).
+        try:
+            return command.run(argv[1:], invoked_as)
+        except TandemError as error:
+            print(f"tandem {name}: {error}", file=sys.stderr)
+            return error.exit_code
     parser = argparse.ArgumentParser(prog=f"tandem {name}", description=command.description
                                      or COMMANDS[name].summary,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

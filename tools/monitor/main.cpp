@@ -1,0 +1,76 @@
+// tandem-monitor: watch a running Tandem system on either DDS vendor (or a mixed one), from
+// DDS built-in discovery and the project's message types. docs/monitoring.md.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "monitor.hpp"
+
+using namespace tandem::monitor;
+
+int main(int argc, char** argv) {
+  CLI::App app{"tandem-monitor: list, hz, echo, latency, health of a running Tandem system on Fast DDS, "
+               "Cyclone DDS or both (DDS built-in discovery; loopback-only by default)"};
+  app.require_subcommand(1);
+  Options options;
+  app.add_option("--dds", options.dds, "DDS vendor of the monitor itself: fastdds or cyclonedds (default: $TANDEM_DDS, "
+                                       "else cyclonedds); it sees participants of both");
+  app.add_option("--domain", options.domain, "DDS domain id (default: $TANDEM_DOMAIN_ID, else 0)")->check(CLI::Range(0, 232));
+  app.add_option("--network-profile", options.network_profile, "localhost (default) or lan")->capture_default_str();
+  app.add_option("--dds-profile", options.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
+  app.add_flag("--json", options.json, "machine-readable output");
+
+  ListOptions list;
+  auto* list_cmd = app.add_subcommand("list", "participants (vendor, host, process), topics (type, writers, readers)");
+  list_cmd->add_option("--wait-s", list.wait_s, "how long to let discovery run first")->capture_default_str()->check(CLI::Range(0.0, 600.0));
+  list_cmd->add_flag("--all", list.all, "include the monitor's own participant");
+
+  HzOptions hz;
+  auto* hz_cmd = app.add_subcommand("hz", "rate and jitter of a topic");
+  hz_cmd->add_option("topic", hz.topic, "topic name, e.g. tandem/state")->required();
+  hz_cmd->add_option("--duration-s", hz.duration_s, "measure this long, then print the total and exit (default: until Ctrl-C)")
+      ->check(CLI::Range(0.0, 86400.0));
+  hz_cmd->add_option("--window-s", hz.window_s, "one line per window")->capture_default_str()->check(CLI::Range(0.05, 3600.0));
+  hz_cmd->add_option("--timeout-s", hz.timeout_s, "wait this long for the topic and its first sample")->capture_default_str();
+
+  EchoOptions echo;
+  auto* echo_cmd = app.add_subcommand("echo", "print the samples of a topic, decoded");
+  echo_cmd->add_option("topic", echo.topic, "topic name, e.g. tandem/heartbeat")->required();
+  echo_cmd->add_option("--format", echo.format, "line (one per sample), yaml or json")->capture_default_str();
+  echo_cmd->add_option("--count", echo.count, "exit after this many samples (default: until Ctrl-C)");
+  echo_cmd->add_option("--field", echo.field, "print only this field (dotted, e.g. header.step)");
+  echo_cmd->add_option("--timeout-s", echo.timeout_s, "wait this long for the topic and its first sample")->capture_default_str();
+
+  LatencyOptions latency;
+  auto* latency_cmd = app.add_subcommand("latency", "per-hop and end-to-end latency of the control chain");
+  latency_cmd->add_option("--duration-s", latency.duration_s, "measure this long, print the total and exit (default: a table per window until Ctrl-C)");
+  latency_cmd->add_option("--window-s", latency.window_s, "one table per window")->capture_default_str()->check(CLI::Range(0.1, 3600.0));
+
+  HealthOptions health;
+  auto* health_cmd = app.add_subcommand("health", "heartbeat, mode, failsafe state and counters of every service");
+  health_cmd->add_flag("--plain", health.plain, "print a table per refresh instead of redrawing (also when stdout is not a terminal)");
+  health_cmd->add_option("--period-s", health.period_s, "refresh period")->capture_default_str()->check(CLI::Range(0.05, 60.0));
+  health_cmd->add_option("--duration-s", health.duration_s, "exit after this long (default: until Ctrl-C)");
+  health_cmd->add_option("--stale-after-s", health.stale_after_s, "flag a heartbeat older than this (!)")->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    Session session(options);
+    if (*list_cmd) return run_list(session, options, list);
+    if (*hz_cmd) return run_hz(session, options, hz);
+    if (*echo_cmd) return run_echo(session, options, echo);
+    if (*latency_cmd) return run_latency(session, options, latency);
+    if (*health_cmd) return run_health(session, options, health);
+  } catch (const MonitorError& e) {
+    std::fprintf(stderr, "tandem-monitor: %s\n", e.what());
+    return 1;
+  } catch (const tandem::bus::BusError& e) {
+    std::fprintf(stderr, "tandem-monitor: %s\n", e.what());
+    return 2;
+  }
+  return 2;
+}

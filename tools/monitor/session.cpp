@@ -1,0 +1,131 @@
+// The monitor's participant, its stop flag, and the text forms of a sample.
+#include <csignal>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <thread>
+
+#include "monitor.hpp"
+
+namespace tandem::monitor {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) { g_stop.store(true); }
+
+std::string number_text(const Json& v, int digits) {
+  if (v.is_number_float()) {
+    const double d = v.get<double>();
+    if (std::isnan(d)) return "nan";
+    if (std::isinf(d)) return d > 0 ? "inf" : "-inf";
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, d);
+    return buf;
+  }
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+
+std::string inline_value(const Json& v, int digits) {
+  if (v.is_array()) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + inline_value(v[i], digits);
+    return out + "]";
+  }
+  if (v.is_string()) return Json(v.get<std::string>()).dump();  // quoted, escaped
+  return number_text(v, digits);
+}
+
+void flatten(const Json& v, const std::string& prefix, std::string& out) {
+  for (const auto& [key, value] : v.items()) {
+    const std::string name = prefix.empty() ? key : prefix + "." + key;
+    if (value.is_object()) {
+      flatten(value, name, out);
+    } else {
+      out += (out.empty() ? "" : " ") + name + "=" + inline_value(value, 6);
+    }
+  }
+}
+
+}  // namespace
+
+std::string one_line(const Json& sample) {
+  std::string out;
+  flatten(sample, "", out);
+  return out;
+}
+
+std::string yaml(const Json& sample, int indent) {
+  std::string out;
+  const std::string pad(static_cast<std::size_t>(indent), ' ');
+  for (const auto& [key, value] : sample.items()) {
+    if (value.is_object()) {
+      out += pad + key + ":\n" + yaml(value, indent + 2);
+    } else {
+      // Flow style for arrays: a 3-vector stays on one line; 17 digits round-trip a double.
+      out += pad + key + ": " + inline_value(value, 17) + "\n";
+    }
+  }
+  return out;
+}
+
+bus::Qos reader_qos(int depth) {
+  bus::Qos q;
+  q.reliability = bus::Reliability::best_effort;
+  q.durability = bus::Durability::volatile_;
+  q.history_depth = depth;
+  return q;
+}
+
+Session::Session(const Options& options) {
+  domain_ = options.domain >= 0 ? options.domain : bus::resolve_domain_id(0);
+  if (domain_ > 232) {
+    throw MonitorError("--domain " + std::to_string(domain_) + ": expected a DDS domain id in 0..232");
+  }
+  const bus::Vendor vendor = bus::resolve_vendor(options.dds);
+  bus::ParticipantConfig pc;
+  pc.domain_id = domain_;
+  pc.name = "tandem-monitor";
+  pc.network_profile = options.network_profile;
+  pc.profile_file = options.dds_profile_file;
+  pc.track_discovery = true;
+  participant_.emplace(bus::Participant::create(vendor, pc));
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
+bool Session::stopped() const { return g_stop.load(); }
+
+bool Session::sleep_for(std::chrono::nanoseconds d) const {
+  const auto until = std::chrono::steady_clock::now() + d;
+  while (!stopped()) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= until) return true;
+    std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(until - now, std::chrono::milliseconds(50)));
+  }
+  return false;
+}
+
+std::string Session::topic_type(const std::string& topic, std::chrono::nanoseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    std::set<std::string> types;
+    for (const auto& e : participant_->discovery().endpoints) {
+      if (e.topic == topic && e.kind == bus::EndpointKind::writer) types.insert(e.type_name);
+    }
+    if (types.size() == 1) return *types.begin();
+    if (types.size() > 1) {
+      std::string all;
+      for (const auto& t : types) all += (all.empty() ? "" : ", ") + t;
+      throw MonitorError("topic '" + topic + "' has writers of several types (" + all + "): expected one");
+    }
+    if (std::chrono::steady_clock::now() >= until || !sleep_for(std::chrono::milliseconds(100))) break;
+  }
+  throw MonitorError("no writer of topic '" + topic + "' discovered on domain " + std::to_string(domain_) +
+                     " (see 'tandem monitor list' for the topics there are)");
+}
+
+}  // namespace tandem::monitor
