@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent dependency installer for Debian 12: installs only the packages that are missing.
 # Usage: tools/install-deps.sh [--with GROUP ...]   groups: base (always), net, compose
+# (net: tshark for the RTPS capture recipe of docs/monitoring.md, iptables)
 set -euo pipefail
 
 base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
@@ -44,6 +45,10 @@ echo "install-deps: installing ${missing[*]}"
 sudo_cmd=""
 [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
 export DEBIAN_FRONTEND=noninteractive
+if printf '%s\n' "${missing[@]}" | grep -qx tshark; then
+  # wireshark-common asks whether non-root users may capture: no (captures here run as root).
+  echo "wireshark-common wireshark-common/install-setuid boolean false" | $sudo_cmd debconf-set-selections
+fi
 $sudo_cmd apt-get update -qq
 $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 echo "install-deps: done"

@@ -3,7 +3,7 @@
 # Usage: tools/test.sh [ctest arguments...]   e.g. tools/test.sh -L unit
 set -euo pipefail
 cd "$(dirname "$0")/.."
-tools/install-deps.sh
+tools/install-deps.sh --with net   # net: tshark, for the RTPS capture test
 cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build -j"$(nproc)"
 cd build

@@ -13,6 +13,7 @@ struct Arrival {
   int64_t reception_ns;
   int64_t source_ns;
   uint64_t seq;       // header.seq, 0 if the type has no header
+  int64_t step;       // header.step
 };
 
 Json statistics(const std::vector<Arrival>& a, bool keyed) {
@@ -46,6 +47,12 @@ Json statistics(const std::vector<Arrival>& a, bool keyed) {
       if (a[i].seq > a[i - 1].seq + 1) lost += a[i].seq - a[i - 1].seq - 1;
     }
     j["lost"] = lost;
+    // The writer's own step counter over the same samples: for the state topic, the rate the
+    // plant really stepped at (in realtime it falls behind the configured rate when the
+    // machine cannot keep up, and catches up after).
+    j["first_step"] = a.front().step;
+    j["last_step"] = a.back().step;
+    j["step_rate_hz"] = source_span_s > 0 ? static_cast<double>(a.back().step - a.front().step) / source_span_s : 0.0;
   }
   return j;
 }
@@ -81,9 +88,13 @@ int run_hz(Session& session, const Options& options, const HzOptions& hz) {
     auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(hz.topic, reader_qos()));
     r->on_sample([&](const T& s, const bus::SampleInfo& info) {
       uint64_t seq = 0;
-      if constexpr (requires { s.header.seq; }) seq = s.header.seq;
+      int64_t step = 0;
+      if constexpr (requires { s.header.seq; }) {
+        seq = s.header.seq;
+        step = s.header.step;
+      }
       std::lock_guard lock(mutex);
-      all.push_back({info.reception_ns, info.source_timestamp_ns, seq});
+      all.push_back({info.reception_ns, info.source_timestamp_ns, seq, step});
       window.push_back(all.back());
     });
     reader = r;

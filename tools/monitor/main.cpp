@@ -11,7 +11,10 @@ using namespace tandem::monitor;
 int main(int argc, char** argv) {
   CLI::App app{"tandem-monitor: list, hz, echo, latency, health of a running Tandem system on Fast DDS, "
                "Cyclone DDS or both (DDS built-in discovery; loopback-only by default)"};
+  app.name("tandem monitor");
   app.require_subcommand(1);
+  // The common options (--json, --dds...) also after the subcommand: `list --json`.
+  app.fallthrough();
   Options options;
   app.add_option("--dds", options.dds, "DDS vendor of the monitor itself: fastdds or cyclonedds (default: $TANDEM_DDS, "
                                        "else cyclonedds); it sees participants of both");
