@@ -46,7 +46,7 @@ def monitor_list(vendor: str, wait_s: float = 2.0) -> dict:
 
 def stop(proc: subprocess.Popen):
     if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGTERM)
         try:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
