@@ -58,6 +58,11 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
     pc.security_dir = enclave.string();
   }
   // With --secure, create() refuses unless security is active on the participant it made.
+  pc.fast_statistics = o.fast_statistics;
+  if (o.fast_statistics && vendor != bus::Vendor::fastdds) {
+    logger_->warn("--fast-statistics has no effect on {}: only Fast DDS has statistics topics",
+                  bus::to_string(vendor));
+  }
   participant_.emplace(bus::Participant::create(vendor, pc));
   logger_->info("{} on {} (domain {}, {} mode{})", name_, participant_->library_version(), pc.domain_id,
                 to_string(mode_), participant_->security_active() ? ", DDS Security active" : "");
@@ -231,6 +236,9 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--secure", options_.secure_dir,
                   "DDS Security: keystore directory (tandem keystore); the service runs as its identity "
                   "enclaves/<name> and refuses to start if security is not active");
+  app_.add_flag("--fast-statistics", options_.fast_statistics,
+                "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
+      ->envname("TANDEM_FAST_STATISTICS");
 }
 
 void ServiceMain::require_scenario() {

@@ -34,6 +34,7 @@
 #include <sstream>
 #include <thread>
 
+#include "discovery.hpp"
 #include "fastdds_types.hpp"
 #include "profiles.hpp"
 #include "tandem/bus/backend.hpp"
@@ -156,9 +157,20 @@ void release_participant_id(int id) {
 // whatever order the application destroys them in.
 // Says on stderr (the service's log) which remote participants DDS Security turned away:
 // the only trace an intruder leaves, since it never matches an endpoint.
+// The participant's one listener: DDS Security's authentication failures, and discovery for
+// a monitor (forwarded to the DiscoveryListener when the participant tracks discovery).
 class SecurityListener final : public dds::DomainParticipantListener {
  public:
-  explicit SecurityListener(std::string name) : name_(std::move(name)) {}
+  SecurityListener(std::string name, DiscoveryListener* discovery) : name_(std::move(name)), discovery_(discovery) {}
+  void on_participant_discovery(dds::DomainParticipant* p, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    if (discovery_) discovery_->on_participant_discovery(p, std::move(info));
+  }
+  void on_subscriber_discovery(dds::DomainParticipant* p, eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
+    if (discovery_) discovery_->on_subscriber_discovery(p, std::move(info));
+  }
+  void on_publisher_discovery(dds::DomainParticipant* p, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    if (discovery_) discovery_->on_publisher_discovery(p, std::move(info));
+  }
 #if HAVE_SECURITY
   void onParticipantAuthentication(dds::DomainParticipant*,
                                      eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
@@ -173,6 +185,7 @@ class SecurityListener final : public dds::DomainParticipantListener {
 
  private:
   std::string name_;
+  DiscoveryListener* discovery_;
 };
 
 struct ParticipantState {
@@ -190,6 +203,10 @@ struct ParticipantState {
     const TypeEntry* type;
   };
   std::map<std::string, TopicEntry> topics;
+  // Set when the participant was created with track_discovery; outlives the participant (the
+  // destructor body deletes the participant before members go).
+  std::unique_ptr<DiscoveryListener> discovery;
+  std::string user_data;
 
   ~ParticipantState() {
     if (participant) {
@@ -459,6 +476,28 @@ class FastParticipant final : public RawParticipant {
 #endif
   }
 
+  DiscoverySnapshot discovery() override {
+    if (!state_->discovery) {
+      throw BusError("this Fast DDS participant was created without track_discovery: Fast DDS "
+                     "reports discovery only to a listener installed at creation");
+    }
+    const std::string self = guid_text(state_->participant->guid());
+    DiscoverySnapshot s = state_->discovery->snapshot(self);
+    // Fast DDS does not report a participant to its own listener: add it, as Cyclone does.
+    bool have_self = false;
+    for (const auto& p : s.participants) have_self = have_self || p.local;
+    if (!have_self) {
+      DiscoveredParticipant p;
+      p.guid = self;
+      p.vendor_id = 0x010f;
+      p.name = state_->participant->get_qos().name().to_string();
+      p.user_data = state_->user_data;
+      p.local = true;
+      s.participants.insert(s.participants.begin(), std::move(p));
+    }
+    return s;
+  }
+
  private:
   std::shared_ptr<ParticipantState> state_;
 };
@@ -484,6 +523,14 @@ void add_security_properties(dds::DomainParticipantQos& qos, const std::string& 
   throw BusError("DDS Security was asked for (" + dir + ") but this Fast DDS library was built without it");
 #endif
 }
+
+// Every statistics topic of Fast DDS 2.9 (fastdds/statistics/topic_names.hpp), by the names
+// the "fastdds.statistics" property takes.
+constexpr const char* kStatisticsTopics =
+    "HISTORY_LATENCY_TOPIC;NETWORK_LATENCY_TOPIC;PUBLICATION_THROUGHPUT_TOPIC;"
+    "SUBSCRIPTION_THROUGHPUT_TOPIC;RTPS_SENT_TOPIC;RTPS_LOST_TOPIC;HEARTBEAT_COUNT_TOPIC;"
+    "ACKNACK_COUNT_TOPIC;NACKFRAG_COUNT_TOPIC;GAP_COUNT_TOPIC;DATA_COUNT_TOPIC;RESENT_DATAS_TOPIC;"
+    "SAMPLE_DATAS_TOPIC;PDP_PACKETS_TOPIC;EDP_PACKETS_TOPIC;DISCOVERY_TOPIC;PHYSICAL_DATA_TOPIC";
 
 std::string user_data(const std::string& name) {
   char host[256] = {};
@@ -523,21 +570,28 @@ class FastBackend final : public Backend {
     qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(data.begin(), data.end()));
     if (!config.security_dir.empty()) add_security_properties(qos, config.security_dir);
 
+    if (config.fast_statistics) {
+      // Fast DDS creates the statistics writers itself when it sees this property.
+      qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
+    }
+
     auto state = std::make_shared<ParticipantState>();
+    state->user_data = data;
+    if (config.track_discovery) state->discovery = std::make_unique<DiscoveryListener>();
     if (qos.wire_protocol().participant_id < 0) {
       state->participant_id = reserve_participant_id(qos, config.domain_id);
       qos.wire_protocol().participant_id = state->participant_id;
     }
     auto* factory = dds::DomainParticipantFactory::get_instance();
-    state->listener = std::make_unique<SecurityListener>(config.name);
+    state->listener = std::make_unique<SecurityListener>(config.name, state->discovery.get());
     if (!config.security_dir.empty()) {
       state->security_hint = "; DDS Security is on: does the grant in " + config.security_dir +
                              "/permissions.xml allow this topic? (the keystore grants what the service's "
                              "x-tandem block in the compose file lists)";
     }
-    state->participant = factory->create_participant(
-        config.domain_id, qos, config.security_dir.empty() ? nullptr : state->listener.get(),
-        dds::StatusMask::none());
+    const bool listen = !config.security_dir.empty() || state->discovery;
+    state->participant = factory->create_participant(config.domain_id, qos, listen ? state->listener.get() : nullptr,
+                                                     dds::StatusMask::none());
     if (!state->participant) {
       throw BusError("Fast DDS could not create participant '" + config.name + "' on domain " +
                      std::to_string(config.domain_id) +

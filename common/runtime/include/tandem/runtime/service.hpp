@@ -51,6 +51,7 @@ struct ServiceOptions {
   std::string scenario_file;
   /// A tandem keystore: run with DDS Security as the identity enclaves/<name> of it.
   std::string secure_dir;
+  bool fast_statistics = false;         // Fast DDS statistics topics (docs/monitoring.md)
 };
 
 class ServiceContext;
