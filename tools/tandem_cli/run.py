@@ -4,7 +4,7 @@ import os
 import sys
 import time
 
-from . import fault, fault_table, options, report
+from . import fault, fault_table, options, progress, report
 from .command import Subcommand
 from .errors import RunFailure
 from .plan import build_plan, prepare_out_dir
@@ -46,6 +46,12 @@ def run(args):
     supervisor = Supervisor(plan.services, final_on_success={plan.plant})
     injector = fault.Injector(supervisor, fault.clock_path_of(plan), faults,
                               log=lambda message: _note(args, message))
+    total_s, rate_hz = _sim_extent(plan, args)
+    # On a terminal: sim time of total and steps/s on one line; silent otherwise.
+    args.progress = progress.Progress(total=total_s, unit="s", label="tandem run: sim",
+                                      rate_scale=rate_hz or 1.0,
+                                      rate_unit="steps/s" if rate_hz else "sim s/s",
+                                      enabled=False if args.quiet else None)
     with StopSignals() as signals:
         started = time.monotonic()
         try:
@@ -54,6 +60,7 @@ def run(args):
         except RunFailure as error:
             failure = str(error)
         finally:
+            args.progress.close()
             injector.release()
             killed = supervisor.stop_all()
             report.write_processes(out_dir, supervisor.records())
@@ -82,8 +89,10 @@ def _watch(supervisor, plan, args, signals, started, injector):
     deadline = started + args.timeout_s
     clean_exit = None  # (Exit, when) of a non-plant service that exited with code 0
     sampled = False
+    clock_path = fault.clock_path_of(plan)
     while signals.received is None:
         now = time.monotonic()
+        args.progress.update(fault.read_clock(clock_path))
         exits = supervisor.check(now)
         if any(e.name == plan.plant and e.clean and not e.restarting for e in exits):
             return None
@@ -143,7 +152,30 @@ def _report_unfired(injector):
             print(f"tandem run: fault {entry.fault.spec} {entry.detail}", file=sys.stderr)
 
 
+def _sim_extent(plan, args):
+    """(scenario duration in s, control rate in Hz) for the progress line; None if unknown."""
+    env = plan.services[0].env if plan.services else {}
+    try:
+        import yaml  # python3-yaml; the progress line does without it
+
+        with open(env["TANDEM_SCENARIO"], encoding="utf-8") as handle:
+            total = float(yaml.safe_load(handle)["duration_s"])
+        with open(env["TANDEM_PARAMS"], encoding="utf-8") as handle:
+            rate = float(yaml.safe_load(handle)["control"]["rate_hz"])
+        for pair in args.overrides:
+            key, _, value = pair.partition("=")
+            if key.strip() == "control.rate_hz":
+                rate = float(value)
+        return total, rate
+    except (ImportError, OSError, KeyError, TypeError, ValueError, AttributeError):
+        return None, None
+    except Exception:  # noqa: BLE001  (a YAML error: the services will report it properly)
+        return None, None
+
+
 def _note(args, message):
+    if getattr(args, "progress", None):
+        args.progress.close()
     if not args.quiet:
         print(f"tandem run: {message}", file=sys.stderr)
 
