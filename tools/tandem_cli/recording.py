@@ -1,0 +1,318 @@
+"""Reading a Tandem recording: rosbag2's SQLite layout (tables topics, messages, metadata)
+holding CDR samples (docs/recording.md), decoded with the IDL the recording carries (or the
+repository's idl/ when it carries none) through tools/idlgen/idlparse.py -- the same parser
+that generates the C++ structs, so there is one description of every message.
+
+Samples are decoded into flat rows: one value per primitive, named by its path
+(`header.step`, `position_m[2]`). `tandem record`, `tools/plot --recording` and the tests
+use this module."""
+
+import json
+import os
+import sqlite3
+import struct
+import sys
+import tempfile
+
+from .errors import TandemError, UsageError
+from .paths import REPO_DIR, TOOLS_DIR
+
+sys.path.insert(0, os.path.join(TOOLS_DIR, "idlgen"))
+import idlparse  # noqa: E402  (tools/idlgen, path above)
+
+# idl type -> struct format character (little or big endian chosen per sample)
+_FORMATS = {"double": "d", "float": "f", "boolean": "?", "octet": "B", "char": "c",
+            "int8": "b", "uint8": "B", "int16": "h", "uint16": "H", "int32": "i",
+            "uint32": "I", "int64": "q", "uint64": "Q", "long": "i"}
+# Encapsulation identifiers of plain CDR (XCDR1), as RTPS carries them.
+_ENCAPSULATION = {b"\x00\x00": ">", b"\x00\x01": "<"}
+
+
+class RecordingError(TandemError):
+    """A file that is not a readable recording, or a sample that does not decode."""
+
+
+class Layout:
+    """How one type decodes: flat column names, and a fast path for fixed-size types."""
+
+    def __init__(self, struct_def, structs):
+        self.type = struct_def.scoped
+        self._structs = structs
+        self._def = struct_def
+        self.names = []
+        self._collect(struct_def, "")
+        # Fixed-size types (no strings) have static alignment: one unpack call per sample.
+        fmt, offset = self._fixed_format(struct_def, 0)
+        self._fixed = {e: struct.Struct(e + fmt) for e in "<>"} if fmt is not None else None
+
+    def _collect(self, s, prefix):
+        for f in s.fields:
+            for name in _element_names(prefix + f.name, f.array):
+                if f.is_primitive:
+                    self.names.append(name)
+                else:
+                    self._collect(idlparse.struct_by_name(self._structs, f.idl_type), name + ".")
+
+    def _fixed_format(self, s, offset):
+        fmt = ""
+        for f in s.fields:
+            for _ in range(f.array or 1):
+                if f.is_string:
+                    return None, offset
+                if f.is_primitive:
+                    size = struct.calcsize("<" + _FORMATS[f.idl_type])
+                    pad = (-offset) % min(size, 8)
+                    fmt += "x" * pad + _FORMATS[f.idl_type]
+                    offset += pad + size
+                else:
+                    sub, offset = self._fixed_format(
+                        idlparse.struct_by_name(self._structs, f.idl_type), offset)
+                    if sub is None:
+                        return None, offset
+                    fmt += sub
+        return fmt, offset
+
+    def decode(self, data, where=""):
+        """The flat row of one serialized sample (with its encapsulation header)."""
+        endian = _ENCAPSULATION.get(bytes(data[:2]))
+        if endian is None:
+            raise RecordingError(f"{where}: encapsulation {bytes(data[:4]).hex()} is not plain "
+                                 f"CDR (expected 00000000 or 00010000)")
+        body = memoryview(data)[4:]
+        try:
+            if self._fixed is not None:
+                return list(self._fixed[endian].unpack_from(body))
+            out = []
+            self._decode_slow(self._def, body, 0, endian, out)
+            return out
+        except (struct.error, UnicodeDecodeError, IndexError) as error:
+            raise RecordingError(f"{where}: {self.type} does not decode ({len(data)} bytes): "
+                                 f"{error}") from None
+
+    def _decode_slow(self, s, body, offset, endian, out):
+        for f in s.fields:
+            for _ in range(f.array or 1):
+                if f.is_string:
+                    offset += (-offset) % 4
+                    (length,) = struct.unpack_from(endian + "I", body, offset)
+                    offset += 4
+                    if length == 0 or offset + length > len(body):
+                        raise struct.error(f"string {f.name}: bad length {length}")
+                    out.append(bytes(body[offset:offset + length - 1]).decode("utf-8"))
+                    offset += length
+                elif f.is_primitive:
+                    code = _FORMATS[f.idl_type]
+                    size = struct.calcsize("<" + code)
+                    offset += (-offset) % min(size, 8)
+                    out.append(struct.unpack_from(endian + code, body, offset)[0])
+                    offset += size
+                else:
+                    offset = self._decode_slow(idlparse.struct_by_name(self._structs, f.idl_type),
+                                               body, offset, endian, out)
+        return offset
+
+
+def _element_names(name, array):
+    return [name] if not array else [f"{name}[{i}]" for i in range(array)]
+
+
+class Topic:
+    def __init__(self, topic_id, name, type_name, fmt, qos):
+        self.id, self.name, self.type, self.serialization_format, self.qos = (
+            topic_id, name, type_name, fmt, qos)
+
+
+class Recording:
+    """An open recording (read-only)."""
+
+    def __init__(self, path):
+        self.path = path
+        if not os.path.isfile(path):
+            raise UsageError(f"recording {path!r}: no such file")
+        try:
+            self._db = sqlite3.connect(f"file:{os.path.abspath(path)}?mode=ro", uri=True)
+            tables = {row[0] for row in self._db.execute(
+                "SELECT name FROM sqlite_master WHERE type='table'")}
+        except sqlite3.DatabaseError as error:
+            raise RecordingError(f"recording {path!r}: not an SQLite file ({error})") from None
+        missing = {"topics", "messages"} - tables
+        if missing:
+            raise RecordingError(f"recording {path!r}: no table {', '.join(sorted(missing))}; "
+                                 f"expected rosbag2's layout (topics, messages)")
+        self.metadata = {}
+        if "metadata" in tables:
+            row = self._db.execute("SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1"
+                                   ).fetchone()
+            if row:
+                try:
+                    self.metadata = json.loads(row[0])
+                except ValueError:
+                    self.metadata = {}
+        self.tandem = self.metadata.get("tandem", {})
+        columns = {row[1] for row in self._db.execute("PRAGMA table_info(messages)")}
+        self._source_column = "source_timestamp" if "source_timestamp" in columns else "0"
+        self.topics = [Topic(*row) for row in self._db.execute(
+            "SELECT id, name, type, serialization_format, offered_qos_profiles FROM topics "
+            "ORDER BY id")]
+        self._structs = self._load_idl()
+        self._layouts = {}
+
+    @property
+    def complete(self):
+        """False when the recorder did not close the file (no metadata written)."""
+        return bool(self.metadata)
+
+    def _load_idl(self):
+        files = self.tandem.get("idl")
+        try:
+            if files:
+                with tempfile.TemporaryDirectory() as tmp:
+                    for name, text in files.items():
+                        with open(os.path.join(tmp, os.path.basename(name)), "w",
+                                  encoding="utf-8") as out:
+                            out.write(text)
+                    return idlparse.parse_files(sorted(os.path.join(tmp, n) for n in files))
+            idl_dir = os.path.join(REPO_DIR, "idl", "tandem")
+            return idlparse.parse_files(sorted(os.path.join(idl_dir, n)
+                                               for n in os.listdir(idl_dir) if n.endswith(".idl")))
+        except idlparse.IdlError as error:
+            raise RecordingError(f"recording {self.path!r}: its IDL does not parse: "
+                                 f"{error}") from None
+
+    def topic(self, name):
+        for t in self.topics:
+            if t.name == name:
+                return t
+        return None
+
+    def layout(self, topic):
+        if topic.type not in self._layouts:
+            if topic.serialization_format != "cdr":
+                raise RecordingError(f"topic {topic.name}: serialization format "
+                                     f"{topic.serialization_format!r}; expected 'cdr'")
+            try:
+                struct_def = idlparse.struct_by_name(self._structs, topic.type)
+            except KeyError:
+                raise RecordingError(f"topic {topic.name}: type {topic.type!r} is not in the "
+                                     f"recording's IDL") from None
+            self._layouts[topic.type] = Layout(struct_def, self._structs)
+        return self._layouts[topic.type]
+
+    def stats(self):
+        """{topic id: (count, first receive ns, last receive ns)}"""
+        return {row[0]: row[1:] for row in self._db.execute(
+            "SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages "
+            "GROUP BY topic_id")}
+
+    def samples(self, name):
+        """(receive_ns, source_ns, flat row) of every sample of topic `name`, in receive order."""
+        topic = self.topic(name)
+        if topic is None:
+            return
+        layout = self.layout(topic)
+        query = (f"SELECT id, timestamp, {self._source_column}, data FROM messages "
+                 f"WHERE topic_id = ? ORDER BY timestamp, id")
+        for message_id, receive_ns, source_ns, data in self._db.execute(query, (topic.id,)):
+            yield receive_ns, source_ns, layout.decode(data, f"{name} message {message_id}")
+
+    def table(self, name):
+        """(column names, rows) of a topic: receive_ns, source_ns, then the decoded fields."""
+        topic = self.topic(name)
+        if topic is None:
+            return [], []
+        names = ["receive_ns", "source_ns"] + self.layout(topic).names
+        return names, [[r, s, *row] for r, s, row in self.samples(name)]
+
+    def by_step(self, name, key=None):
+        """{step: row} (or {(step, key value): row}) with the first sample received of each."""
+        names, rows = self.table(name)
+        if not names:
+            return names, {}
+        step = names.index("header.step")
+        key_index = names.index(key) if key else None
+        out = {}
+        for row in rows:
+            k = row[step] if key is None else (row[step], row[key_index])
+            out.setdefault(k, row)
+        return names, out
+
+
+# The plant's trajectory.csv columns (common/chain/src/flight_log.cpp) as fields of the
+# recorded messages. fh_* is the true human force of the scenario, which no message carries.
+_TRAJECTORY_FIELDS = {
+    "x_m": ("tandem/state", "position_m[0]"), "y_m": ("tandem/state", "position_m[1]"),
+    "z_m": ("tandem/state", "position_m[2]"),
+    "vx_mps": ("tandem/state", "velocity_mps[0]"), "vy_mps": ("tandem/state", "velocity_mps[1]"),
+    "vz_mps": ("tandem/state", "velocity_mps[2]"),
+    "phi_rad": ("tandem/state", "attitude_rad[0]"), "theta_rad": ("tandem/state", "attitude_rad[1]"),
+    "psi_rad": ("tandem/state", "attitude_rad[2]"),
+    "p_radps": ("tandem/state", "body_rate_radps[0]"), "q_radps": ("tandem/state", "body_rate_radps[1]"),
+    "r_radps": ("tandem/state", "body_rate_radps[2]"),
+    "x_ref_m": ("tandem/reference", "position_m[0]"), "y_ref_m": ("tandem/reference", "position_m[1]"),
+    "z_ref_m": ("tandem/reference", "position_m[2]"),
+    "phi_des_rad": ("tandem/setpoint", "attitude_des_rad[0]"),
+    "theta_des_rad": ("tandem/setpoint", "attitude_des_rad[1]"),
+    "psi_des_rad": ("tandem/setpoint", "attitude_des_rad[2]"),
+    "u_th_n": ("tandem/wrench_cmd", "thrust_n"),
+    "u_m1_nm": ("tandem/wrench_cmd", "moment_nm[0]"), "u_m2_nm": ("tandem/wrench_cmd", "moment_nm[1]"),
+    "u_m3_nm": ("tandem/wrench_cmd", "moment_nm[2]"),
+    "kv1": ("tandem/setpoint", "kv_hat[0]"), "kv2": ("tandem/setpoint", "kv_hat[1]"),
+    "kv3": ("tandem/setpoint", "kv_hat[2]"),
+    "vx_ref_mps": ("tandem/reference", "velocity_mps[0]"),
+    "vy_ref_mps": ("tandem/reference", "velocity_mps[1]"),
+    "vz_ref_mps": ("tandem/reference", "velocity_mps[2]"),
+    "phi_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[0]"),
+    "theta_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[1]"),
+    "psi_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[2]"),
+    "fh_gated_x_n": ("tandem/reference", "gated_force_n[0]"),
+    "fh_gated_y_n": ("tandem/reference", "gated_force_n[1]"),
+    "fh_gated_z_n": ("tandem/reference", "gated_force_n[2]"),
+    "phase": ("tandem/reference", "phase"),
+}
+NOT_RECORDED = ("fh_x_n", "fh_y_n", "fh_z_n")
+
+
+def trajectory(rec):
+    """The plant's trajectory (columns, rows) rebuilt from the recorded messages: every
+    `trajectory_every_steps`-th step for which the state, reference, setpoint, wrench command
+    and every UAV's rotor command of that step were recorded. In a lockstep run without
+    failsafe these are the values the plant logged, so they equal its trajectory.csv."""
+    meta = rec.tandem
+    for key in ("dt_s", "uav_count", "trajectory_every_steps", "rotor_speed_min_radps",
+                "rotor_speed_max_radps"):
+        if key not in meta:
+            raise RecordingError(f"recording {rec.path!r}: metadata has no {key!r} (the recorder "
+                                 f"did not close it); cannot rebuild the trajectory")
+    dt, n, every = meta["dt_s"], int(meta["uav_count"]), int(meta["trajectory_every_steps"])
+    lo, hi = meta["rotor_speed_min_radps"], meta["rotor_speed_max_radps"]
+    parts = {}
+    for topic in ("tandem/state", "tandem/reference", "tandem/setpoint", "tandem/wrench_cmd"):
+        parts[topic] = rec.by_step(topic)
+    rotor_names, rotors = rec.by_step("tandem/rotor_cmd", key="uav_id")
+    columns = [c for c in meta.get("trajectory_columns") or
+               (["t_s"] + list(_TRAJECTORY_FIELDS)) if c not in NOT_RECORDED]
+    getters = []
+    for c in columns:
+        if c == "t_s":
+            getters.append(lambda k, rows: float(k) * dt)
+        elif c.startswith("w_") and c.endswith("_radps"):
+            uav, rotor = (int(x) for x in c[2:-len("_radps")].split("_"))
+            index = rotor_names.index(f"rotor_speed_radps[{rotor - 1}]")
+            getters.append(lambda k, rows, u=uav, i=index: min(max(rotors[(k, u)][i], lo), hi))
+        elif c in _TRAJECTORY_FIELDS:
+            topic, field = _TRAJECTORY_FIELDS[c]
+            index = parts[topic][0].index(field)
+            getters.append(lambda k, rows, t=topic, i=index: float(rows[t][i]))
+        else:
+            raise RecordingError(f"trajectory column {c!r}: not known to this version of "
+                                 f"tandem record")
+    out = []
+    for k in sorted(parts["tandem/state"][1]):
+        if k % every:
+            continue
+        rows = {t: parts[t][1].get(k) for t in parts}
+        if any(r is None for r in rows.values()) or any((k, u) not in rotors
+                                                        for u in range(1, n + 1)):
+            continue
+        out.append([g(k, rows) for g in getters])
+    return columns, out
