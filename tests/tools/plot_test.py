@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import sqlite3
 import struct
 import subprocess
 import sys
@@ -461,6 +462,182 @@ class LibraryTest(unittest.TestCase):
         with self.assertRaises(PlotInputError) as cm:
             RunData(columns={"t_s": np.zeros(2)}, source="x.csv").col("u_th_n")
         self.assertIn("'u_th_n'", str(cm.exception))
+
+
+# ---------------------------------------------------------------------------------------------
+# A synthetic recording in the recorder's layout (docs/recording.md), CDR-encoded here from the
+# IDL; tests/integration/recorder_test.py checks the decoder against the C++ encoder.
+
+from tandem_cli import recording as rec_module  # noqa: E402
+from tandem_plot.figures import latency  # noqa: E402
+
+IDL_DIR = SOURCE_DIR / "idl" / "tandem"
+PRIMITIVE_FORMAT = {"double": "d", "boolean": "?", "uint8": "B", "uint32": "I", "int64": "q",
+                    "uint64": "Q"}
+# Publication delays of each stage after the state of its step, in µs (the hops are the differences).
+STAGE_DELAY_US = {"tandem/state": 0, "tandem/human_wrench": 40, "tandem/reference": 100,
+                  "tandem/setpoint": 180, "tandem/wrench_cmd": 250, "tandem/allocation": 300,
+                  "tandem/rotor_cmd": 420}
+
+
+def cdr_encode(structs, type_name, values):
+    """XCDR1 little endian with its encapsulation header; `values` maps field paths to values."""
+    out = bytearray()
+
+    def put(s, prefix):
+        for f in s.fields:
+            for i in range(f.array or 1):
+                name = prefix + f.name + (f"[{i}]" if f.array else "")
+                if f.is_string:
+                    raw = str(values.get(name, "")).encode() + b"\0"
+                    out.extend(b"\0" * ((-len(out)) % 4))
+                    out.extend(struct.pack("<I", len(raw)) + raw)
+                elif f.is_primitive:
+                    code = PRIMITIVE_FORMAT[f.idl_type]
+                    size = struct.calcsize(code)
+                    out.extend(b"\0" * ((-len(out)) % size))
+                    out.extend(struct.pack("<" + code, values.get(name, 0)))
+                else:
+                    put(rec_module.idlparse.struct_by_name(structs, f.idl_type), name + ".")
+
+    put(rec_module.idlparse.struct_by_name(structs, type_name), "")
+    return b"\x00\x01\x00\x00" + bytes(out)
+
+
+def write_recording(path: Path, steps: int = 400, dt: float = 0.001, every: int = 10):
+    structs = rec_module.idlparse.parse_files(sorted(str(p) for p in IDL_DIR.glob("*.idl")))
+    topics = {"tandem/state": "tandem::PlantState", "tandem/human_wrench": "tandem::HumanWrench",
+              "tandem/reference": "tandem::Reference", "tandem/setpoint": "tandem::AttitudeSetpoint",
+              "tandem/wrench_cmd": "tandem::WrenchCmd", "tandem/allocation": "tandem::Allocation",
+              "tandem/rotor_cmd": "tandem::RotorCmd", "tandem/status": "tandem::FailsafeStatus"}
+    db = sqlite3.connect(path)
+    db.executescript("""
+        CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER, metadata TEXT);
+        CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT, type TEXT, serialization_format TEXT,
+                            offered_qos_profiles TEXT);
+        CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER, timestamp INTEGER, data BLOB,
+                              source_timestamp INTEGER);""")
+    ids = {}
+    for i, (name, type_name) in enumerate(topics.items(), 1):
+        db.execute("INSERT INTO topics VALUES (?, ?, ?, 'cdr', '')", (i, name, type_name))
+        ids[name] = i
+    base = 1_700_000_000_000_000_000
+    for k in range(steps):
+        t = k * dt
+        stamp0 = base + k * 1_000_000
+        common = {"header.step": k}
+        samples = {
+            "tandem/state": [{"position_m[0]": 0.5 * t, "position_m[2]": t, "velocity_mps[2]": 1.0,
+                              "attitude_rad[0]": 0.01 * math.sin(t), "time_s": t}],
+            "tandem/human_wrench": [{"force_n[0]": 4.0 if 0.1 <= t < 0.2 else 0.0}],
+            "tandem/reference": [{"position_m[0]": 0.5 * t, "position_m[2]": t + 0.01, "phase": 2}],
+            "tandem/setpoint": [{"attitude_des_rad[0]": 0.01, "kv_hat[0]": 2.0, "kv_hat[1]": 2.0,
+                                 "kv_hat[2]": 2.0 + t}],
+            "tandem/wrench_cmd": [{"thrust_n": 30.0 + t, "moment_nm[0]": 0.1}],
+            "tandem/allocation": [{"uav_id": u, "thrust_n": 15.0} for u in (1, 2)],
+            "tandem/rotor_cmd": [{"uav_id": u, **{f"rotor_speed_radps[{j}]": 600.0 + j + u for j in range(4)}}
+                                 for u in (1, 2)],
+        }
+        for topic, rows in samples.items():
+            stamp = stamp0 + STAGE_DELAY_US[topic] * 1000
+            for values in rows:
+                data = cdr_encode(structs, topics[topic], {**common, "header.stamp_ns": stamp, **values})
+                db.execute("INSERT INTO messages(topic_id, timestamp, data, source_timestamp) VALUES (?, ?, ?, ?)",
+                           (ids[topic], stamp + 30_000, data, stamp))
+    status = cdr_encode(structs, "tandem::FailsafeStatus", {
+        "service": "agent-1", "header.step": 250, "t_s": 0.25, "input": "tandem/allocation",
+        "from_mode": "normal", "to_mode": "emergency", "reason": "no sample for 50 periods"})
+    db.execute("INSERT INTO messages(topic_id, timestamp, data, source_timestamp) VALUES (?, ?, ?, ?)",
+               (ids["tandem/status"], base + 250_000_000, status, base + 250_000_000))
+    columns = ["t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "phi_rad", "theta_rad",
+               "psi_rad", "p_radps", "q_radps", "r_radps", "x_ref_m", "y_ref_m", "z_ref_m", "phi_des_rad",
+               "theta_des_rad", "psi_des_rad", "u_th_n", "u_m1_nm", "u_m2_nm", "u_m3_nm", "fh_x_n",
+               "fh_y_n", "fh_z_n", "kv1", "kv2", "kv3"] + [f"w_{u}_{j}_radps" for u in (1, 2)
+                                                             for j in range(1, 5)]
+    meta = {"tandem": {"dt_s": dt, "uav_count": 2, "trajectory_every_steps": every,
+                       "rotor_speed_min_radps": 100.0, "rotor_speed_max_radps": 1000.0,
+                       "trajectory_columns": columns, "mode": "lockstep", "vendor": "cyclonedds"}}
+    db.execute("INSERT INTO metadata(metadata_version, metadata) VALUES (5, ?)", (json.dumps(meta),))
+    db.commit()
+    db.close()
+    return path
+
+
+class RecordingTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="tandem-plot-rec-")
+        self.root = Path(self.tmp.name)
+        self.path = write_recording(self.root / "flight.db3")
+        (self.root / "summary.json").write_text(json.dumps(
+            {"scenario": "recorded", "faults": [{"kind": "kill", "target": "agent-1", "t_s": 0.2}]}))
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_recording_is_a_run_with_events_from_status_and_faults(self):
+        run = load_run(self.path)
+        self.assertIsNotNone(run.recording)
+        self.assertEqual(len(run.t), 40)   # every 10th of 400 steps
+        np.testing.assert_allclose(run.col("z_m"), np.arange(40) * 0.01)
+        np.testing.assert_allclose(run.col("w_2_3_radps"), 604.0)
+        # the force bridge's estimate stands in for the true human force
+        self.assertEqual(float(run.col("fh_x_n")[15]), 4.0)
+        self.assertEqual(float(run.col("fh_x_n")[25]), 0.0)
+        events, warnings = events_from_summary(run.summary)
+        self.assertEqual(warnings, [])
+        self.assertEqual([(e.kind, e.t_s) for e in events], [("fault", 0.2), ("failsafe", 0.25)])
+        self.assertIn("agent-1: normal\u2192emergency", events[1].label)
+
+    def test_latency_histograms_per_hop(self):
+        run = load_run(self.path)
+        from tandem_plot.latency import hop_latencies_us
+        hops = dict(hop_latencies_us(run.recording))
+        expected = {"force-bridge": 40, "admittance": 60, "position-ctrl": 80, "attitude-ctrl": 70,
+                    "allocator": 50, "agents": 120, "whole chain": 420, "recorder": 30}
+        for word, value in expected.items():
+            (label,) = [h for h in hops if word in h]
+            n = 800 if word in ("allocator", "agents") else 400
+            if word == "recorder":
+                n = 400 * (1 + 1 + 1 + 1 + 1 + 2 + 2)
+            self.assertEqual(hops[label].size, n, label)
+            np.testing.assert_allclose(hops[label], value, err_msg=label)
+        fig = latency(run, Context(title="t", decor=TimeDecor(t_range=(0.0, 0.39))))
+        visible = [ax for ax in fig.axes if ax.get_visible()]
+        self.assertEqual(len(visible), len(hops))
+        for ax in visible:
+            self.assertGreater(len(ax.patches), 0, ax.get_title())   # the histogram bars
+
+    def test_command_line_writes_every_figure_with_markers(self):
+        out = self.root / "figs"
+        proc = run_plot("--recording", self.path, "--out", out, "--dpi", "40")
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        for name in FIGURE_FILES + ["latency.png"]:
+            self.assertTrue((out / name).is_file(), f"{name} not written")
+            png_info(out / name)
+        run = load_run(self.path)
+        events, _ = events_from_summary(run.summary)
+        decor = TimeDecor(t_range=(0.0, 0.39), events=events)
+        fig = fig5_states(run, Context(title="t", decor=decor))
+        for ax in fig.axes:
+            xs = [float(np.asarray(ln.get_xdata(), float)[0]) for ln in ax.get_lines()
+                  if len(ln.get_xdata()) == 2]
+            self.assertIn(0.2, xs)
+            self.assertIn(0.25, xs)
+
+    def test_latency_needs_a_recording_and_bad_recordings_are_named(self):
+        run = write_run(self.root / "run", summary=SUMMARY)
+        proc = run_plot(run, "--only", "latency")
+        self.assertEqual(proc.returncode, 2)
+        self.assertIn("needs a recording", proc.stderr)
+        bad = self.root / "bad.db3"
+        bad.write_bytes(b"SQLite format 3\x00" + b"\x00" * 200)
+        proc = run_plot("--recording", bad)
+        self.assertEqual(proc.returncode, 2, proc.stderr)
+        self.assertNotIn("Traceback", proc.stderr)
+        self.assertIn(str(bad), proc.stderr)
+        proc = run_plot("--recording", self.root / "summary.json")
+        self.assertEqual(proc.returncode, 2)
+        self.assertIn("not a recognised run", proc.stderr)
 
 
 if __name__ == "__main__":

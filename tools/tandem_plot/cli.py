@@ -12,7 +12,8 @@ from .figures import FIGURES, Context, figure_names
 
 DESCRIPTION = """\
 Plot a Tandem run: reads DIR/trajectory.csv (and DIR/summary.json when present) written by
-tandem-sim or by the distributed system, and writes PNG figures:
+tandem-sim or by the distributed system, or a recording (--recording FILE, made with
+`tandem run --record FILE`), and writes PNG figures:
 
   fig5_states.png  orientation / position / linear velocity, desired (dashed) vs actual,
                    bottom row: normalised tracking errors e(t) / max_t e (paper Fig. 5)
@@ -20,9 +21,13 @@ tandem-sim or by the distributed system, and writes PNG figures:
   fig4c_path.png   3D path, actual and reference, start/end markers (paper Fig. 4c)
   rotors.png       every rotor speed w_<uav>_<rotor>_radps with limits if known,
                    human force, adaptive gains kv1..kv3
+  latency.png      (recordings only) histogram of the latency of every hop of the
+                   chain, of the whole chain and of publication to the recorder
 
-Intervals with a non-zero human force are shaded on the time axes; failsafe_events and
-faults from summary.json are drawn as vertical lines. See docs/plotting.md."""
+Intervals with a non-zero human force are shaded on the time axes; failsafe transitions
+(summary.json failsafe_events, or a recording's tandem/status samples) and faults
+(summary.json faults; for a recording the summary.json beside it) are drawn as vertical
+lines. See docs/plotting.md."""
 
 EPILOG = "exit status: 0 figures written, 2 input or usage error"
 
@@ -30,7 +35,10 @@ EPILOG = "exit status: 0 figures written, 2 input or usage error"
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tools/plot", description=DESCRIPTION, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", metavar="DIR", help="run directory containing trajectory.csv")
+    p.add_argument("run", metavar="DIR", nargs="?",
+                   help="run directory containing trajectory.csv (or a recording file)")
+    p.add_argument("--recording", metavar="FILE",
+                   help="plot a recording of tandem-recorder instead of a run directory")
     p.add_argument("--out", metavar="OUTDIR", help="output directory (default DIR/figures)")
     p.add_argument("--title", metavar="T", help="figure title (default: summary.json 'scenario', "
                    "else the run directory name)")
@@ -66,11 +74,21 @@ def run_cli(argv: list[str] | None = None) -> int:
     if args.rotor_limits and not args.rotor_limits[1] > args.rotor_limits[0]:
         parser.error("--rotor-limits: MAX must be greater than MIN")
 
-    run = load_run(args.run)
-    selected = [f for f in FIGURES if not args.only or f.name in args.only]
+    if (args.run is None) == (args.recording is None):
+        parser.error("give a run directory DIR or --recording FILE (one of them)")
+    run = load_run(args.recording or args.run)
+    if args.recording and run.recording is None:
+        raise PlotInputError(f"--recording {args.recording}: not a recording (expected the "
+                             f"SQLite file tandem-recorder writes)")
+    # Figures that need a recording are left out for a run directory unless asked for.
+    selected = [f for f in FIGURES if (f.name in args.only if args.only else
+                                      (run.recording is not None or not f.recording_only))]
 
     problems = []
     for spec in selected:
+        if spec.recording_only and run.recording is None:
+            raise PlotInputError(f"{run.source}: figure '{spec.name}' needs a recording "
+                                 f"(--recording FILE); a trajectory.csv has no per-sample stamps")
         missing = [c for c in spec.required if not run.has(c)]
         if missing:
             problems.append(f"  {spec.name}: " + ", ".join(f"'{c}'" for c in missing))

@@ -1,9 +1,9 @@
 """Data sources: everything that turns a path on disk into a RunData.
 
 A source is a (name, matches, load) triple in SOURCES. load_run() picks the first source whose
-matches(path) is true. Today the only source is a run directory (trajectory.csv plus an
-optional summary.json) as written by tandem-sim and by the distributed system; a recording
-(SQLite) source is added by appending one Source to SOURCES that fills the same RunData.
+matches(path) is true: a run directory (trajectory.csv plus an optional summary.json) as
+written by tandem-sim and by the distributed system, or a recording of the recorder (SQLite,
+docs/recording.md), decoded by tools/tandem_cli/recording.py into the same columns.
 """
 from __future__ import annotations
 
@@ -46,6 +46,7 @@ class RunData:
     source: str = "run"
     name: str = "run"
     default_out: Path = Path("figures")
+    recording: object = None  # tandem_cli.recording.Recording when read from a recording
 
     def has(self, name: str) -> bool:
         return name in self.columns
@@ -201,6 +202,59 @@ def load_run_directory(path: Path) -> RunData:
                    name=path.resolve().name, default_out=path / "figures")
 
 
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def is_recording(path: Path) -> bool:
+    try:
+        with open(path, "rb") as handle:
+            return handle.read(16) == SQLITE_MAGIC
+    except OSError:
+        return False
+
+
+def load_recording(path: Path) -> RunData:
+    """The plant's trajectory rebuilt from the recorded messages (the columns of
+    trajectory.csv). fh_* is the force bridge's estimate (tandem/human_wrench): the true
+    human force is no message. Failsafe events come from the recorded tandem/status samples,
+    faults from summary.json beside the recording when there is one."""
+    from tandem_cli import recording as rec_module  # tools/ is on sys.path (tools/plot)
+    from tandem_cli.errors import TandemError
+
+    try:
+        rec = rec_module.Recording(str(path))
+        names, rows = rec_module.trajectory(rec)
+        wrench_names, wrenches = rec.by_step("tandem/human_wrench")
+        status_names, statuses = rec.table("tandem/status")
+    except TandemError as exc:
+        raise PlotInputError(str(exc)) from None
+    if not rows:
+        raise PlotInputError(f"{path}: no step with the state, reference, setpoint, wrench and "
+                             f"every rotor command recorded; nothing to plot")
+    table = np.asarray(rows, dtype=float)
+    columns = {name: table[:, i] for i, name in enumerate(names)}
+    dt = float(rec.tandem["dt_s"])
+    steps = np.rint(columns["t_s"] / dt).astype(int)
+    for axis, name in enumerate(("fh_x_n", "fh_y_n", "fh_z_n")):
+        if wrench_names:
+            index = wrench_names.index(f"force_n[{axis}]")
+            columns[name] = np.array([wrenches[k][index] if k in wrenches else math.nan
+                                      for k in steps], dtype=float)
+    check_time(columns, str(path))
+    summary = read_summary(path.parent / SUMMARY_FILE)
+    if status_names:
+        field = {n: status_names.index(n) for n in ("t_s", "service", "from_mode", "to_mode",
+                                                     "input", "reason")}
+        summary["failsafe_events"] = [
+            {"t_s": r[field["t_s"]], "service": r[field["service"]],
+             "from": r[field["from_mode"]], "to": r[field["to_mode"]],
+             "reason": f"{r[field['input']]}: {r[field['reason']]}"} for r in statuses]
+    summary.setdefault("rotor_limits_radps", [rec.tandem.get("rotor_speed_min_radps"),
+                                              rec.tandem.get("rotor_speed_max_radps")])
+    return RunData(columns=columns, summary=summary, source=str(path), name=path.stem,
+                   default_out=path.parent / "figures", recording=rec)
+
+
 @dataclass(frozen=True)
 class Source:
     name: str
@@ -210,6 +264,7 @@ class Source:
 
 SOURCES: list[Source] = [
     Source("run directory containing trajectory.csv", Path.is_dir, load_run_directory),
+    Source("recording (SQLite) of tandem-recorder", is_recording, load_recording),
 ]
 
 

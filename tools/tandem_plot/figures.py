@@ -277,6 +277,52 @@ def rotors(run: RunData, ctx: Context) -> Figure:
 
 
 # --------------------------------------------------------------------------------------------
+# Latency histograms per hop (recordings only)
+
+
+def latency(run: RunData, ctx: Context) -> Figure:
+    from .latency import hop_latencies_us
+
+    if run.recording is None:
+        raise PlotInputError(f"{run.source}: latency histograms need a recording (tools/plot "
+                             f"--recording FILE); a trajectory.csv has no per-sample stamps")
+    hops = hop_latencies_us(run.recording)
+    cols = 4
+    rows = (len(hops) + cols - 1) // cols
+    fig = Figure(figsize=(16, 3.6 * rows + 0.8), dpi=ctx.dpi)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, (label, values) in zip(axes, hops):
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("latency (µs)", fontsize=8)
+        ax.tick_params(labelsize=8)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        if values.size == 0:
+            ax.text(0.5, 0.5, "no samples", ha="center", va="center", transform=ax.transAxes)
+            continue
+        p50, p99 = np.percentile(values, [50, 99])
+        # Up to the 99.9th percentile: a few outliers (a descheduled process) would squash
+        # the rest into one bin; how many lie beyond is written on the panel.
+        hi = max(float(np.percentile(values, 99.9)), float(values.min()) + 1.0)
+        lo = min(0.0, float(values.min()))
+        ax.hist(values, bins=60, range=(lo, hi), color="#1f5fa8", alpha=0.85)
+        ax.set_yscale("log")
+        ax.set_ylabel("samples", fontsize=8)
+        for q, style in ((p50, "--"), (p99, ":")):
+            ax.axvline(q, color="#d62728", linestyle=style, linewidth=1.1)
+        beyond = int(np.sum(values > hi))
+        ax.text(0.98, 0.95, f"n {values.size}\np50 {p50:.0f} µs\np99 {p99:.0f} µs\n"
+                f"max {values.max():.0f} µs" + (f"\n{beyond} beyond axis" if beyond else ""),
+                transform=ax.transAxes, ha="right", va="top", fontsize=8,
+                bbox=dict(facecolor="white", edgecolor="none", alpha=0.85))
+    for ax in axes[len(hops):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{ctx.title} — latency per hop (source stamps at the same step; "
+                 f"dashed p50, dotted p99; wall clock on a shared machine)", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -286,6 +332,7 @@ class FigureSpec:
     required: tuple[str, ...]
     description: str
     crop: bool = True  # save with a tight bounding box (off for 3D axes, whose labels it clips)
+    recording_only: bool = False  # needs the per-sample data of a recording
 
 
 T = ("t_s",)
@@ -299,6 +346,8 @@ FIGURES: list[FigureSpec] = [
                "path in 3D, actual and reference (paper Fig. 4c)", crop=False),
     FigureSpec("rotors", rotors, T + d.HUMAN_FORCE + ("kv1", "kv2", "kv3"),
                "rotor speeds with limits, human force, adaptive gains"),
+    FigureSpec("latency", latency, (), "latency histogram per hop of the chain (recordings only)",
+               recording_only=True),
 ]
 
 
