@@ -286,6 +286,8 @@ std::vector<std::string> expected_services(const std::string& spec, int n) {
   }
   names = {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"};
   for (int i = 1; i <= n; ++i) names.push_back("agent-" + std::to_string(i));
+  // A recorder must be matched before step 0, or the recording would miss the first samples.
+  if (const char* recorder = std::getenv("TANDEM_RECORDER"); recorder && *recorder) names.push_back(recorder);
   return names;
 }
 }  // namespace

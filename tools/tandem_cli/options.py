@@ -46,6 +46,10 @@ def add_system_options(parser, out_required):
                                                "(repeatable)")
     parser.add_argument("--log-level", metavar="LEVEL", choices=LOG_LEVELS,
                         help=f"log level passed to every service: {', '.join(LOG_LEVELS)}")
+    parser.add_argument("--record", metavar="FILE",
+                        help="also start the recorder, writing every topic to FILE (rosbag2 "
+                             "SQLite layout, see docs/recording.md); the run starts once it is "
+                             "matched")
 
 
 def add_fault_option(parser):

@@ -8,6 +8,9 @@ from . import options, paths
 from .compose import RestartPolicy, load_compose
 from .errors import UsageError
 
+RECORDER = "recorder"  # the service `--record FILE` adds (docs/recording.md)
+RECORDER_PROGRAM = "tandem-recorder"
+
 
 @dataclass
 class ServiceSpec:
@@ -58,9 +61,20 @@ def build_plan(args, out_dir):
     run_env = {"TANDEM_SCENARIO": scenario, "TANDEM_OUT": out_dir, "TANDEM_PARAMS": params,
                "TANDEM_MODE": mode, "TANDEM_DOMAIN_ID": str(domain)}
     compose = load_compose(compose_path(args), {**os.environ, **run_env})
-    vendors = options.vendors_of(args.dds_of, list(compose.services))
+    record = getattr(args, "record", None)
+    if record:
+        if RECORDER in compose.services:
+            raise UsageError(f"--record: the compose file already has a service named "
+                             f"{RECORDER!r}")
+        # Every service learns the recorder's name: its writers and the plant wait for it.
+        run_env["TANDEM_RECORDER"] = RECORDER
+    vendors = options.vendors_of(args.dds_of, list(compose.services) + ([RECORDER] if record
+                                                                        else []))
     bin_dir = paths.bin_dir(args.invoked_as)
     specs = []
+    if record:
+        specs.append(_recorder_spec(args, record, run_env, vendors.get(RECORDER, default_vendor),
+                                    bin_dir, overrides, out_dir, domain))
     for name in compose.start_order():
         service = compose.services[name]
         vendor = vendors.get(name, default_vendor)
@@ -77,6 +91,22 @@ def build_plan(args, out_dir):
                                  log_path=os.path.join(out_dir, "logs", f"{name}.log")))
     return Plan(project=compose.project, domain=domain, compose_path=compose.path,
                 out_dir=out_dir, plant=compose.plant(), services=specs)
+
+
+def _recorder_spec(args, record, run_env, vendor, bin_dir, overrides, out_dir, domain):
+    """The recorder, started first: it is matched with every writer before the plant starts."""
+    path = os.path.abspath(record)   # the recorder creates missing directories
+    if os.path.isdir(path):
+        raise UsageError(f"--record {record!r}: is a directory; expected a file name")
+    argv = [executable(RECORDER, RECORDER_PROGRAM, bin_dir), "--params", run_env["TANDEM_PARAMS"],
+            "--mode", run_env["TANDEM_MODE"], "--output", path, "--dds", vendor]
+    for pair in overrides:
+        argv += ["--set", pair]
+    if args.log_level:
+        argv += ["--log-level", args.log_level]
+    env = {**run_env, "TANDEM_DOMAIN_ID": str(domain), "TANDEM_DDS": vendor}
+    return ServiceSpec(name=RECORDER, argv=argv, env=env, vendor=vendor, restart=RestartPolicy(),
+                       log_path=os.path.join(out_dir, "logs", f"{RECORDER}.log"))
 
 
 def executable(service, program, bin_dir):

@@ -5,6 +5,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
 
@@ -33,6 +34,11 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   params_ = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
                                 o.sets);
   if (!o.scenario_file.empty()) scenario_ = config::load_scenario(o.scenario_file);
+
+  // The recorder (its name in $TANDEM_RECORDER) reads every topic: each writer waits for it too.
+  if (const char* recorder = std::getenv("TANDEM_RECORDER"); recorder && *recorder && name_ != recorder) {
+    extra_readers_ = 1;
+  }
 
   // Before any reader exists: readers take the plan when they subscribe.
   const bus::FaultPlan faults = bus::FaultPlan::from_env();

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -88,11 +89,19 @@ class ServiceContext {
   bus::Participant& participant() { return *participant_; }
 
   /// A writer on `topic` that must see `expected_readers` readers before the service is ready.
+  /// With a recorder in the system ($TANDEM_RECORDER names it), every writer also waits for
+  /// its reader, so that the recording holds the first samples too, and a reliable writer keeps
+  /// kRecordedHistoryDepth samples: the recorder is outside the lockstep loop and may fall
+  /// behind for a while (a descheduled process), which a history of 64 would not cover.
+  static constexpr int kRecordedHistoryDepth = 4096;
   template <class T>
   Publisher<T> publisher(const std::string& topic, int expected_readers) {
-    auto writer = std::make_shared<bus::Writer<T>>(
-        participant_->writer<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
-    endpoints_.push_back({topic, expected_readers, writer->raw(), nullptr, writer});
+    bus::Qos qos = qos_for(topic, mode_, params_.control.rate_hz);
+    if (extra_readers_ > 0 && qos.reliability == bus::Reliability::reliable && qos.durability == bus::Durability::volatile_) {
+      qos.history_depth = std::max(qos.history_depth, kRecordedHistoryDepth);
+    }
+    auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
+    endpoints_.push_back({topic, expected_readers + extra_readers_, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_);
   }
 
@@ -119,6 +128,28 @@ class ServiceContext {
         handler(sample, info);
       } catch (const std::exception& e) {
         reject(topic, std::string("handling failed: ") + e.what());
+      }
+    });
+  }
+
+  /// A reader on `topic` with the caller's QoS whose handler gets every sample exactly as it
+  /// arrived: not validated and not passed through the fault plan (the recorder keeps what was
+  /// published). Counts for wait_ready() like subscribe().
+  template <class T, class Handler>
+  void subscribe_raw(const std::string& topic, int expected_writers, const bus::Qos& qos, Handler handler) {
+    auto reader = std::make_shared<bus::Reader<T>>(participant_->reader<T>(topic, qos));
+    endpoints_.push_back({topic, expected_writers, nullptr, reader->raw(), reader});
+    bus::RawReader* raw = reader->raw();
+    raw->set_on_data([this, raw, handler = std::move(handler)]() mutable {
+      T sample;
+      bus::SampleInfo info;
+      while (raw->take(&sample, &info)) {
+        samples_in_.fetch_add(1, std::memory_order_relaxed);
+        try {
+          handler(sample, info);
+        } catch (const std::exception& e) {
+          logger_->error("handling a sample failed: {}", e.what());
+        }
       }
     });
   }
@@ -178,6 +209,7 @@ class ServiceContext {
   std::condition_variable stop_cv_;
   std::thread heartbeat_thread_;
   std::chrono::steady_clock::time_point last_reject_log_{};
+  int extra_readers_ = 0;         // 1 when a recorder takes part ($TANDEM_RECORDER)
   bool faults_active_ = false;   // TANDEM_FAULTS has bus faults: their totals go in the heartbeat
 };
 

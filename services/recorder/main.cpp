@@ -1,0 +1,105 @@
+// tandem-recorder: subscribes to every topic of the system and writes each sample, CDR-encoded
+// with its receive time and source timestamp, into a recording in rosbag2's SQLite layout
+// (docs/recording.md). In a `tandem run --record FILE` every writer and the plant wait for it,
+// so that the recording starts with step 0.
+#include <algorithm>
+#include <cstdlib>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "tandem/chain/flight_log.hpp"
+#include "tandem/msg/idl_text.hpp"
+#include "tandem/record/cdr.hpp"
+#include "tandem/record/recording.hpp"
+#include "tandem/runtime/service.hpp"
+
+using namespace tandem;
+namespace topics = runtime::topics;
+
+namespace {
+// Reliable topics get a deep reader history: the callback takes every sample at once, the depth
+// only covers a burst while the middleware's thread is busy. Best-effort topics (realtime) keep
+// the writers' QoS: a reliable reader would not match them.
+bus::Qos reader_qos(const std::string& topic, runtime::Mode mode, double rate_hz) {
+  bus::Qos q = runtime::qos_for(topic, mode, rate_hz);
+  if (q.reliability == bus::Reliability::reliable) q.history_depth = std::max(q.history_depth, 1000);
+  return q;
+}
+
+std::string qos_yaml(const bus::Qos& q) {
+  return std::string("- reliability: ") + (q.reliability == bus::Reliability::reliable ? "reliable" : "best_effort") +
+         "\n  durability: " + (q.durability == bus::Durability::transient_local ? "transient_local" : "volatile") +
+         "\n  history: keep_last\n  depth: " + std::to_string(q.history_depth) + "\n";
+}
+
+// The handlers share the writer: the readers (owned by the context) outlive the body.
+template <class T>
+void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::RecordingWriter>& rec,
+                  const std::string& topic, int writers) {
+  const bus::Qos q = reader_qos(topic, ctx.mode(), ctx.params().control.rate_hz);
+  const int id = rec->add_topic(topic, T::kTypeName, qos_yaml(q));
+  ctx.subscribe_raw<T>(topic, writers, q, [rec, id](const T& sample, const bus::SampleInfo& info) {
+    rec->add_sample(id, info.reception_ns ? info.reception_ns : runtime::wall_clock_ns(), info.source_timestamp_ns,
+                   record::encode_cdr(sample));
+  });
+}
+
+nlohmann::json metadata(runtime::ServiceContext& ctx) {
+  const auto& p = ctx.params();
+  const chain::FlightLog log(p, control::Scenario{});
+  nlohmann::json idl = nlohmann::json::object();
+  for (const auto& [file, text] : msg::kIdlFiles) idl[file] = text;
+  return {{"recorder", ctx.name()},
+          {"vendor", std::string(bus::to_string(ctx.participant().vendor()))},
+          {"library", ctx.participant().library_version()},
+          {"mode", runtime::to_string(ctx.mode())},
+          {"dt_s", p.control.dt_s()},
+          {"uav_count", p.plant.vehicle.uav_count()},
+          {"rotor_speed_min_radps", p.plant.vehicle.rotor.speed_min_radps},
+          {"rotor_speed_max_radps", p.plant.vehicle.rotor.speed_max_radps},
+          {"trajectory_every_steps", log.log_every_steps()},
+          {"trajectory_columns", log.columns()},
+          {"idl", idl}};
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  runtime::ServiceMain svc("recorder", "tandem-recorder: records every topic into a rosbag2-layout SQLite file (.db3)");
+  std::string output;
+  bool no_wait = false;
+  double drain_s = 0.3;
+  svc.cli().add_option("--output,-o", output, "the recording to write (replaced if it exists)")->required();
+  svc.cli().add_flag("--no-wait", no_wait, "ready at once, without waiting for the chain's writers (to join a running system)");
+  svc.cli().add_option("--drain-s", drain_s, "on stop, keep recording until no sample came for this long (at most 5x)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  return svc.run(argc, argv, [&](runtime::ServiceContext& ctx) {
+    auto rec = std::make_shared<record::RecordingWriter>(output);
+    const int n = ctx.params().plant.vehicle.uav_count();
+    const auto w = [no_wait](int count) { return no_wait ? 0 : count; };
+    record_topic<msg::PlantState>(ctx, rec, topics::state, w(1));
+    record_topic<msg::FtRaw>(ctx, rec, topics::ft_raw, w(1));
+    record_topic<msg::HumanWrench>(ctx, rec, topics::human_wrench, w(1));
+    record_topic<msg::Reference>(ctx, rec, topics::reference, w(1));
+    record_topic<msg::AttitudeSetpoint>(ctx, rec, topics::setpoint, w(1));
+    record_topic<msg::WrenchCmd>(ctx, rec, topics::wrench_cmd, w(1));
+    record_topic<msg::Allocation>(ctx, rec, topics::allocation, w(1));
+    record_topic<msg::RotorCmd>(ctx, rec, topics::rotor_cmd, w(n));
+    record_topic<msg::PositionCtrlState>(ctx, rec, topics::position_ctrl_state, 0);
+    record_topic<msg::FailsafeStatus>(ctx, rec, topics::status, 0);
+    record_topic<msg::Heartbeat>(ctx, rec, topics::heartbeat, 0);
+    if (ctx.wait_ready()) {
+      ctx.set_state(runtime::ServiceState::running);
+      ctx.log().info("recording to {}", output);
+      ctx.wait_for_stop();
+    }
+    // The last samples of a flight may still be on their way when the stop comes.
+    const auto quiet_ns = static_cast<int64_t>(drain_s * 1e9);
+    const int64_t give_up = runtime::wall_clock_ns() + 5 * quiet_ns;
+    while (runtime::wall_clock_ns() < give_up && runtime::wall_clock_ns() - rec->last_receive_ns() < quiet_ns) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    rec->close(metadata(ctx).dump());
+    ctx.log().info("recorded {} samples to {}", rec->samples(), output);
+  });
+}

@@ -1,0 +1,131 @@
+"""The recorder: a lockstep run with `--record` captures every sample (count per topic = steps x
+writers or instances, each step exactly once), `tandem record export` rebuilds the plant's
+trajectory.csv exactly from the recorded CDR samples, and `tandem record info` reports the
+counts. On Cyclone DDS only, and with the recorder on Fast DDS recording a Cyclone system."""
+import csv
+import json
+import sqlite3
+import sys
+import unittest
+from collections import Counter
+from pathlib import Path
+
+import tandem_testlib as t
+
+sys.path.insert(0, str(t.SOURCE / "tools"))
+from tandem_cli import recording  # noqa: E402
+
+SHORT_SCENARIO = """
+name: test-record
+duration_s: 2.5
+takeoff: {altitude_m: 1.0, duration_s: 1.0}
+forces:
+  - {start_s: 1.5, duration_s: 0.5, force_n: [4.0, 0.0, 0.0]}
+"""
+UAVS = 2
+# topic -> how many samples one step has (one writer per topic; keyed topics one per instance)
+PER_STEP = {"tandem/state": 1, "tandem/ft_raw": UAVS, "tandem/human_wrench": 1,
+            "tandem/reference": 1, "tandem/setpoint": 1, "tandem/wrench_cmd": 1,
+            "tandem/allocation": UAVS, "tandem/rotor_cmd": UAVS}
+KEY = {"tandem/ft_raw": "sensor_id", "tandem/allocation": "uav_id", "tandem/rotor_cmd": "uav_id"}
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+class RecorderCapturesEverySample(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = t.tempdir()
+        cls.root = Path(cls.tmp.name)
+        cls.scenario = t.write_scenario(cls.root, SHORT_SCENARIO)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def fly_and_check(self, name, vendor_args, recorder_vendor):
+        out = self.root / name
+        bag = out / "flight.db3"
+        out.mkdir()
+        res = t.tandem_run(self.scenario, out, "--mode", "lockstep", "--record", str(bag), *vendor_args)
+        self.assertEqual(res.returncode, 0, f"tandem run failed:\n{res.stdout}\n{res.stderr}")
+        procs = {p["name"]: p for p in t.load_json(out / "processes.json")}
+        self.assertIn("recorder", procs)
+        self.assertEqual(procs["recorder"]["vendor"], recorder_vendor)
+        self.assertIn(t.VENDOR_LIBRARY[recorder_vendor], procs["recorder"]["dds_library"] or "")
+        self.assertEqual(procs["recorder"]["exit_code"], 0, procs["recorder"])
+
+        steps = t.load_json(out / "summary.json")["steps"]
+        self.assertGreater(steps, 2000)
+        rec = recording.Recording(str(bag))
+        self.assertTrue(rec.complete, "the recorder did not close the recording")
+        self.assertEqual(rec.tandem["vendor"], recorder_vendor)
+        # Every sample of every step, exactly once.
+        for topic, per_step in PER_STEP.items():
+            names, rows = rec.table(topic)
+            self.assertEqual(len(rows), steps * per_step, f"{topic}: {len(rows)} samples for {steps} steps")
+            step = names.index("header.step")
+            if topic in KEY:
+                key = names.index(KEY[topic])
+                seen = Counter((r[step], r[key]) for r in rows)
+                expected = {(k, i) for k in range(steps) for i in range(1, UAVS + 1)}
+            else:
+                seen = Counter(r[step] for r in rows)
+                expected = set(range(steps))
+            self.assertEqual(set(seen), expected, f"{topic}: steps or instances missing")
+            self.assertEqual(max(seen.values()), 1, f"{topic}: a step recorded twice")
+            # receive time (the timestamp column) is not before the sample's own stamp
+            stamp = names.index("header.stamp_ns")
+            self.assertTrue(all(r[0] >= r[stamp] for r in rows), f"{topic}: received before it was stamped")
+            self.assertTrue(all(r[1] > 0 for r in rows), f"{topic}: no source timestamp")
+        # Heartbeats are time-based: every service's are there.
+        names, rows = rec.table("tandem/heartbeat")
+        services = {r[names.index("service")] for r in rows}
+        self.assertTrue(set(t.SERVICES) <= services, services)
+
+        # The file is rosbag2's layout, readable by plain SQLite.
+        db = sqlite3.connect(bag)
+        self.assertEqual(db.execute("SELECT serialization_format FROM topics GROUP BY 1").fetchall(), [("cdr",)])
+        total = db.execute("SELECT COUNT(*) FROM messages").fetchone()[0]
+        db.close()
+
+        info = t.run([str(t.BIN / "tandem"), "record", "info", str(bag), "--json"])
+        self.assertEqual(info.returncode, 0, info.stderr)
+        described = json.loads(info.stdout)
+        self.assertEqual(described["messages"], total)
+        counts = {x["name"]: x["count"] for x in described["topics"]}
+        for topic, per_step in PER_STEP.items():
+            self.assertEqual(counts[topic], steps * per_step, topic)
+
+        csv_dir = out / "csv"
+        exp = t.run([str(t.BIN / "tandem"), "record", "export", str(bag), "--csv", str(csv_dir)])
+        self.assertEqual(exp.returncode, 0, exp.stderr)
+        self.assertTrue((csv_dir / "state.csv").is_file())
+        self.assert_same_trajectory(out / "trajectory.csv", csv_dir / "trajectory.csv")
+
+    def assert_same_trajectory(self, plant_csv, exported_csv):
+        plant_head, plant_rows = read_rows(plant_csv)
+        head, rows = read_rows(exported_csv)
+        self.assertEqual(head, [c for c in plant_head if c not in recording.NOT_RECORDED])
+        self.assertEqual(len(rows), len(plant_rows), "row counts differ")
+        index = [plant_head.index(c) for c in head]
+        for n, (mine, theirs) in enumerate(zip(rows, plant_rows)):
+            # both %.17g: the same double gives the same text
+            expected = [theirs[i] for i in index]
+            if mine != expected:
+                diff = [(c, a, b) for c, a, b in zip(head, mine, expected) if a != b]
+                self.fail(f"row {n} differs from the plant's trajectory.csv: {diff[:5]}")
+
+    def test_cyclonedds(self):
+        self.fly_and_check("cyclone", ["--dds", "cyclonedds"], "cyclonedds")
+
+    def test_fastdds_recorder_on_a_cyclone_system(self):
+        self.fly_and_check("mixed", ["--dds", "cyclonedds", "--dds-of", "recorder=fastdds"], "fastdds")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
