@@ -77,3 +77,13 @@ set_source_files_properties(${fast_gen_sources} PROPERTIES
   COMPILE_OPTIONS "-Wno-unused-parameter;-Wno-unused-variable")
 # libtandem_bus loads the plugin; building the bus library builds the plugin too.
 add_dependencies(tandem_bus tandem_bus_fastdds)
+
+# The recorder's CDR encoder against this vendor's serializer (one unit test, no network).
+if(TANDEM_BUILD_TESTS)
+  add_executable(fastdds_cdr_crosscheck_test src/cdr_crosscheck_test.cpp ${conv_source} ${fast_gen_sources})
+  target_include_directories(fastdds_cdr_crosscheck_test PRIVATE ${gen_dir})
+  target_link_libraries(fastdds_cdr_crosscheck_test PRIVATE tandem_msgs tandem_record fastrtps fastcdr GTest::gtest_main)
+  set_target_properties(fastdds_cdr_crosscheck_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME fastdds_cdr_crosscheck_test COMMAND fastdds_cdr_crosscheck_test)
+  set_tests_properties(fastdds_cdr_crosscheck_test PROPERTIES LABELS unit)
+endif()
