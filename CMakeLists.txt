@@ -56,7 +56,7 @@ endif()
 add_custom_target(tandem_system)
 add_dependencies(tandem_system tandem-sim tandem_runner tandem-force-bridge tandem-admittance
                  tandem-position-ctrl tandem-attitude-ctrl tandem-allocator tandem-actuator-agent
-                 tandem-plant)
+                 tandem-plant tandem-recorder)
 foreach(plugin tandem_bus_fastdds tandem_bus_cyclonedds)
   if(TARGET ${plugin})
     add_dependencies(tandem_system ${plugin})
