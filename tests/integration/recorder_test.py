@@ -42,6 +42,9 @@ class RecorderCapturesEverySample(unittest.TestCase):
         cls.tmp = t.tempdir()
         cls.root = Path(cls.tmp.name)
         cls.scenario = t.write_scenario(cls.root, SHORT_SCENARIO)
+        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
+        assert sim.returncode == 0, sim.stderr
+        cls.reference = cls.root / "sim" / "trajectory.csv"
 
     @classmethod
     def tearDownClass(cls):
@@ -59,6 +62,9 @@ class RecorderCapturesEverySample(unittest.TestCase):
         self.assertIn(t.VENDOR_LIBRARY[recorder_vendor], procs["recorder"]["dds_library"] or "")
         self.assertEqual(procs["recorder"]["exit_code"], 0, procs["recorder"])
 
+        # Recording does not change the flight: lockstep still equals the simulator.
+        worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
+        self.assertLessEqual(worst, 1e-9, f"differs from tandem-sim by {worst} at {where}")
         steps = t.load_json(out / "summary.json")["steps"]
         self.assertGreater(steps, 2000)
         rec = recording.Recording(str(bag))
