@@ -91,7 +91,8 @@ int main(int argc, char** argv) {
     if (ctx.wait_ready()) {
       ctx.set_state(runtime::ServiceState::running);
       ctx.log().info("recording to {}", output);
-      ctx.wait_for_stop();
+      // The heartbeat's detail tells a monitor how far the recording is.
+      while (!ctx.wait_for_stop(std::chrono::seconds(1))) ctx.set_detail("recorded " + std::to_string(rec->samples()) + " samples");
     }
     // The last samples of a flight may still be on their way when the stop comes.
     const auto quiet_ns = static_cast<int64_t>(drain_s * 1e9);
