@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import sys
 
 from . import recording
 from .command import Subcommand
@@ -33,7 +34,12 @@ def run(args):
     if args.action is None:
         raise UsageError("expected an action: info FILE or export FILE --csv DIR")
     rec = recording.Recording(args.file)
-    return info(rec, args) if args.action == "info" else export(rec, args.csv)
+    try:
+        return info(rec, args) if args.action == "info" else export(rec, args.csv)
+    except BrokenPipeError:
+        # `tandem record info FILE | head`: the reader has what it wanted.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def describe(rec):
