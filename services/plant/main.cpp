@@ -282,12 +282,13 @@ std::vector<std::string> expected_services(const std::string& spec, int n) {
   if (spec != "default") {
     std::stringstream ss(spec);
     for (std::string item; std::getline(ss, item, ',');) if (!item.empty()) names.push_back(item);
-    return names;
+  } else {
+    names = {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"};
+    for (int i = 1; i <= n; ++i) names.push_back("agent-" + std::to_string(i));
   }
-  names = {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"};
-  for (int i = 1; i <= n; ++i) names.push_back("agent-" + std::to_string(i));
   // A recorder must be matched before step 0, or the recording would miss the first samples.
-  if (const char* recorder = std::getenv("TANDEM_RECORDER"); recorder && *recorder) names.push_back(recorder);
+  const char* recorder = std::getenv("TANDEM_RECORDER");
+  if (recorder && *recorder && std::find(names.begin(), names.end(), recorder) == names.end()) names.push_back(recorder);
   return names;
 }
 }  // namespace
