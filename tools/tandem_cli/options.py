@@ -50,6 +50,10 @@ def add_system_options(parser, out_required):
                         help="DDS Security with the keystore DIR ('tandem keystore create'): "
                              "each service runs as its own identity with only the topics its "
                              "x-tandem block lists; single-vendor only (docs/security.md)")
+    parser.add_argument("--record", metavar="FILE",
+                        help="also start the recorder, writing every topic to FILE (rosbag2 "
+                             "SQLite layout, see docs/recording.md); the run starts once it is "
+                             "matched")
 
 
 def add_fault_option(parser):
