@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -103,7 +104,9 @@ class CycloneReader final : public RawReader {
   }
 
   ~CycloneReader() override {
-    // Deleting the reader waits for listener calls in progress, so `this` stays valid for them.
+    // Deleting the reader waits for listener calls in progress, so `this` stays valid for them;
+    // their dds_take fails from then on (BAD_PARAMETER), which is the end, not an error.
+    closing_.store(true);
     if (waitset_ > 0) dds_delete(waitset_);
     dds_delete(reader_);
     dds_delete_listener(listener_);
@@ -114,6 +117,7 @@ class CycloneReader final : public RawReader {
       void* samples[1] = {nullptr};   // null: Cyclone lends its own sample
       dds_sample_info_t infos[1];
       const dds_return_t n = dds_take(reader_, samples, infos, 1, 1);
+      if (n < 0 && closing_.load()) return false;
       if (n < 0) fail("dds_take on topic '" + topic_ + "' failed", n);
       if (n == 0) return false;
       struct Loan {
@@ -182,7 +186,15 @@ class CycloneReader final : public RawReader {
   // writing thread for writers in this process). Cyclone serialises them per reader.
   static void on_data_available(dds_entity_t, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
-    if (self->on_data_) self->on_data_();
+    if (!self->on_data_) return;
+    try {
+      self->on_data_();
+    } catch (const std::exception& e) {
+      // An exception must not unwind through Cyclone's C threads (std::terminate): report it
+      // and keep the middleware running, as the Fast DDS backend does.
+      std::fprintf(stderr, "tandem bus (cyclonedds): data callback on topic '%s' threw: %s\n", self->topic_.c_str(),
+                   e.what());
+    }
   }
   static void on_liveliness_changed(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
@@ -213,6 +225,7 @@ class CycloneReader final : public RawReader {
   std::once_flag waitset_once_;
   dds_entity_t waitset_ = 0;
   std::function<void()> on_data_;
+  std::atomic<bool> closing_{false};
   std::atomic<uint32_t> last_alive_{0};
   std::atomic<uint64_t> deadline_missed_{0};
   std::atomic<uint64_t> liveliness_changes_{0};
