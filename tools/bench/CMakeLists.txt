@@ -1,4 +1,15 @@
-# Benchmarks (not tests): `cmake --build build --target bench_sim` prints tandem-sim's speed.
+# Benchmarks (not tests): `tandem bench` (tools/bench/harness.py) measures the raw DDS baseline,
+# the bus, the distributed loop and tandem-sim; docs/benchmarks.md holds the figures.
+
+# The bus side of the ping-pong baseline (the raw sides are in common/bus/<vendor>/bench).
+add_executable(tandem-bench-bus-pingpong bus_pingpong.cpp)
+target_include_directories(tandem-bench-bus-pingpong PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tandem-bench-bus-pingpong PRIVATE tandem_bus Threads::Threads)
+
+# Allocation compute time against the number of quadrotors (pure control code).
+add_executable(tandem-bench-allocation allocation_bench.cpp)
+target_link_libraries(tandem-bench-allocation PRIVATE tandem_control)
+
 add_custom_target(bench_sim
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/sim_speed.py --bin ${CMAKE_BINARY_DIR}/bin
           --out ${CMAKE_BINARY_DIR}/bench/sim_speed.json

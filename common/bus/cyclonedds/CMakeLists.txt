@@ -45,3 +45,6 @@ target_include_directories(tandem_bus_cyclonedds PRIVATE
 target_link_libraries(tandem_bus_cyclonedds PRIVATE tandem_cyclone_types tandem_msgs CycloneDDS::ddsc)
 # Loading a Tandem participant loads the plugin: build it with the bus.
 add_dependencies(tandem_bus tandem_bus_cyclonedds)
+
+# The raw-vendor baseline of the benchmarks (tandem bench).
+add_subdirectory(bench)

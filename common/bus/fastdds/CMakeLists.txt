@@ -77,3 +77,6 @@ set_source_files_properties(${fast_gen_sources} PROPERTIES
   COMPILE_OPTIONS "-Wno-unused-parameter;-Wno-unused-variable")
 # libtandem_bus loads the plugin; building the bus library builds the plugin too.
 add_dependencies(tandem_bus tandem_bus_fastdds)
+
+# The raw-vendor baseline of the benchmarks (tandem bench).
+add_subdirectory(bench)
