@@ -344,7 +344,8 @@ int main(int argc, char** argv) {
       std::lock_guard lock(p->mutex);
       const auto lat = runtime::summarize_latencies(p->latencies_ns);
       timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"max", lat.max_us},
-                                                 {"mean", lat.mean_us}, {"samples", lat.samples}};
+                                                 {"mean", lat.mean_us}, {"samples", lat.samples},
+                                                 {"percentiles", lat.percentiles_us}};
       timing["deadline_misses"] = p->deadline_misses;
       timing["late_commands"] = p->late_commands;
       timing["missing_commands"] = p->missing_commands;

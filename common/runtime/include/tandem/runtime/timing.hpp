@@ -10,6 +10,9 @@ namespace tandem::runtime {
 struct LatencySummary {
   double p50_us = 0.0, p99_us = 0.0, max_us = 0.0, mean_us = 0.0;
   std::size_t samples = 0;
+  /// The 0th, 1st, ... 100th percentile (101 values; empty without samples): a CDF that
+  /// tandem bench plots.
+  std::vector<double> percentiles_us;
 };
 
 /// Nearest-rank percentiles of the given latencies (nanoseconds).
@@ -28,6 +31,8 @@ inline LatencySummary summarize_latencies(std::vector<int64_t> ns) {
   double sum = 0.0;
   for (int64_t v : ns) sum += static_cast<double>(v);
   s.mean_us = sum / static_cast<double>(ns.size()) / 1000.0;
+  s.percentiles_us.reserve(101);
+  for (int i = 0; i <= 100; ++i) s.percentiles_us.push_back(at(i / 100.0));
   return s;
 }
 
