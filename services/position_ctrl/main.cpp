@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
+#include "tandem/runtime/hot_path.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_deadline.hpp"
@@ -125,6 +126,8 @@ int main(int argc, char** argv) {
       msg::PositionCtrlState st;
       if (previous.take(st)) p->restore(st);
     }
+    // Read once: kept open, it would receive this controller's own state every step.
+    if (!runtime::legacy_hot_path()) previous = {};
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->on_reference(r); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) { p->on_state(s); });
     if (!ctx.wait_ready()) return;
