@@ -1,0 +1,724 @@
+"""tandem bench: measure the middleware baseline, the distributed loop and the simulator in one
+run, side by side, and write DIR/bench.json and DIR/bench.md (docs/benchmarks.md explains the
+figures). A benchmark, never a test: nothing here asserts a speed.
+
+Sections (every one is in bench.json; a measurement that failed carries an "error"):
+  machine      CPU, cores, kernel, vendor versions, QoS and publication modes, load average
+  baseline     ping-pong of a PlantState on each vendor's own API, through Tandem's bus, and
+               Cyclone's ddsperf: round trips and the bus overhead ratio per vendor
+  lockstep     the 8-process closed loop on Fast, Cyclone and mixed: steps/s, chain time per
+               step, its ratio to hops x raw one-way latency, the per-hop breakdown
+  realtime     1 kHz: state -> rotor command latency, deadline misses, CPU % and RSS per process
+  scaling      N = 2, 4, 8 quadrotors: lockstep steps/s, realtime p99 at 500 Hz and 1 kHz
+  allocation   allocation compute time against N
+  sim          tandem-sim, simulated seconds per wall second
+  optimisation the same lockstep and realtime runs with the hot-path changes off and on
+"""
+
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+TOOLS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO_DIR = os.path.dirname(TOOLS_DIR)
+SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
+            "optimisation")
+VENDORS = ("fastdds", "cyclonedds")
+# The critical path of a lockstep step: ft_raw, human_wrench, reference, setpoint, wrench_cmd,
+# allocation, rotor_cmd (docs/architecture.md).
+CHAIN_HOPS = 7
+# The plant's step-indexed segments (summary.json timing.hops_us) and the hops in each.
+SEGMENTS = (("state_to_reference", 2), ("reference_to_setpoint", 1),
+            ("setpoint_to_wrench_cmd", 1), ("wrench_cmd_to_rotor_cmd", 2),
+            ("rotor_cmd_to_plant", 1))
+MIXED = ("position-ctrl", "allocator", "agent-2")  # on Cyclone; everything else on Fast DDS
+# The environment switch of the hot-path optimisations (common/runtime, docs/benchmarks.md).
+LEGACY_ENV = "TANDEM_LEGACY_HOT_PATH"
+
+
+class Durations:
+    """How long each measurement runs: --quick keeps the whole bench near 2 minutes."""
+
+    def __init__(self, quick):
+        self.pingpong_samples = 2000 if quick else 20000
+        self.pingpong_warmup = 200 if quick else 2000
+        # Raw and bus alternate this many times; the ratio is of the medians of their p50s
+        # (Fast DDS's reliable round trip is bimodal from one pair of processes to the next).
+        self.pingpong_repeats = 1 if quick else 3
+        self.ddsperf_s = 3 if quick else 10
+        self.lockstep_s = 2.0 if quick else 9.0
+        self.realtime_s = 3.0 if quick else 60.0
+        self.scaling_lockstep_s = 1.0 if quick else 9.0
+        self.scaling_realtime_s = 2.0 if quick else 20.0
+        self.allocation_iterations = 20000 if quick else 500000
+        self.sim_runs = 1 if quick else 5
+
+
+class Progress:
+    """One self-overwriting status line on a terminal; silent otherwise."""
+
+    def __init__(self, total, stream=sys.stderr):
+        self.total, self.done, self.stream = total, 0, stream
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.started = time.monotonic()
+
+    def step(self, what):
+        self.done += 1
+        if self.tty:
+            elapsed = time.monotonic() - self.started
+            line = f"tandem bench [{self.done}/{self.total}] {elapsed:5.0f} s  {what}"
+            self.stream.write("\r\033[K" + line[:120])
+            self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+class Bench:
+    def __init__(self, bin_dir, out_dir, quick, domain, sections, progress=None):
+        self.bin = bin_dir
+        self.out = out_dir
+        self.quick = quick
+        self.domain = domain
+        self.sections = sections
+        self.d = Durations(quick)
+        self.progress = progress or Progress(0, stream=open(os.devnull, "w"))
+        self.failures = []
+        self.result = {"quick": quick}
+
+    # ------------------------------------------------------------------ helpers
+
+    def exe(self, name):
+        path = os.path.join(self.bin, name)
+        if not os.access(path, os.X_OK):
+            raise BenchError(f"{name} not found in {self.bin} (build the project)")
+        return path
+
+    def fail(self, where, error):
+        self.failures.append(f"{where}: {error}")
+        return {"error": str(error)}
+
+    def scenario(self, name, duration_s):
+        """A take-off and a push, so that every stage computes a real flight."""
+        path = os.path.join(self.out, "scenarios", f"{name}.yaml")
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        takeoff = min(2.0, 0.3 * duration_s)
+        push_at = takeoff + 0.2 * (duration_s - takeoff)
+        text = {"name": name, "duration_s": duration_s,
+                "takeoff": {"altitude_m": 1.0, "duration_s": round(takeoff, 3)},
+                "forces": [{"start_s": round(push_at, 3),
+                            "duration_s": round(0.3 * (duration_s - takeoff), 3),
+                            "force_n": [3.0, 0.0, 0.0]}]}
+        with open(path, "w") as f:
+            yaml.safe_dump(text, f, sort_keys=False)
+        return path
+
+    def vehicle_files(self, n):
+        """(params, compose) for N quadrotors: the beam's attachment points spread evenly,
+        the sensor lists of N entries, the inertia derived from the geometry, and one agent
+        service per UAV (copies of agent-1 of deploy/compose.yaml)."""
+        if n == 2:
+            return None, None
+        with open(os.path.join(REPO_DIR, "config", "default.yaml")) as f:
+            defaults = yaml.safe_load(f)["plant"]["sensors"]
+        points = [[0.0, round(1.0 - 2.0 * i / (n - 1), 6), 0.0] for i in range(n)]
+        fb, tb = defaults["force_bias_n"], defaults["torque_bias_nm"]
+        params = {"plant": {"attachment_points_m": points, "inertia_kgm2": "derived",
+                            "sensors": {"force_bias_n": [fb[i % 2] for i in range(n)],
+                                        "torque_bias_nm": [tb[i % 2] for i in range(n)],
+                                        "mounting_yaw_deg": [0.0 if i % 2 == 0 else 180.0
+                                                             for i in range(n)]}}}
+        with open(os.path.join(REPO_DIR, "deploy", "compose.yaml")) as f:
+            compose = yaml.safe_load(f)
+        services = compose["services"]
+        template = services["agent-1"]
+        for key in [k for k in services if k.startswith("agent-")]:
+            del services[key]
+        plant = services.pop("plant")
+        for i in range(1, n + 1):
+            agent = json.loads(json.dumps(template))
+            command = agent["command"]
+            command[command.index("--uav") + 1] = str(i)
+            agent["x-tandem"] = {"role": "agent", "uav": i}
+            services[f"agent-{i}"] = agent
+        plant["depends_on"] = [k for k in services]
+        services["plant"] = plant
+        directory = os.path.join(self.out, "vehicles")
+        os.makedirs(directory, exist_ok=True)
+        params_path = os.path.join(directory, f"params-n{n}.yaml")
+        compose_path = os.path.join(directory, f"compose-n{n}.yaml")
+        # The compose file's own comments say what each field is for; here it is generated.
+        with open(params_path, "w") as f:
+            f.write(f"# {n} quadrotors on the beam (generated by tandem bench)\n")
+            yaml.safe_dump(params, f, sort_keys=False, default_flow_style=None)
+        with open(compose_path, "w") as f:
+            f.write(f"# deploy/compose.yaml with {n} actuator agents (generated by tandem bench)\n")
+            yaml.safe_dump(compose, f, sort_keys=False)
+        return params_path, compose_path
+
+    def tandem_run(self, label, duration_s, mode, dds="cyclonedds", dds_of=(), sets=(),
+                   params=None, compose=None, env=None, sample_processes=False):
+        """One `tandem run`; returns the plant's timing plus, when asked, CPU % and RSS."""
+        out = os.path.join(self.out, "runs", label)
+        shutil.rmtree(out, ignore_errors=True)
+        scenario = self.scenario(f"{label}", duration_s)
+        cmd = [self.exe("tandem"), "run", "--scenario", scenario, "--out", out, "--mode", mode,
+               "--dds", dds, "--domain", str(self.domain), "--quiet",
+               "--timeout-s", str(max(120.0, 20 * duration_s))]
+        for service in dds_of:
+            cmd += ["--dds-of", f"{service}=cyclonedds"]
+        for pair in sets:
+            cmd += ["--set", pair]
+        if params:
+            cmd += ["--params", params]
+        if compose:
+            cmd += ["--compose", compose]
+        full_env = {**os.environ, **(env or {})}
+        full_env["TANDEM_BIN_DIR"] = self.bin
+        started = time.monotonic()
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=full_env)
+        rate_hz = next((float(p.split("=", 1)[1]) for p in sets if p.startswith("control.rate_hz=")), 1000.0)
+        usage = ProcessSampler(out, rate_hz) if sample_processes else None
+        while proc.poll() is None:
+            if usage:
+                usage.sample()
+            time.sleep(0.25)
+        stdout, stderr = proc.communicate()
+        wall = time.monotonic() - started
+        if proc.returncode != 0:
+            last = (stderr.strip().splitlines() or ["(no output)"])[-1]
+            raise BenchError(f"tandem run exited {proc.returncode}: {last} (logs in {out}/logs)")
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        with open(os.path.join(out, "processes.json")) as f:
+            processes = json.load(f)
+        timing = summary["timing"]
+        result = {"mode": mode, "steps": timing["steps"], "run_wall_s": round(wall, 2),
+                  "vendors": {p["name"]: p["vendor"] for p in processes},
+                  "dds_libraries": sorted({os.path.basename(p["dds_library"] or "?")
+                                           for p in processes}),
+                  "timing": timing,
+                  # The flight itself: a benchmark of a system that fell is no benchmark.
+                  "flight": {k: summary.get(k) for k in ("crashed", "diverged", "max_tilt_deg",
+                                                          "rms_position_error_m")}}
+        if usage:
+            result["processes"] = usage.report()
+        return result
+
+    def pingpong(self, program, extra, best_effort):
+        """One ping-pong pair on this bench's domain; the ping's JSON."""
+        common = ["--samples", str(self.d.pingpong_samples), "--warmup",
+                  str(self.d.pingpong_warmup), "--domain", str(self.domain), "--timeout-s", "60"]
+        if best_effort:
+            common.append("--best-effort")
+        pong_cmd, ping_cmd = (program[1], program[0]) if isinstance(program, tuple) else (program, program)
+        pong_extra, ping_extra = (extra[1], extra[0]) if isinstance(extra, tuple) else (extra, extra)
+        pong = subprocess.Popen([pong_cmd, *pong_extra, "--role", "pong", *common],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            ping = subprocess.run([ping_cmd, *ping_extra, "--role", "ping", *common],
+                                  capture_output=True, text=True, timeout=90)
+        finally:
+            try:
+                pong.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pong.kill()
+                pong.wait()
+        if ping.returncode != 0:
+            raise BenchError(f"{os.path.basename(ping_cmd)} ping exited {ping.returncode}: "
+                             f"{ping.stderr.strip()[-300:]}")
+        return json.loads(ping.stdout)
+
+    # ------------------------------------------------------------------ sections
+
+    def machine(self):
+        cpu = "unknown"
+        try:
+            with open("/proc/cpuinfo") as f:
+                for line in f:
+                    if line.startswith("model name"):
+                        cpu = line.split(":", 1)[1].strip()
+                        break
+        except OSError:
+            pass
+        return {
+            "cpu": cpu, "cores": os.cpu_count(), "kernel": platform.release(),
+            "os": _os_release(), "python": platform.python_version(),
+            "load_average_at_start": list(os.getloadavg()),
+            "commit": _git("rev-parse", "--short", "HEAD"),
+            "commit_dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+            "vendor_packages": _packages(),
+            "qos": {
+                "lockstep": "reliable, KEEP_LAST 64, volatile, no deadline (every topic of the chain)",
+                "realtime": "best-effort, KEEP_LAST 1, volatile, no DDS deadline (the 1 kHz streams)",
+                "heartbeat": "reliable, KEEP_LAST 1, 10 Hz",
+                "fastdds": "SYNCHRONOUS_PUBLISH_MODE, data sharing off, intra-process off, "
+                           "UDPv4 on 127.0.0.1 only (deploy/fast/localhost.xml), listener delivery",
+                "cyclonedds": "synchronous write, UDP on lo only, no multicast, no shared memory "
+                              "(deploy/cyclone/localhost.xml), listener delivery",
+            },
+            "message": "tandem::PlantState, 201 bytes of CDR payload",
+        }
+
+    def baseline(self):
+        raw = {"fastdds": self.exe("tandem-bench-raw-fastdds"),
+               "cyclonedds": self.exe("tandem-bench-raw-cyclonedds")}
+        bus = self.exe("tandem-bench-bus-pingpong")
+        out = {"pingpong": {}, "bus_overhead_ratio": {}}
+        for qos, best_effort in (("reliable", False), ("best_effort", True)):
+            for vendor in VENDORS:
+                runs = {"raw": [], "bus": []}
+                for repeat in range(self.d.pingpong_repeats):
+                    for kind, program, extra in (("raw", raw[vendor], []),
+                                                 ("bus", bus, ["--dds", vendor])):
+                        key = f"{kind}_{vendor}_{qos}"
+                        self.progress.step(f"baseline: ping-pong {key} ({repeat + 1})")
+                        try:
+                            runs[kind].append(self.pingpong(program, extra, best_effort))
+                        except BenchError as error:
+                            out["pingpong"][key] = self.fail(f"baseline {key}", error)
+                for kind, results in runs.items():
+                    key = f"{kind}_{vendor}_{qos}"
+                    if key in out["pingpong"] or not results:
+                        continue
+                    # The run with the median p50 stands for all; every p50 is kept.
+                    results.sort(key=lambda e: e["rtt_us"]["p50"])
+                    chosen = dict(results[len(results) // 2])
+                    chosen["rtt_p50_each_run_us"] = [e["rtt_us"]["p50"] for e in results]
+                    out["pingpong"][key] = chosen
+                r, b = out["pingpong"].get(f"raw_{vendor}_{qos}", {}), out["pingpong"].get(f"bus_{vendor}_{qos}", {})
+                if "rtt_us" in r and "rtt_us" in b:
+                    out["bus_overhead_ratio"][f"{vendor}_{qos}"] = round(
+                        b["rtt_us"]["p50"] / r["rtt_us"]["p50"], 3)
+        self.progress.step("baseline: ping-pong bus fastdds <-> cyclonedds")
+        try:
+            cross = self.pingpong(bus, (["--dds", "fastdds"], ["--dds", "cyclonedds"]), False)
+            cross["what"] = "tandem bus fastdds ping, cyclonedds pong"
+            out["pingpong"]["bus_cross_vendor_reliable"] = cross
+        except BenchError as error:
+            out["pingpong"]["bus_cross_vendor_reliable"] = self.fail("baseline cross-vendor", error)
+        self.progress.step("baseline: ddsperf")
+        try:
+            out["ddsperf"] = self.ddsperf()
+        except BenchError as error:
+            out["ddsperf"] = self.fail("baseline ddsperf", error)
+        return out
+
+    def ddsperf(self):
+        ddsperf = shutil.which("ddsperf")
+        if not ddsperf:
+            raise BenchError("ddsperf not found (Debian package cyclonedds-tools; "
+                             "tools/install-deps.sh installs it)")
+        env = {**os.environ, "CYCLONEDDS_URI":
+               "file://" + os.path.join(REPO_DIR, "deploy", "cyclone", "localhost.xml")}
+        base = [ddsperf, "-i", str(self.domain), "-D", str(self.d.ddsperf_s + 1)]
+        pong = subprocess.Popen([*base, "pong"], env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        try:
+            ping = subprocess.run([*base[:-1], str(self.d.ddsperf_s), "ping", "size", "201"],
+                                  env=env, capture_output=True, text=True,
+                                  timeout=self.d.ddsperf_s + 30)
+        finally:
+            try:
+                pong.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pong.kill()
+                pong.wait()
+        rows = [parse_ddsperf_line(line) for line in ping.stdout.splitlines()]
+        rows = [r for r in rows if r]
+        if not rows:
+            raise BenchError(f"ddsperf printed no latency line (exit {ping.returncode}): "
+                             f"{(ping.stdout + ping.stderr).strip()[-300:]}")
+        # ddsperf prints one line per second; the median of its per-second figures.
+        keys = rows[0].keys()
+        return {"command": " ".join(os.path.basename(a) if i == 0 else a
+                                    for i, a in enumerate(ping.args)),
+                "seconds": len(rows), "size_bytes": 201, "qos": "reliable, KEEP_LAST 1 (ddsperf's own)",
+                # ddsperf prints half the round trip (update_roundtrip((tnow - tsent) / 2)).
+                "one_way_us": {k: round(statistics.median(r[k] for r in rows), 2) for k in keys},
+                "rtt_us": {k: round(2 * statistics.median(r[k] for r in rows), 2) for k in keys}}
+
+    def lockstep(self, baseline):
+        out = {}
+        configs = (("cyclonedds", "cyclonedds", ()), ("fastdds", "fastdds", ()),
+                   ("mixed", "fastdds", MIXED))
+        for name, dds, dds_of in configs:
+            self.progress.step(f"lockstep: {name}")
+            try:
+                run = self.tandem_run(f"lockstep-{name}", self.d.lockstep_s, "lockstep", dds, dds_of,
+                                      sample_processes=True)
+            except BenchError as error:
+                out[name] = self.fail(f"lockstep {name}", error)
+                continue
+            out[name] = lockstep_figures(run, raw_one_way(baseline, name))
+        return out
+
+    def realtime(self):
+        out = {}
+        for vendor in ("cyclonedds", "fastdds"):
+            self.progress.step(f"realtime 1 kHz: {vendor} ({self.d.realtime_s:g} s)")
+            try:
+                run = self.tandem_run(f"realtime-{vendor}", self.d.realtime_s, "realtime", vendor,
+                                      sample_processes=True)
+            except BenchError as error:
+                out[vendor] = self.fail(f"realtime {vendor}", error)
+                continue
+            out[vendor] = realtime_figures(run)
+        return out
+
+    def scaling(self, lockstep, realtime):
+        # On the default vendor, Cyclone DDS: the faster one in every full run so far
+        # (docs/benchmarks.md); choosing by this run's figures would make a loaded machine
+        # pick at random.
+        vendor = "cyclonedds"
+        out = {"vendor": vendor, "n": {}}
+        for n in (2, 4, 8):
+            params, compose = self.vehicle_files(n)
+            entry = {"processes": 6 + n}
+            self.progress.step(f"scaling: N={n} lockstep")
+            reuse = lockstep.get(vendor, {}) if n == 2 else {}
+            if "steps_per_s" in reuse:
+                # N = 2 is the lockstep section's run on this vendor: the same system.
+                entry["lockstep_steps_per_s"] = reuse["steps_per_s"]
+                entry["lockstep_cpu"] = lockstep_cpu(reuse.get("processes", {}))
+                entry["lockstep_flight"] = reuse.get("flight")
+                entry["lockstep_from"] = f"lockstep.{vendor}"
+            else:
+                try:
+                    run = self.tandem_run(f"scaling-n{n}-lockstep", self.d.scaling_lockstep_s, "lockstep",
+                                          vendor, params=params, compose=compose, sample_processes=True)
+                    entry["lockstep_steps_per_s"] = round(run["timing"]["steps_per_s"], 1)
+                    entry["lockstep_cpu"] = lockstep_cpu(run.get("processes", {}))
+                    entry["lockstep_flight"] = run["flight"]
+                except BenchError as error:
+                    entry["lockstep"] = self.fail(f"scaling N={n} lockstep", error)
+            for rate in (500, 1000):
+                self.progress.step(f"scaling: N={n} realtime {rate} Hz")
+                if n == 2 and rate == 1000 and "latency_us" in realtime.get(vendor, {}):
+                    entry["realtime_1000hz"] = {k: v for k, v in realtime[vendor].items()
+                                                if k not in ("latency_percentiles_us", "processes")}
+                    entry["realtime_1000hz"]["from"] = f"realtime.{vendor}"
+                    continue
+                try:
+                    run = self.tandem_run(f"scaling-n{n}-realtime-{rate}hz", self.d.scaling_realtime_s,
+                                          "realtime", vendor, params=params, compose=compose,
+                                          sets=[f"control.rate_hz={rate}"])
+                    entry[f"realtime_{rate}hz"] = realtime_figures(run, with_percentiles=False)
+                except BenchError as error:
+                    entry[f"realtime_{rate}hz"] = self.fail(f"scaling N={n} {rate} Hz", error)
+            out["n"][str(n)] = entry
+        return out
+
+    def allocation(self):
+        self.progress.step("allocation compute time")
+        res = subprocess.run([self.exe("tandem-bench-allocation"), "--n", "2,4,8,16",
+                              "--iterations", str(self.d.allocation_iterations)],
+                             capture_output=True, text=True, timeout=120)
+        if res.returncode != 0:
+            raise BenchError(f"tandem-bench-allocation exited {res.returncode}: {res.stderr.strip()}")
+        return json.loads(res.stdout)
+
+    def sim(self):
+        speeds, walls = [], []
+        scenario = os.path.join(REPO_DIR, "scenarios", "paper-mission.yaml")
+        with tempfile.TemporaryDirectory() as tmp:
+            for i in range(self.d.sim_runs):
+                self.progress.step(f"tandem-sim {i + 1}/{self.d.sim_runs}")
+                res = subprocess.run([self.exe("tandem-sim"), "--scenario", scenario, "--out", tmp,
+                                      "--quiet"], capture_output=True, text=True, timeout=300)
+                if res.returncode != 0:
+                    raise BenchError(f"tandem-sim exited {res.returncode}: {res.stderr.strip()}")
+                with open(os.path.join(tmp, "summary.json")) as f:
+                    summary = json.load(f)
+                speeds.append(summary["sim_speed_x_realtime"])
+                walls.append(summary["sim_wall_s"])
+        return {"scenario": "paper-mission", "runs": len(speeds),
+                "sim_speed_x_realtime": {"median": round(statistics.median(speeds), 1),
+                                         "min": round(min(speeds), 1), "max": round(max(speeds), 1)},
+                "sim_wall_s_median": round(statistics.median(walls), 4)}
+
+    def optimisation(self, baseline):
+        """The same runs with the hot-path changes off (TANDEM_LEGACY_HOT_PATH=1) and on,
+        interleaved so that the machine's load drifts over both alike."""
+        out = {"switch": f"{LEGACY_ENV}=1 restores the previous hot path", "runs": {}}
+        cases = [("lockstep_cyclonedds", "lockstep", "cyclonedds")]
+        if not self.quick:
+            cases += [("lockstep_fastdds", "lockstep", "fastdds"),
+                      ("realtime_cyclonedds", "realtime", "cyclonedds")]
+        for name, mode, vendor in cases:
+            entry = {}
+            for variant, env in (("before", {LEGACY_ENV: "1"}), ("after", {LEGACY_ENV: "0"})):
+                self.progress.step(f"optimisation: {name} {variant}")
+                duration = self.d.lockstep_s if mode == "lockstep" else min(self.d.realtime_s, 20.0)
+                try:
+                    run = self.tandem_run(f"opt-{name}-{variant}", duration, mode, vendor, env=env,
+                                          sample_processes=True)
+                except BenchError as error:
+                    entry[variant] = self.fail(f"optimisation {name} {variant}", error)
+                    continue
+                if mode == "lockstep":
+                    entry[variant] = lockstep_figures(run, raw_one_way(baseline, vendor))
+                else:
+                    entry[variant] = realtime_figures(run, with_percentiles=False)
+            out["runs"][name] = entry
+        return out
+
+    # ------------------------------------------------------------------ all
+
+    def steps(self):
+        """The number of progress steps, for the progress line."""
+        count = 0
+        if "baseline" in self.sections:
+            count += 4 * 2 * self.d.pingpong_repeats + 2
+        count += 3 * ("lockstep" in self.sections) + 2 * ("realtime" in self.sections)
+        count += 9 * ("scaling" in self.sections) + ("allocation" in self.sections)
+        count += self.d.sim_runs * ("sim" in self.sections)
+        count += (2 if self.quick else 6) * ("optimisation" in self.sections)
+        return count
+
+    def run(self):
+        r = self.result
+        r["machine"] = self.machine()
+        r["durations"] = vars(self.d)
+        baseline = {}
+        if "baseline" in self.sections:
+            baseline = r["baseline"] = self.baseline()
+        if "lockstep" in self.sections:
+            r["lockstep"] = self.lockstep(baseline)
+        if "realtime" in self.sections:
+            r["realtime"] = self.realtime()
+        if "scaling" in self.sections:
+            r["scaling"] = self.scaling(r.get("lockstep", {}), r.get("realtime", {}))
+        for name in ("allocation", "sim"):
+            if name in self.sections:
+                try:
+                    r[name] = getattr(self, name)()
+                except (BenchError, subprocess.TimeoutExpired, ValueError) as error:
+                    r[name] = self.fail(name, error)
+        if "optimisation" in self.sections:
+            r["optimisation"] = self.optimisation(baseline)
+        r["machine"]["load_average_at_end"] = list(os.getloadavg())
+        r["failures"] = self.failures
+        return r
+
+
+class BenchError(Exception):
+    pass
+
+
+class ProcessSampler:
+    """CPU %, CPU time and context switches per control step, and peak RSS of a run's
+    services, from /proc, over the plant's running phase (from the first sim clock tick to the
+    last sample before the end). CPU time and context switches per step hardly depend on the
+    machine's load, unlike wall-clock rates: they compare hot paths on a busy machine."""
+
+    def __init__(self, out_dir, rate_hz):
+        self.out = out_dir
+        self.rate_hz = rate_hz
+        self.pids = None
+        self.first = {}   # pid -> (t, ticks, voluntary, involuntary)
+        self.last = {}
+        self.rss_kb = {}
+        self.names = {}
+        self.sim = [None, None]   # sim time at the first and the last sample
+        self.tick = os.sysconf("SC_CLK_TCK")
+
+    def sample(self):
+        if self.pids is None:
+            try:
+                with open(os.path.join(self.out, "processes.json")) as f:
+                    self.pids = {p["pid"]: p["name"] for p in json.load(f)}
+            except (OSError, ValueError):
+                return
+        try:
+            with open(os.path.join(self.out, ".sim_clock")) as f:
+                sim_t = float(f.read().strip())
+        except (OSError, ValueError):
+            return   # not running yet: start-up and discovery are not the loop's cost
+        now = time.monotonic()
+        sampled = False
+        for pid, name in self.pids.items():
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                ticks = int(fields[11]) + int(fields[12])   # utime + stime
+                status = {}
+                with open(f"/proc/{pid}/status") as f:
+                    for line in f:
+                        key, _, value = line.partition(":")
+                        status[key] = value.split()
+                rss = int(status["VmRSS"][0])
+                switches = (int(status["voluntary_ctxt_switches"][0]),
+                            int(status["nonvoluntary_ctxt_switches"][0]))
+            except (OSError, KeyError, ValueError, IndexError):
+                continue
+            sampled = True
+            self.names[pid] = name
+            self.first.setdefault(pid, (now, ticks, *switches))
+            self.last[pid] = (now, ticks, *switches)
+            self.rss_kb[pid] = max(self.rss_kb.get(pid, 0), rss)
+        if sampled:
+            if self.sim[0] is None:
+                self.sim[0] = sim_t
+            self.sim[1] = sim_t
+
+    def report(self):
+        steps = (self.sim[1] - self.sim[0]) * self.rate_hz if self.sim[0] is not None else 0
+        out = {}
+        for pid, name in self.names.items():
+            (t0, c0, v0, i0), (t1, c1, v1, i1) = self.first[pid], self.last[pid]
+            entry = {"cpu_percent": round(100.0 * (c1 - c0) / self.tick / (t1 - t0), 1) if t1 > t0 else None,
+                     "rss_mb": round(self.rss_kb[pid] / 1024.0, 1)}
+            if steps >= 100:
+                entry["cpu_us_per_step"] = round(1e6 * (c1 - c0) / self.tick / steps, 1)
+                entry["context_switches_per_step"] = round((v1 - v0 + i1 - i0) / steps, 2)
+            out[name] = entry
+        return out
+
+
+def process_totals(processes):
+    """Sums over the processes of a run (None where a figure is missing)."""
+    out = {}
+    for key in ("cpu_percent", "cpu_us_per_step", "context_switches_per_step"):
+        values = [p.get(key) for p in processes.values()]
+        out[key] = round(sum(values), 2) if values and all(v is not None for v in values) else None
+    return out
+
+
+def parse_ddsperf_line(line):
+    """'... size 201 mean 16.4us min 10.7us 50% 11.8us 90% 13.2us 99% 28.1us max 13260.0us cnt N'"""
+    words = line.split()
+    if "mean" not in words or "50%" not in words:
+        return None
+    out = {}
+    for key, name in (("mean", "mean"), ("min", "min"), ("50%", "p50"), ("90%", "p90"),
+                      ("99%", "p99"), ("max", "max")):
+        try:
+            out[name] = float(words[words.index(key) + 1].rstrip("us"))
+        except (ValueError, IndexError):
+            return None
+    return out
+
+
+def raw_one_way(baseline, config):
+    """The raw reliable one-way latency (half the p50 round trip) a lockstep hop is bounded by;
+    for the mixed system the mean of both vendors'."""
+    ping = baseline.get("pingpong", {})
+    values = {v: ping.get(f"raw_{v}_reliable", {}).get("one_way_us_p50") for v in VENDORS}
+    if config == "mixed":
+        known = [v for v in values.values() if v]
+        return statistics.mean(known) if len(known) == 2 else None
+    return values.get(config)
+
+
+def lockstep_figures(run, one_way_us):
+    timing = run["timing"]
+    steps_per_s = timing["steps_per_s"]
+    chain_us = 1e6 / steps_per_s if steps_per_s > 0 else None
+    hops = {}
+    for name, count in SEGMENTS:
+        seg = timing.get("hops_us", {}).get(name, {})
+        hops[name] = {"hops": count, "p50_us": seg.get("p50"), "p99_us": seg.get("p99"),
+                      "mean_us": round(seg["mean"], 1) if seg.get("mean") else None,
+                      "per_hop_p50_us": round(seg["p50"] / count, 1) if seg.get("p50") else None}
+        if one_way_us and seg.get("p50"):
+            hops[name]["per_hop_over_raw"] = round(seg["p50"] / count / one_way_us, 2)
+    out = {"steps": run["steps"], "steps_per_s": round(steps_per_s, 1),
+           "chain_time_us": round(chain_us, 1) if chain_us else None,
+           "hops": CHAIN_HOPS, "raw_one_way_us": round(one_way_us, 2) if one_way_us else None,
+           "vendors": run["vendors"], "dds_libraries": run["dds_libraries"], "flight": run["flight"],
+           "segments": hops}
+    p50s = [h["p50_us"] for h in hops.values()]
+    if all(p50s):
+        # The step as the sum of its segments' medians: what a step costs without the
+        # scheduling outliers that the mean (1 / steps_per_s) includes.
+        out["chain_time_p50_sum_us"] = round(sum(p50s), 1)
+    if chain_us and one_way_us:
+        out["raw_bound_us"] = round(CHAIN_HOPS * one_way_us, 1)
+        out["chain_over_raw_bound"] = round(chain_us / (CHAIN_HOPS * one_way_us), 2)
+        if all(p50s):
+            out["chain_p50_over_raw_bound"] = round(sum(p50s) / (CHAIN_HOPS * one_way_us), 2)
+    if "processes" in run:
+        out["processes"] = run["processes"]
+        out["process_totals"] = process_totals(run["processes"])
+    return out
+
+
+def lockstep_cpu(processes):
+    """CPU time per lockstep step: all processes, the agents (mean of one), the allocator."""
+    def per_step(names):
+        values = [processes[n].get("cpu_us_per_step") for n in names]
+        return values if values and all(v is not None for v in values) else None
+    agents = per_step([n for n in processes if n.startswith("agent-")])
+    total = per_step(list(processes))
+    allocator = per_step(["allocator"]) if "allocator" in processes else None
+    return {"all_us_per_step": round(sum(total), 1) if total else None,
+            "agent_mean_us_per_step": round(statistics.mean(agents), 1) if agents else None,
+            "allocator_us_per_step": allocator[0] if allocator else None}
+
+
+def realtime_figures(run, with_percentiles=True):
+    timing = run["timing"]
+    lat = dict(timing["state_to_rotor_cmd_latency_us"])
+    percentiles = lat.pop("percentiles", None)
+    steps = max(1, timing["steps"])
+    out = {"rate_hz": timing.get("rate_hz"), "steps": timing["steps"],
+           "latency_us": {k: round(v, 1) if isinstance(v, float) else v for k, v in lat.items()},
+           "deadline_misses": timing["deadline_misses"],
+           "deadline_miss_percent": round(100.0 * timing["deadline_misses"] / steps, 3),
+           "late_commands": timing.get("late_commands"),
+           "missing_commands": timing.get("missing_commands"),
+           "dds_libraries": run["dds_libraries"], "flight": run["flight"]}
+    if with_percentiles and percentiles:
+        out["latency_percentiles_us"] = [round(v, 1) for v in percentiles]
+    if "processes" in run:
+        out["processes"] = run["processes"]
+        out["process_totals"] = process_totals(run["processes"])
+        out["cpu_percent_total"] = out["process_totals"]["cpu_percent"]
+    return out
+
+
+def _git(*args):
+    try:
+        return subprocess.run(["git", "-C", REPO_DIR, *args], capture_output=True, text=True,
+                              timeout=10).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        return ""
+
+
+def _os_release():
+    try:
+        with open("/etc/os-release") as f:
+            for line in f:
+                if line.startswith("PRETTY_NAME="):
+                    return line.split("=", 1)[1].strip().strip('"')
+    except OSError:
+        pass
+    return platform.platform()
+
+
+def _packages():
+    try:
+        res = subprocess.run(["dpkg-query", "-W", "-f", "${Package} ${Version}\\n",
+                              "libfastrtps*", "libfastcdr*", "libddsc*", "cyclonedds-tools"],
+                             capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return {}
+    out = {}
+    for line in res.stdout.splitlines():
+        name, _, version = line.partition(" ")
+        if version:
+            out[name] = version
+    return out
