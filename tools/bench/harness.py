@@ -61,6 +61,7 @@ class Durations:
         self.scaling_realtime_s = 2.0 if quick else 20.0
         self.allocation_iterations = 20000 if quick else 500000
         self.sim_runs = 1 if quick else 5
+        self.optimisation_repeats = 1 if quick else 2   # before/after pairs per case
 
 
 class Progress:
@@ -457,21 +458,38 @@ class Bench:
         if not self.quick:
             cases += [("lockstep_fastdds", "lockstep", "fastdds"),
                       ("realtime_cyclonedds", "realtime", "cyclonedds")]
+        # ABBA...: each variant runs as often first as second, so that a drifting load
+        # favours neither; every run is kept, the entry is the run with the median rate.
+        order = ["before", "after", "after", "before"][:2 * self.d.optimisation_repeats]
+        envs = {"before": {LEGACY_ENV: "1"}, "after": {LEGACY_ENV: "0"}}
         for name, mode, vendor in cases:
-            entry = {}
-            for variant, env in (("before", {LEGACY_ENV: "1"}), ("after", {LEGACY_ENV: "0"})):
+            results = {"before": [], "after": []}
+            duration = self.d.lockstep_s if mode == "lockstep" else min(self.d.realtime_s, 20.0)
+            for i, variant in enumerate(order):
                 self.progress.step(f"optimisation: {name} {variant}")
-                duration = self.d.lockstep_s if mode == "lockstep" else min(self.d.realtime_s, 20.0)
                 try:
-                    run = self.tandem_run(f"opt-{name}-{variant}", duration, mode, vendor, env=env,
-                                          sample_processes=True)
+                    run = self.tandem_run(f"opt-{name}-{variant}-{i}", duration, mode, vendor,
+                                          env=envs[variant], sample_processes=True)
                 except BenchError as error:
-                    entry[variant] = self.fail(f"optimisation {name} {variant}", error)
+                    results[variant].append(self.fail(f"optimisation {name} {variant}", error))
                     continue
+                results[variant].append(lockstep_figures(run, raw_one_way(baseline, vendor))
+                                        if mode == "lockstep" else realtime_figures(run, with_percentiles=False))
+            entry = {}
+            for variant, runs in results.items():
+                good = [r for r in runs if "error" not in r]
+                if not good:
+                    entry[variant] = runs[0] if runs else {"error": "not run"}
+                    continue
+                key = (lambda r: r["steps_per_s"]) if mode == "lockstep" else (lambda r: r["latency_us"]["p50"])
+                good.sort(key=key)
+                chosen = dict(good[len(good) // 2])
+                chosen["runs"] = len(good)
+                chosen["cpu_us_per_step_each_run"] = [(r.get("process_totals") or {}).get("cpu_us_per_step")
+                                                      for r in good]
                 if mode == "lockstep":
-                    entry[variant] = lockstep_figures(run, raw_one_way(baseline, vendor))
-                else:
-                    entry[variant] = realtime_figures(run, with_percentiles=False)
+                    chosen["steps_per_s_each_run"] = [r["steps_per_s"] for r in good]
+                entry[variant] = chosen
             out["runs"][name] = entry
         return out
 
@@ -485,7 +503,7 @@ class Bench:
         count += 3 * ("lockstep" in self.sections) + 2 * ("realtime" in self.sections)
         count += 9 * ("scaling" in self.sections) + ("allocation" in self.sections)
         count += self.d.sim_runs * ("sim" in self.sections)
-        count += (2 if self.quick else 6) * ("optimisation" in self.sections)
+        count += (1 if self.quick else 3) * 2 * self.d.optimisation_repeats * ("optimisation" in self.sections)
         return count
 
     def run(self):
@@ -560,8 +578,7 @@ class ProcessSampler:
                         key, _, value = line.partition(":")
                         status[key] = value.split()
                 rss = int(status["VmRSS"][0])
-                switches = (int(status["voluntary_ctxt_switches"][0]),
-                            int(status["nonvoluntary_ctxt_switches"][0]))
+                switches = thread_switches(pid)
             except (OSError, KeyError, ValueError, IndexError):
                 continue
             sampled = True
@@ -586,6 +603,23 @@ class ProcessSampler:
                 entry["context_switches_per_step"] = round((v1 - v0 + i1 - i0) / steps, 2)
             out[name] = entry
         return out
+
+
+def thread_switches(pid):
+    """(voluntary, involuntary) context switches of every thread of a process: the status of
+    the process itself counts only its main thread, not the middleware's threads."""
+    voluntary = involuntary = 0
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/status") as f:
+                for line in f:
+                    if line.startswith("voluntary_ctxt_switches:"):
+                        voluntary += int(line.split()[1])
+                    elif line.startswith("nonvoluntary_ctxt_switches:"):
+                        involuntary += int(line.split()[1])
+        except OSError:
+            continue   # a thread that ended meanwhile
+    return voluntary, involuntary
 
 
 def process_totals(processes):
