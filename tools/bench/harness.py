@@ -201,6 +201,12 @@ class Bench:
         if proc.returncode != 0:
             last = (stderr.strip().splitlines() or ["(no output)"])[-1]
             raise BenchError(f"tandem run exited {proc.returncode}: {last} (logs in {out}/logs)")
+        foreign = foreign_state(os.path.join(out, "logs"))
+        if foreign:
+            # position-ctrl restores a TRANSIENT_LOCAL state it finds on the domain: in a fresh
+            # run that is another system's, and the figures would be that mix's.
+            raise BenchError(f"another Tandem system is on DDS domain {self.domain} ({foreign}); "
+                             f"run the bench on a free domain (--domain)")
         with open(os.path.join(out, "summary.json")) as f:
             summary = json.load(f)
         with open(os.path.join(out, "processes.json")) as f:
@@ -603,6 +609,18 @@ class ProcessSampler:
                 entry["context_switches_per_step"] = round((v1 - v0 + i1 - i0) / steps, 2)
             out[name] = entry
         return out
+
+
+def foreign_state(logs_dir):
+    """The position controller's 'resuming from the published state' line, if it logged one."""
+    try:
+        with open(os.path.join(logs_dir, "position-ctrl.log"), errors="replace") as f:
+            for line in f:
+                if "resuming from the published state" in line:
+                    return line.split("] ")[-1].strip()
+    except OSError:
+        pass
+    return None
 
 
 def thread_switches(pid):
