@@ -85,9 +85,12 @@ class BenchQuick(unittest.TestCase):
             for segment in e["segments"].values():
                 self.assertGreater(segment["p50_us"], 0, name)
         # The vendor each run claims is the library its processes mapped.
-        self.assertEqual(self.data["lockstep"]["cyclonedds"]["dds_libraries"], ["libddsc.so.0"])
-        self.assertTrue(self.data["lockstep"]["fastdds"]["dds_libraries"][0].startswith("libfastrtps"))
-        self.assertEqual(len(self.data["lockstep"]["mixed"]["dds_libraries"]), 2)
+        for vendor, library in LIBRARY.items():
+            libraries = self.data["lockstep"][vendor]["dds_libraries"]
+            self.assertEqual(len(libraries), 1, libraries)
+            self.assertTrue(libraries[0].startswith(library), libraries)
+        mixed = self.data["lockstep"]["mixed"]["dds_libraries"]
+        self.assertEqual(sorted(lib.split(".so")[0] for lib in mixed), ["libddsc", "libfastrtps"], mixed)
         self.assertEqual(self.data["lockstep"]["mixed"]["vendors"]["allocator"], "cyclonedds")
         self.assertEqual(self.data["lockstep"]["mixed"]["vendors"]["plant"], "fastdds")
 
