@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
+#include "tandem/runtime/hot_path.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_deadline.hpp"

@@ -28,6 +28,7 @@ COMMANDS = {
     "ps": Entry("tandem_cli.ps", "list the services of a system started with 'up'"),
     "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
     "chaos": Entry("tandem_cli.chaos", "inject faults into a system started with 'up'"),
+    "bench": Entry("tandem_cli.bench", "measure the middleware, the distributed loop and the simulator"),
     "keystore": Entry("tandem_cli.keystore", "create a DDS Security keystore, issue or rotate "
                       "a service's identity and permissions"),
     "monitor": Entry("tandem_cli.monitor", "watch a running system over DDS: list, hz, echo, latency, "

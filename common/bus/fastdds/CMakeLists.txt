@@ -88,3 +88,5 @@ if(TANDEM_BUILD_TESTS)
   add_test(NAME fastdds_cdr_crosscheck_test COMMAND fastdds_cdr_crosscheck_test)
   set_tests_properties(fastdds_cdr_crosscheck_test PROPERTIES LABELS unit)
 endif()
+# The raw-vendor baseline of the benchmarks (tandem bench).
+add_subdirectory(bench)

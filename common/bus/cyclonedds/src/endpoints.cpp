@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -189,7 +190,15 @@ class CycloneReader final : public RawReader {
   // writing thread for writers in this process). Cyclone serialises them per reader.
   static void on_data_available(dds_entity_t, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
-    if (self->on_data_) self->on_data_();
+    if (!self->on_data_) return;
+    try {
+      self->on_data_();
+    } catch (const std::exception& e) {
+      // An exception must not unwind through Cyclone's C threads (std::terminate): report it
+      // and keep the middleware running, as the Fast DDS backend does.
+      std::fprintf(stderr, "tandem bus (cyclonedds): data callback on topic '%s' threw: %s\n", self->topic_.c_str(),
+                   e.what());
+    }
   }
   static void on_liveliness_changed(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
@@ -220,6 +229,7 @@ class CycloneReader final : public RawReader {
   std::once_flag waitset_once_;
   dds_entity_t waitset_ = 0;
   std::function<void()> on_data_;
+  std::atomic<bool> closing_{false};
   std::atomic<uint32_t> last_alive_{0};
   std::atomic<uint64_t> deadline_missed_{0};
   std::atomic<uint64_t> liveliness_changes_{0};
