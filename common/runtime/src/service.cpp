@@ -5,8 +5,10 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
+#include <sstream>
 
 #include "tandem/config/config.hpp"
 
@@ -16,6 +18,86 @@ int64_t wall_clock_ns() {
   timespec ts{};
   clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// ------------------------------------------------------------------ network
+
+namespace {
+std::string env_or_empty(const char* name) {
+  const char* value = std::getenv(name);
+  return value ? value : "";
+}
+
+std::vector<std::string> split_peers(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) {
+    const auto first = item.find_first_not_of(" \t");
+    if (first == std::string::npos) continue;
+    out.push_back(item.substr(first, item.find_last_not_of(" \t") - first + 1));
+  }
+  return out;
+}
+}  // namespace
+
+NetworkSettings resolve_network(const ServiceOptions& o) {
+  NetworkSettings n;
+  const bool from_option = !o.network_profile.empty();
+  n.profile = from_option ? o.network_profile : env_or_empty("TANDEM_NETWORK_PROFILE");
+  const std::string profile_source = from_option ? "--network-profile" : "TANDEM_NETWORK_PROFILE";
+  if (n.profile.empty()) n.profile = "localhost";
+  if (n.profile != "localhost" && n.profile != "lan") {
+    throw std::invalid_argument(profile_source + " '" + n.profile + "': expected localhost or lan");
+  }
+  // Two layers, the environment (a container's) below the options: in each, a file gives
+  // both values and an explicit interface or peer list overrides the file's.
+  const std::string env_file = env_or_empty("TANDEM_LAN_CONFIG");
+  const std::string env_interface = env_or_empty("TANDEM_LAN_INTERFACE");
+  const std::vector<std::string> env_peers = split_peers(env_or_empty("TANDEM_LAN_PEERS"));
+  std::vector<std::string> option_peers;
+  for (const auto& p : o.lan_peers) {
+    for (auto& q : split_peers(p)) option_peers.push_back(q);
+  }
+  if (n.profile == "localhost") {
+    const char* given = !o.lan_config_file.empty() ? "--lan-config"
+                        : !o.lan_interface.empty() ? "--lan-interface"
+                        : !option_peers.empty()    ? "--lan-peers"
+                        : !env_file.empty()        ? "TANDEM_LAN_CONFIG"
+                        : !env_interface.empty()   ? "TANDEM_LAN_INTERFACE"
+                        : !env_peers.empty()       ? "TANDEM_LAN_PEERS"
+                                                   : nullptr;
+    if (given) {
+      throw std::invalid_argument(std::string(given) + " is set but the network profile is localhost: expected "
+                                  "--network-profile lan (or no lan settings)");
+    }
+    return n;
+  }
+  const auto layer = [&n](const std::string& file, const std::string& interface, const std::vector<std::string>& peers) {
+    if (!file.empty()) {
+      const config::LanConfig c = config::load_lan_config(file);
+      n.lan_interface = c.interface;
+      n.lan_peers = c.peers;
+    }
+    if (!interface.empty()) n.lan_interface = interface;
+    if (!peers.empty()) n.lan_peers = peers;
+  };
+  layer(env_file, env_interface, env_peers);
+  layer(o.lan_config_file, o.lan_interface, option_peers);
+  if (n.lan_interface.empty()) {
+    // Picking "the first interface that is up" could put a flight on the wrong network.
+    throw std::invalid_argument("--network-profile lan needs an interface: expected --lan-interface NAME|ADDRESS, "
+                                "or a --lan-config file with 'interface:'");
+  }
+  return n;
+}
+
+std::string NetworkSettings::describe() const {
+  if (profile == "localhost") return "localhost";
+  std::string text = "lan on " + lan_interface;
+  if (lan_peers.empty()) return text + ", multicast discovery";
+  text += ", peers";
+  for (const auto& p : lan_peers) text += " " + p;
+  return text;
 }
 
 // ------------------------------------------------------------------ context
@@ -46,10 +128,14 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   bus::ParticipantConfig pc;
   pc.domain_id = bus::resolve_domain_id(0);
   pc.name = name_;
-  pc.network_profile = o.network_profile;
+  const NetworkSettings network = resolve_network(o);
+  pc.network_profile = network.profile;
+  pc.lan_interface = network.lan_interface;
+  pc.lan_peers = network.lan_peers;
   pc.profile_file = o.dds_profile_file;
   participant_.emplace(bus::Participant::create(vendor, pc));
-  logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
+  logger_->info("{} on {} (domain {}, {} mode, network {})", name_, participant_->library_version(), pc.domain_id,
+                to_string(mode_), network.describe());
 
   heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
   status_writer_.emplace(participant_->writer<msg::FailsafeStatus>(topics::status, qos_for(topics::status, mode_, params_.control.rate_hz)));
@@ -212,7 +298,15 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--name", options_.name, "service instance name (heartbeat key)");
   app_.add_option("--peer-timeout-s", options_.peer_timeout_s, "give up when peers are missing this long")
       ->capture_default_str();
-  app_.add_option("--network-profile", options_.network_profile, "localhost (default) or lan")->capture_default_str();
+  app_.add_option("--network-profile", options_.network_profile,
+                  "localhost (default: $TANDEM_NETWORK_PROFILE, else localhost) or lan");
+  app_.add_option("--lan-config", options_.lan_config_file,
+                  "lan profile: YAML file with interface and optional peers (default: $TANDEM_LAN_CONFIG)");
+  app_.add_option("--lan-interface", options_.lan_interface,
+                  "lan profile: interface name or IPv4 address (default: the file's, else $TANDEM_LAN_INTERFACE)");
+  app_.add_option("--lan-peers", options_.lan_peers,
+                  "lan profile: unicast discovery peers, comma-separated IPv4 addresses (no multicast); "
+                  "default: the file's, else $TANDEM_LAN_PEERS");
   app_.add_option("--dds-profile", options_.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
 }
 

@@ -57,6 +57,17 @@ control::Scenario load_scenario(const std::filesystem::path& file);
 /// As load_scenario, from YAML text; `source` names it in error messages.
 control::Scenario scenario_from_yaml(std::string_view yaml_text, std::string_view source);
 
+/// The LAN network file of `--network-profile lan` (docs/deployment.md):
+///   interface: eth0            # required: interface name or its IPv4 address
+///   peers: [192.168.1.20, ...] # optional: unicast discovery peers (empty: multicast)
+struct LanConfig {
+  std::string interface;
+  std::vector<std::string> peers;
+};
+LanConfig load_lan_config(const std::filesystem::path& file);
+/// As load_lan_config, from YAML text; `source` names it in error messages.
+LanConfig lan_config_from_yaml(std::string_view yaml_text, std::string_view source);
+
 /// Every parameter, fully written out (controller_model as a mapping), such that
 /// params_from_yaml(params_to_yaml(p)) reproduces p exactly for any p that passes validation
 /// (angles in radians are written as the degree value that loads back to the same double).

@@ -45,10 +45,26 @@ struct ServiceOptions {
   std::string log_level = "warn";
   std::string name;                     // defaults to the service's name
   double peer_timeout_s = 30.0;
-  std::string network_profile = "localhost";
+  /// Empty: $TANDEM_NETWORK_PROFILE, else "localhost". The lan settings come from
+  /// --lan-config FILE and --lan-interface / --lan-peers (which override the file's), else
+  /// from $TANDEM_LAN_CONFIG, $TANDEM_LAN_INTERFACE, $TANDEM_LAN_PEERS (comma-separated).
+  std::string network_profile;
+  std::string lan_config_file;
+  std::string lan_interface;
+  std::vector<std::string> lan_peers;
   std::string dds_profile_file;
   std::string scenario_file;
 };
+
+/// The network settings a participant gets from the options and the environment; throws
+/// std::invalid_argument naming the option or variable when they contradict each other.
+struct NetworkSettings {
+  std::string profile;   // "localhost" or "lan"
+  std::string lan_interface;
+  std::vector<std::string> lan_peers;
+  std::string describe() const;
+};
+NetworkSettings resolve_network(const ServiceOptions& options);
 
 class ServiceContext;
 
