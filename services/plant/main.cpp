@@ -214,6 +214,11 @@ struct Plant {
 
   void run_realtime(long long steps) {
     const int64_t period_ns = static_cast<int64_t>(1e9 / ctx.params().control.rate_hz);
+    // An agent that stops answering (killed, or its host cut off) is lost after the realtime
+    // stale periods and handed back once its commands return (docs/failsafe.md).
+    const auto& fs = ctx.params().control.failsafe;
+    std::vector<runtime::InputLiveness> rotor_live(
+        n, runtime::InputLiveness(ctx.params().control.stale_after_periods(true), fs.handback_fresh_inputs, 1));
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     msg::PlantState s = publish_step();
@@ -238,9 +243,18 @@ struct Plant {
           }
         }
         if (!all_on_time) ++deadline_misses;
+        for (int i = 0; i < n; ++i) {
+          if (latest_cmd[i]) rotor_live[i].saw(latest_cmd[i]->header.step);
+        }
         if (latest_ref) r = *latest_ref;
         if (latest_setpoint) sp = *latest_setpoint;
         if (latest_wrench) w = *latest_wrench;
+      }
+      for (int i = 0; i < n; ++i) {
+        if (const auto t = rotor_live[i].evaluate(k)) {
+          ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
+                                t->now_live ? "normal" : "hold-command", t->reason);
+        }
       }
       log.record({s, r, sp, w, cmds, stage.human_force()});
       stage.apply(cmds);
