@@ -1,4 +1,4 @@
-foreach(part sim bench)
+foreach(part sim bench netdelay)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -8,6 +8,8 @@ Grammar (docs/runner.md, "Fault injection"):
     delay:TOPIC@T=MS       bus level: passed to the services in TANDEM_FAULTS
     drop:TOPIC@T+D=P       bus level
     corrupt:TOPIC@T+D      bus level
+    netem:HOST@T=MS[,jitter=MS][,loss=PCT]   link (--hosts): tc netem on the host's link
+    partition:HOST@T+D     link (--hosts): the host's link down for D seconds (wall time)
 
 T and D are seconds: `12`, `12.5` or `12s`. For `tandem chaos`, `@now` or no `@T` at all
 means immediately.
@@ -37,12 +39,18 @@ RESTART_KILL_AFTER_S = 5.0
 @dataclass(frozen=True)
 class Kind:
     name: str
-    process: bool  # fired by the runner (else passed to the services' bus layer)
+    process: bool  # fired by the runner on a service (else bus or link)
     duration: bool  # takes +D
     value: str = ""  # what =VALUE is ("MS", "P"), or "" when it takes none
+    link: bool = False  # fired by the runner on a host's link (needs --hosts)
+
+    @property
+    def bus(self):
+        """Passed to the services' bus layer in TANDEM_FAULTS."""
+        return not self.process and not self.link
 
     def form(self):
-        target = "SERVICE" if self.process else "TOPIC"
+        target = "SERVICE" if self.process else "HOST" if self.link else "TOPIC"
         return (f"{self.name}:{target}@T" + ("+D" if self.duration else "")
                 + (f"={self.value}" if self.value else ""))
 
@@ -54,8 +62,11 @@ KINDS = {kind.name: kind for kind in (
     Kind("delay", process=False, duration=False, value="MS"),
     Kind("drop", process=False, duration=True, value="P"),
     Kind("corrupt", process=False, duration=True),
+    Kind("netem", process=False, duration=False, value="MS[,jitter=MS][,loss=PCT]", link=True),
+    Kind("partition", process=False, duration=True, link=True),
 )}
 PROCESS_KINDS = tuple(name for name, kind in KINDS.items() if kind.process)
+LINK_KINDS = tuple(name for name, kind in KINDS.items() if kind.link)
 
 _SECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)s?$")
 _MILLISECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)(?:ms)?$")
@@ -71,12 +82,25 @@ class Fault:
     target: str
     t_s: float | None  # sim time; None: immediately (`tandem chaos ...@now`)
     duration_s: float | None = None
-    value: float | None = None  # delay: milliseconds; drop: probability
+    value: float | None = None  # delay, netem: milliseconds; drop: probability
     spec: str = ""  # as written
+    options: tuple = ()  # netem: (("jitter", ms), ("loss", percent)) as given
 
     @property
     def process(self):
         return KINDS[self.kind].process
+
+    @property
+    def link(self):
+        return KINDS[self.kind].link
+
+    @property
+    def by_runner(self):
+        """Fired by the runner (process and link kinds), not by the services."""
+        return not KINDS[self.kind].bus
+
+    def option(self, name):
+        return dict(self.options).get(name)
 
     def canonical(self):
         """The spec with plain decimal numbers (seconds, milliseconds, probability), no units:
@@ -86,6 +110,8 @@ class Fault:
             text += f"+{_plain(self.duration_s)}"
         if self.value is not None:
             text += f"={_plain(self.value)}"
+        for name, value in self.options:
+            text += f",{name}={_plain(value)}"
         return text
 
 
@@ -98,8 +124,10 @@ def grammar():
     return ", ".join(kind.form() for kind in KINDS.values())
 
 
-def parse(text, services, source="--fault", allow_now=False, process_only=False):
-    """One spec as a Fault; a UsageError naming source, the spec and the expected form."""
+def parse(text, services, source="--fault", allow_now=False, process_only=False, hosts=None):
+    """One spec as a Fault; a UsageError naming source, the spec and the expected form.
+
+    hosts: the host names of --hosts (None: no hosts, so no link faults)."""
     where = f"{source} {text!r}"
     name, sep, rest = text.strip().partition(":")
     if not sep:
@@ -109,13 +137,18 @@ def parse(text, services, source="--fault", allow_now=False, process_only=False)
                          f"{', '.join(KINDS)}")
     kind = KINDS[name]
     if process_only and not kind.process:
-        raise UsageError(f"{where}: {name!r} is a bus-level fault, which the services apply "
-                         f"from TANDEM_FAULTS when they start: give it to 'tandem run --fault'; "
+        what = ("a link fault, which needs the hosts of 'tandem run --hosts'" if kind.link else
+                "a bus-level fault, which the services apply from TANDEM_FAULTS when they start")
+        raise UsageError(f"{where}: {name!r} is {what}: give it to 'tandem run --fault'; "
                          f"here the kinds are: {', '.join(PROCESS_KINDS)}")
+    if kind.link and hosts is None:
+        raise UsageError(f"{where}: {name!r} is a link fault between hosts: it needs "
+                         f"--hosts FILE (without hosts there are no links)")
     form = f"expected {kind.form()}"
     value_text = None
     if kind.value:
-        rest, sep, value_text = rest.rpartition("=")
+        # netem's value holds '=' itself (jitter=MS): its value starts at the first one.
+        rest, sep, value_text = (rest.partition("=") if kind.link else rest.rpartition("="))
         if not sep:
             raise UsageError(f"{where}: missing '={kind.value}'; {form}")
     elif "=" in rest:
@@ -134,7 +167,7 @@ def parse(text, services, source="--fault", allow_now=False, process_only=False)
         when, plus, duration_text = when.partition("+")
         if not plus:
             duration_text = None
-    _check_target(target, kind, services, where, form)
+    _check_target(target, kind, hosts if kind.link else services, where, form)
     t_s = _time(when, "time", where, form, allow_now)
     duration_s = None
     if kind.duration:
@@ -145,23 +178,62 @@ def parse(text, services, source="--fault", allow_now=False, process_only=False)
             raise UsageError(f"{where}: duration {duration_text!r} must be greater than 0")
     elif duration_text is not None:
         raise UsageError(f"{where}: {name} takes no '+D'; {form}")
-    value = _value(kind, value_text, where, form) if kind.value else None
+    options = ()
+    if kind.name == "netem":
+        value, options = _netem_value(value_text, where, form)
+    elif kind.value:
+        value = _value(kind, value_text, where, form)
+    else:
+        value = None
     return Fault(kind=name, target=target, t_s=t_s, duration_s=duration_s, value=value,
-                 spec=text.strip())
+                 spec=text.strip(), options=options)
 
 
-def parse_all(texts, services, source="--fault", allow_now=False, process_only=False):
-    return [parse(text, services, source, allow_now, process_only) for text in texts]
+def parse_all(texts, services, source="--fault", allow_now=False, process_only=False,
+              hosts=None):
+    return [parse(text, services, source, allow_now, process_only, hosts) for text in texts]
+
+
+def _netem_value(text, where, form):
+    """DELAY_MS[,jitter=MS][,loss=PCT] -> (delay ms, options)."""
+    delay_text, *extras = [part.strip() for part in text.split(",")]
+    match = _MILLISECONDS.match(delay_text)
+    if not match:
+        raise UsageError(f"{where}: delay {delay_text!r} is not a number of milliseconds "
+                         f"(e.g. 5 or 5ms); {form}")
+    options = {}
+    for extra in extras:
+        key, sep, number = extra.partition("=")
+        if key not in ("jitter", "loss") or not sep:
+            raise UsageError(f"{where}: {extra!r}: expected jitter=MS or loss=PCT; {form}")
+        if key in options:
+            raise UsageError(f"{where}: {key} given twice; {form}")
+        if key == "jitter":
+            found = _MILLISECONDS.match(number.strip())
+            if not found:
+                raise UsageError(f"{where}: jitter {number!r} is not a number of milliseconds; "
+                                 f"{form}")
+            options[key] = float(found.group(1))
+        else:
+            found = _NUMBER.match(number.strip().rstrip("%"))
+            if not found or float(found.group(1)) > 100:
+                raise UsageError(f"{where}: loss {number!r} is not a percentage from 0 to "
+                                 f"100; {form}")
+            options[key] = float(found.group(1))
+    if float(match.group(1)) == 0 and not options:
+        raise UsageError(f"{where}: a netem of 0 ms without jitter or loss does nothing; {form}")
+    return float(match.group(1)), tuple((k, options[k]) for k in ("jitter", "loss")
+                                        if k in options)
 
 
 def _check_target(target, kind, services, where, form):
+    what = "service" if kind.process else "host" if kind.link else "topic"
     if not target:
-        raise UsageError(f"{where}: missing the {'service' if kind.process else 'topic'}; "
-                         f"{form}")
-    if kind.process and target not in services:
-        raise UsageError(f"{where}: unknown service {target!r}; services are: "
+        raise UsageError(f"{where}: missing the {what}; {form}")
+    if (kind.process or kind.link) and target not in services:
+        raise UsageError(f"{where}: unknown {what} {target!r}; {what}s are: "
                          f"{', '.join(services)}")
-    if not kind.process and not _TOPIC.match(target):
+    if kind.bus and not _TOPIC.match(target):
         raise UsageError(f"{where}: topic {target!r}: expected letters, digits, '_' and '/' "
                          f"inside (e.g. tandem/state, or state for tandem/state)")
 
@@ -199,7 +271,7 @@ def _value(kind, text, where, form):
 
 def bus_env(faults):
     """The TANDEM_FAULTS value for the bus-level faults, or None when there are none."""
-    bus = [fault.canonical() for fault in faults if not fault.process]
+    bus = [fault.canonical() for fault in faults if not fault.by_runner]
     return ";".join(bus) if bus else None
 
 
@@ -225,11 +297,11 @@ class Entry:
     def __init__(self, fault, tag=None):
         self.fault = fault
         self.tag = tag  # groups the faults of one `tandem chaos` request
-        self.status = "pending" if fault.process else "passed"
+        self.status = "pending" if fault.by_runner else "passed"
         self.fired_t_s = None
         self.wall_time = None
         self.detail = ("passed to every service in TANDEM_FAULTS (applied by their bus layer)"
-                       if not fault.process else "")
+                       if not fault.by_runner else "")
 
     def record(self):
         """The public form (summary.json `faults`)."""
@@ -248,8 +320,11 @@ class Injector:
 
     Single-threaded like the supervisor: the caller's loop calls wait() instead of sleeping."""
 
-    def __init__(self, supervisor, clock_path, faults=(), log=lambda message: None):
+    def __init__(self, supervisor, clock_path, faults=(), log=lambda message: None,
+                 network=None):
         self.supervisor = supervisor
+        self.network = network  # netns.Network of --hosts, for the link faults
+        self.log_dir = None  # where a link fault's helper logs (the run's logs/)
         self.clock_path = clock_path
         self.log = log
         self.entries = []
@@ -295,9 +370,12 @@ class Injector:
 
     def _fire(self, entry, now):
         fault = entry.fault
-        service = self.supervisor.service(fault.target)
         entry.wall_time = time.time()
         when = "" if self.clock_seen is None else f" at sim t={self.clock_seen:.3f} s"
+        if fault.link:
+            self._fire_link(entry, now, when)
+            return
+        service = self.supervisor.service(fault.target)
         if fault.kind == "restart" and service.status not in ("running", "stopping"):
             # Not running (exited, or waiting for a policy restart): start it now.
             self.supervisor.restart_now(service)
@@ -328,6 +406,21 @@ class Injector:
             self._mark(entry, f"SIGTERM to pid {pid}")
         self.log(f"fault {fault.spec}: {entry.detail}{when}")
 
+    def _fire_link(self, entry, now, when):
+        fault, network = entry.fault, self.network
+        if fault.kind == "netem":
+            applied = network.set_netem(fault.target, _plain(fault.value),
+                                        fault.option("jitter") and _plain(fault.option("jitter")),
+                                        fault.option("loss") and _plain(fault.option("loss")),
+                                        log_dir=self.log_dir)
+            self._mark(entry, applied)
+        else:
+            network.set_link(fault.target, up=False)
+            self._resume.append((now + fault.duration_s, entry, None))
+            self._mark(entry, f"link of {fault.target} down for {_plain(fault.duration_s)} s "
+                              f"(wall time)")
+        self.log(f"fault {fault.spec}: {entry.detail}{when}")
+
     def _mark(self, entry, detail):
         entry.status = "fired"
         entry.fired_t_s = self.clock_seen
@@ -337,6 +430,11 @@ class Injector:
         for item in [item for item in self._resume if now >= item[0]]:
             _, entry, pid = item
             self._resume.remove(item)
+            if entry.fault.link:
+                self.network.set_link(entry.fault.target, up=True)
+                entry.detail += "; link up"
+                self.log(f"fault {entry.fault.spec}: link of {entry.fault.target} up")
+                continue
             _signal_group(pid, signal.SIGCONT)
             entry.detail += "; SIGCONT"
             self.log(f"fault {entry.fault.spec}: SIGCONT to pid {pid}")
@@ -360,6 +458,10 @@ class Injector:
         """Before stopping everything: resume every stopped group (a stopped process would
         not act on SIGINT/SIGTERM and could only be SIGKILLed), and note what never fired."""
         for _, entry, pid in self._resume:
+            if entry.fault.link:
+                self.network.set_link(entry.fault.target, up=True)
+                entry.detail += "; link up (early: stopping)"
+                continue
             _signal_group(pid, signal.SIGCONT)
             entry.detail += "; SIGCONT (early: stopping)"
         self._resume = []

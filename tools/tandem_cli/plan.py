@@ -17,6 +17,7 @@ class ServiceSpec:
     vendor: str
     restart: RestartPolicy
     log_path: str
+    host: str | None = None  # --hosts: the host (network namespace) it runs on
 
 
 @dataclass

@@ -3,7 +3,7 @@
 import json
 import os
 
-_PUBLIC_FIELDS = ("name", "pid", "vendor", "dds_library", "dds_libraries_mapped", "command",
+_PUBLIC_FIELDS = ("name", "host", "pid", "vendor", "dds_library", "dds_libraries_mapped", "command",
                   "exit_code", "signal", "restarts", "restart_policy", "log", "stopped_with")
 
 

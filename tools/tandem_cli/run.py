@@ -4,7 +4,7 @@ import os
 import sys
 import time
 
-from . import fault, fault_table, options, report
+from . import fault, fault_table, hosts, netns, options, paths, report
 from .command import Subcommand
 from .errors import RunFailure
 from .plan import build_plan, prepare_out_dir
@@ -24,8 +24,17 @@ the exit code is 1. Logs go to DIR/logs/<service>.log, the process table to
 DIR/processes.json. --fault SPEC injects a fault (see docs/runner.md, "Fault injection"):
 kill:SERVICE@T, stop:SERVICE@T+D, restart:SERVICE@T at sim time T (D in wall seconds), and
 delay:TOPIC@T=MS, drop:TOPIC@T+D=P, corrupt:TOPIC@T+D passed to the services in
-TANDEM_FAULTS. An injected fault never fails the run by itself. Exit codes: 0 success,
-1 failure or timeout, 2 usage or configuration error, 128+N interrupted by signal N."""
+TANDEM_FAULTS. An injected fault never fails the run by itself.
+
+--hosts FILE places the services on hosts (deploy/hosts.yaml is the default layout): each
+host is a network namespace with its own address, joined by a bridge namespace, and the
+services use the lan network profile on it; the namespaces are removed at the end, also
+when interrupted. Link faults between hosts: netem:HOST@T=MS[,jitter=MS][,loss=PCT] (tc netem
+on the host's link from sim time T on) and partition:HOST@T+D (the link down for D s of
+wall time). See docs/deployment.md.
+
+Exit codes: 0 success, 1 failure or timeout, 2 usage or configuration error, 128+N
+interrupted by signal N."""
 
 
 def configure(parser):
@@ -34,21 +43,36 @@ def configure(parser):
                         default=DEFAULT_TIMEOUT_S,
                         help=f"stop and fail after S seconds (default {DEFAULT_TIMEOUT_S:g})")
     parser.add_argument("--quiet", action="store_true", help="no end summary")
+    parser.add_argument("--hosts", metavar="FILE",
+                        help="place the services on hosts, each a network namespace "
+                             "(e.g. deploy/hosts.yaml; needs root)")
     options.add_fault_option(parser)
 
 
 def run(args):
     out_dir = os.path.abspath(args.out)
     plan = build_plan(args, out_dir)
-    faults = fault.parse_all(args.faults, [spec.name for spec in plan.services])
+    names = [spec.name for spec in plan.services]
+    layout = hosts.load(args.hosts, names) if args.hosts else None
+    faults = fault.parse_all(args.faults, names, hosts=layout.names() if layout else None)
+    if layout:
+        netns.check_available()
     prepare_out_dir(out_dir)
     fault.prepare(plan, os.path.join(out_dir, fault.CLOCK_FILE_NAME), faults)
+    network = (_place_on_hosts(plan, layout, out_dir, paths.bin_dir(args.invoked_as))
+               if layout else None)
     supervisor = Supervisor(plan.services, final_on_success={plan.plant})
     injector = fault.Injector(supervisor, fault.clock_path_of(plan), faults,
-                              log=lambda message: _note(args, message))
+                              log=lambda message: _note(args, message), network=network)
+    injector.log_dir = os.path.join(out_dir, "logs")
     with StopSignals() as signals:
         started = time.monotonic()
         try:
+            if network:
+                stale = netns.remove_stale()
+                if stale:
+                    _note(args, f"removed namespaces left by an earlier run: {', '.join(stale)}")
+                network.create()
             supervisor.start_all(should_abort=lambda: signals.received is not None)
             failure = _watch(supervisor, plan, args, signals, started, injector)
         except RunFailure as error:
@@ -56,6 +80,8 @@ def run(args):
         finally:
             injector.release()
             killed = supervisor.stop_all()
+            if network:
+                network.remove()
             report.write_processes(out_dir, supervisor.records())
     _report_sigkills(killed)
     summary = _save_faults(out_dir, injector) if faults else None
@@ -75,6 +101,33 @@ def run(args):
         print(f"tandem run: {failure}", file=sys.stderr)
         return 1
     return 0
+
+
+def _place_on_hosts(plan, layout, out_dir, bin_dir):
+    """Each service runs inside its host's namespace on the lan profile, with that host's
+    network file (written to DIR/hosts/<host>.yaml: its address, and in peers mode every
+    host's address as unicast peers)."""
+    network = netns.Network(layout, bin_dir=bin_dir)
+    directory = os.path.join(out_dir, "hosts")
+    os.makedirs(directory, exist_ok=True)
+    files = {}
+    for host in layout.hosts:
+        path = os.path.join(directory, f"{host.name}.yaml")
+        peers = layout.peers() if layout.discovery == "peers" else []
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(f"# host {host.name} of {layout.path}, namespace "
+                         f"{network.namespace(host.name)}\n"
+                         f"interface: {host.address}\npeers: [{', '.join(peers)}]\n")
+        files[host.name] = path
+    for spec in plan.services:
+        host = layout.host_of(spec.name)
+        spec.host = host.name
+        spec.argv = [*network.exec_prefix(host.name), *spec.argv,
+                     "--network-profile", "lan", "--lan-config", files[host.name]]
+        # The options decide; lan settings of the runner's own environment must not mix in.
+        spec.env.update(TANDEM_NETWORK_PROFILE="lan", TANDEM_LAN_CONFIG="",
+                        TANDEM_LAN_INTERFACE="", TANDEM_LAN_PEERS="")
+    return network
 
 
 def _watch(supervisor, plan, args, signals, started, injector):

@@ -132,7 +132,8 @@ class ServiceProcess:
     def record(self):
         """This service as a processes.json / state entry."""
         return {
-            "name": self.spec.name, "pid": self.pid, "pid_ticks": self.pid_ticks,
+            "name": self.spec.name, "host": self.spec.host, "pid": self.pid,
+            "pid_ticks": self.pid_ticks,
             "status": self.status, "vendor": self.spec.vendor,
             "dds_library": self.dds.library(self.spec.vendor),
             "dds_libraries_mapped": self.dds.all_libraries(),
