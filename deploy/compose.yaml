@@ -3,8 +3,11 @@
 # Used three ways: `tandem run` / `tandem up` start these commands as local processes
 # (honouring command, environment, depends_on, restart and x-tandem; see docs/runner.md),
 # and podman-compose / docker compose run the same file with containers of
-# localhost/tandem:latest. The variables below are set by the runner from its options;
-# for a container run, export them (TANDEM_SCENARIO is required).
+# localhost/tandem:latest (built by `tandem deploy image`; docs/deployment.md). The variables
+# below are set by the runner from its options; for a container run, export them
+# (TANDEM_SCENARIO is required, a path inside the image such as
+# /opt/tandem/scenarios/paper-mission.yaml) and CONTAINERS_CONF=deploy/containers.conf.
+# In the image the services use the lan profile on eth0 of the internal network below.
 name: tandem
 
 # Shared settings, merged into each service with `<<: *service` (plain YAML merge keys).
@@ -17,6 +20,9 @@ x-service: &service
     TANDEM_DDS: "${TANDEM_DDS:-cyclonedds}"
     TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"
   networks: [tandem]
+  # Containers: one host directory at /out for every service (the plant writes the flight
+  # record there; a parameter overlay placed there can be named by TANDEM_PARAMS=/out/...).
+  volumes: ["${TANDEM_HOST_OUT:-./out}:/out"]
 
 services:
   force-bridge:

@@ -9,9 +9,9 @@ base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
-      iproute2 procps)
+      iproute2 iptables procps)
 net=(tshark iptables)
-compose=(podman podman-compose runc debootstrap)
+compose=(podman podman-compose runc catatonit debootstrap)
 
 wanted=("${base[@]}")
 while [ $# -gt 0 ]; do

@@ -28,8 +28,9 @@ COMMANDS = {
     "ps": Entry("tandem_cli.ps", "list the services of a system started with 'up'"),
     "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
     "chaos": Entry("tandem_cli.chaos", "inject faults into a system started with 'up'"),
+    "deploy": Entry("tandem_cli.deploy", "build the container images of deploy/compose.yaml"),
     "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
-    # Later: "monitor", "record", "bench", "keystore", "deploy" -- one line each.
+    # Later: "monitor", "record", "bench", "keystore" -- one line each.
 }
 
 
