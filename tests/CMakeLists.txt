@@ -1,4 +1,4 @@
-foreach(part unit tools integration fault fuzz)
+foreach(part unit tools integration fault fuzz hosts compose)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
