@@ -108,6 +108,9 @@ def down(args):
     if shutil.which("podman-compose") is None:
         raise UsageError("podman-compose not found: tools/install-deps.sh --with compose")
     label = f"label=io.podman.compose.project={project}"
+    # podman-compose interpolates the whole file even for `down`, and the file requires a
+    # scenario: any value does to take the project down.
+    os.environ.setdefault("TANDEM_SCENARIO", "/opt/tandem/scenarios/hover.yaml")
     _run(["podman-compose", "-f", compose_file, "-p", project, "down"], "podman-compose down")
     for kind in ("container", "network"):
         listed = subprocess.run(["podman", kind, "ls", "-a", "-q", "--filter", label]

@@ -5,6 +5,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <ctime>
 #include <iostream>
@@ -296,7 +297,8 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--mode", options_.mode, "timing mode: lockstep or realtime")->capture_default_str();
   app_.add_option("--log-level", options_.log_level, "trace, debug, info, warn, error")->capture_default_str();
   app_.add_option("--name", options_.name, "service instance name (heartbeat key)");
-  app_.add_option("--peer-timeout-s", options_.peer_timeout_s, "give up when peers are missing this long")
+  app_.add_option("--peer-timeout-s", options_.peer_timeout_s,
+                  "give up when peers are missing this long (default: $TANDEM_PEER_TIMEOUT_S, else 30)")
       ->capture_default_str();
   app_.add_option("--network-profile", options_.network_profile,
                   "localhost (default: $TANDEM_NETWORK_PROFILE, else localhost) or lan");
@@ -321,6 +323,20 @@ int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceCont
     return app_.exit(e) == 0 ? 0 : 2;
   }
   if (options_.name.empty()) options_.name = default_name_;
+  // Containers started one by one by a compose tool may take longer than the default to all be
+  // up: their image sets the peer timeout in the environment (the option still wins).
+  if (app_.count("--peer-timeout-s") == 0) {
+    if (const char* env = std::getenv("TANDEM_PEER_TIMEOUT_S"); env && *env) {
+      char* end = nullptr;
+      const double v = std::strtod(env, &end);
+      if (end == env || *end != '\0' || !(v > 0) || !std::isfinite(v)) {
+        std::cerr << "tandem-" << kind_ << ": TANDEM_PEER_TIMEOUT_S '" << env
+                  << "': expected a number of seconds > 0\n";
+        return 2;
+      }
+      options_.peer_timeout_s = v;
+    }
+  }
   const std::string who = "tandem-" + kind_ + (options_.name.empty() ? "" : " (" + options_.name + ")");
   sigset_t stop_signals;
   block_stop_signals(stop_signals);
