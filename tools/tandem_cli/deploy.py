@@ -32,13 +32,16 @@ TOOLS = {"podman": "podman", "debootstrap": "debootstrap", "runc": "runc"}
 
 DESCRIPTION = """\
 tandem deploy image [--build DIR] [--rebuild-base] [--mirror URL]
+tandem deploy down [--compose FILE] [-p PROJECT]
 
 Build the images of deploy/compose.yaml locally: the Debian 12 base image with debootstrap
 (unless it exists) and localhost/tandem:latest from the build directory's executables
 (build the project first). Needs root and `tools/install-deps.sh --with compose`.
 Podman runs with CONTAINERS_CONF=deploy/containers.conf. Then:
   export CONTAINERS_CONF=$PWD/deploy/containers.conf TANDEM_SCENARIO=/opt/tandem/scenarios/paper-mission.yaml
-  podman-compose -f deploy/compose.yaml up -d ... podman-compose -f deploy/compose.yaml down
+  podman-compose -f deploy/compose.yaml up -d
+  ...
+  tandem deploy down    # podman-compose down, and the network podman-compose 1.0.3 leaves
 (docs/deployment.md)."""
 
 
