@@ -3,7 +3,8 @@ default layout of deploy/hosts.yaml (ground station, flight computer, one host p
 simulator), the services on the lan profile bound to their host's address.
 
 - lockstep on Fast DDS with unicast peers (no multicast), on Cyclone DDS with multicast
-  discovery, and mixed: each equals tandem-sim to <= 1e-9 in every column;
+  discovery, and mixed (alternating vendors) with unicast peers: each equals tandem-sim to
+  <= 1e-9 in every column;
 - realtime on Cyclone DDS: completes, final position within 2 cm of tandem-sim's;
 - every process maps its vendor's library and runs on its host's address; after each run
   nothing of it is left (namespaces, links, qdiscs, processes).
@@ -86,7 +87,7 @@ class PaperMissionAcrossHosts(unittest.TestCase):
     def test_lockstep_fast_cyclone_mixed_equal_the_simulator(self):
         runs = {"fast-peers": ("peers", {s: "fastdds" for s in t.SERVICES}),
                 "cyclone-multicast": ("multicast", {s: "cyclonedds" for s in t.SERVICES}),
-                "mixed-multicast": ("multicast", MIXED)}
+                "mixed-peers": ("peers", MIXED)}
         with concurrent.futures.ThreadPoolExecutor(max_workers=3) as pool:
             futures = {name: pool.submit(self.fly, name, discovery, "lockstep", vendors)
                        for name, (discovery, vendors) in runs.items()}
