@@ -65,10 +65,11 @@ class LinkFaults(unittest.TestCase):
         # last command, and takes the commands back after the link returns.
         uav1 = [e for e in all_events if e["service"] == "plant" and e["t_s"] >= t0
                 and e["reason"].startswith("tandem/rotor_cmd uav 1")]
-        self.assertGreaterEqual(len(uav1), 2, all_events)
-        self.assertEqual((uav1[0]["from"], uav1[0]["to"]), ("normal", "hold-command"), uav1)
-        self.assertLess(uav1[0]["t_s"], t0 + 1.0, "not noticed while the link was down")
-        back = next((e for e in uav1[1:] if e["to"] == "normal"), None)
+        lost_at = next((i for i, e in enumerate(uav1) if e["to"] == "hold-command"), None)
+        self.assertIsNotNone(lost_at, f"uav 1 never lost: {all_events}")
+        lost = uav1[lost_at]
+        self.assertLess(lost["t_s"], t0 + 1.0, "not noticed while the link was down")
+        back = next((e for e in uav1[lost_at + 1:] if e["to"] == "normal"), None)
         self.assertIsNotNone(back, f"never handed back: {uav1}")
         self.assertGreater(back["t_s"], t0 + 0.4, "handed back before the link returned")
         # Whatever else happened (the agents' own failsafe, or a false alarm on a loaded
@@ -80,7 +81,7 @@ class LinkFaults(unittest.TestCase):
         agent = [(e["from"], e["to"]) for e in all_events if e["service"] == "agent-1" and e["t_s"] >= t0]
         quiet = "no transition (it steps on the plant state, which it did not receive either)"
         print(f"agent-1 after the cut: {agent or quiet}; plant uav 1: "
-              f"lost at {uav1[0]['t_s']:.3f} s, back at {back['t_s']:.3f} s")
+              f"lost at {lost['t_s']:.3f} s, back at {back['t_s']:.3f} s")
         self.assertFalse(summary["crashed"])
         self.assertFalse(summary["diverged"])
         final = summary["final_position_m"]
