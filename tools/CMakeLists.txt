@@ -1,4 +1,4 @@
-foreach(part sim bench monitor)
+foreach(part sim bench monitor netdelay)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -47,13 +47,29 @@ struct ServiceOptions {
   std::string log_level = "warn";
   std::string name;                     // defaults to the service's name
   double peer_timeout_s = 30.0;
-  std::string network_profile = "localhost";
+  /// Empty: $TANDEM_NETWORK_PROFILE, else "localhost". The lan settings come from
+  /// --lan-config FILE and --lan-interface / --lan-peers (which override the file's), else
+  /// from $TANDEM_LAN_CONFIG, $TANDEM_LAN_INTERFACE, $TANDEM_LAN_PEERS (comma-separated).
+  std::string network_profile;
+  std::string lan_config_file;
+  std::string lan_interface;
+  std::vector<std::string> lan_peers;
   std::string dds_profile_file;
   std::string scenario_file;
   /// A tandem keystore: run with DDS Security as the identity enclaves/<name> of it.
   std::string secure_dir;
   bool fast_statistics = false;         // Fast DDS statistics topics (docs/monitoring.md)
 };
+
+/// The network settings a participant gets from the options and the environment; throws
+/// std::invalid_argument naming the option or variable when they contradict each other.
+struct NetworkSettings {
+  std::string profile;   // "localhost" or "lan"
+  std::string lan_interface;
+  std::vector<std::string> lan_peers;
+  std::string describe() const;
+};
+NetworkSettings resolve_network(const ServiceOptions& options);
 
 class ServiceContext;
 
