@@ -1,9 +1,12 @@
 // tandem-attitude-ctrl: attitude setpoint + state -> total wrench command [U_th, U_m].
-// Wiring only; the controller is chain::AttitudeStage.
+// Runs as a hot-standby pair with --role primary|backup (docs/failsafe.md): the controller is
+// stateless, so a backup on the same inputs computes the same commands. Wiring only; the
+// controller is chain::AttitudeStage.
 #include <mutex>
 
 #include "tandem/chain/stages.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/standby.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
@@ -14,13 +17,19 @@ using runtime::topics::wrench_cmd;
 namespace {
 struct Attitude {
   explicit Attitude(runtime::ServiceContext& ctx)
-      : ctx(ctx), stage(ctx.params()), out(ctx.publisher<msg::WrenchCmd>(wrench_cmd, 2)) {}
+      : ctx(ctx), stage(ctx.params()), out(ctx.publisher<msg::WrenchCmd>(wrench_cmd, 2)), standby(ctx, mutex) {}
 
   // Lockstep: step k from setpoint k and state k. Realtime: on every setpoint, with the newest
   // state.
   void try_step() {
     if (ctx.mode() == runtime::Mode::lockstep) {
-      const auto k = setpoints.oldest();
+      auto k = setpoints.oldest();
+      // Started late (a backup joining a running chain): a setpoint whose state came before
+      // this reader matched can never complete; states arrive in order.
+      while (k && !states.complete(*k) && states.oldest() && *states.oldest() > *k) {
+        setpoints.drop_before(*k + 1);
+        k = setpoints.oldest();
+      }
       if (!k || !setpoints.complete(*k) || !states.complete(*k)) return;
       const auto sp = setpoints.take(*k);
       compute(sp.front(), states.take(*k).front());
@@ -34,6 +43,7 @@ struct Attitude {
   void compute(const msg::AttitudeSetpoint& sp, const msg::PlantState& s) {
     msg::WrenchCmd w = stage.step(sp, s);
     out.publish(w);
+    standby.published([this, w]() mutable { out.publish(w); });
   }
 
   runtime::ServiceContext& ctx;
@@ -43,11 +53,13 @@ struct Attitude {
   runtime::StepInbox<msg::PlantState> states;
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::WrenchCmd> out;
+  runtime::StandbyRepublisher standby;   // last: its thread stops before the rest goes
 };
 }  // namespace
 
 int main(int argc, char** argv) {
   runtime::ServiceMain svc("attitude-ctrl", "tandem-attitude-ctrl: FNTSMC attitude controller");
+  svc.enable_standby();
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto a = std::make_shared<Attitude>(ctx);
     ctx.subscribe<msg::AttitudeSetpoint>(setpoint, 1, [a](const msg::AttitudeSetpoint& sp, const bus::SampleInfo&) {

@@ -7,6 +7,7 @@
 #include "tandem/chain/stages.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/standby.hpp"
 #include "tandem/runtime/step_deadline.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 
@@ -78,6 +79,8 @@ struct Position {
     } else {
       return;   // nothing to track yet
     }
+    // Hot standby: a backup continues from the primary's state after the previous step.
+    if (ctx.backup()) if (const auto primary = primary_state.of_step(k - 1)) stage.restore(*primary);
     msg::AttitudeSetpoint sp = stage.step(r, *latest_state);
     out.publish(sp);
     msg::PositionCtrlState st;
@@ -86,6 +89,7 @@ struct Position {
     st.filter_value_rad = chain::to_array(stage.filter_state().value);
     st.filter_rate_radps = chain::to_array(stage.filter_state().rate);
     state_out.publish(st);
+    standby.published([this, sp]() mutable { out.publish(sp); });
     done_step = k;
   }
 
@@ -111,11 +115,14 @@ struct Position {
   runtime::StepDeadline deadline;
   long long done_step = -1;
   std::optional<control::Vec3> restored_kv;
+  runtime::RecentSamples<msg::PositionCtrlState> primary_state;   // a backup follows it
+  runtime::StandbyRepublisher standby{ctx, mutex};                  // last: stops first
 };
 }  // namespace
 
 int main(int argc, char** argv) {
   runtime::ServiceMain svc("position-ctrl", "tandem-position-ctrl: adaptive backstepping position controller");
+  svc.enable_standby();
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto p = std::make_shared<Position>(ctx);
     // Read the previous instance's state (if any) before taking part in the chain.
@@ -127,6 +134,10 @@ int main(int argc, char** argv) {
     }
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->on_reference(r); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) { p->on_state(s); });
+    if (ctx.backup()) {
+      ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0,
+                                            [p](const msg::PositionCtrlState& st, const bus::SampleInfo&) { p->primary_state.put(st); });
+    }
     if (!ctx.wait_ready()) return;
     p->run_until_stopped();
   });

@@ -169,6 +169,12 @@ PositionStage::PositionStage(const control::Params& params)
       filter_(params.control.command_filter, params.control.dt_s()),
       controller_state_(controller_.initial_state()) {}
 
+void PositionStage::restore(const msg::PositionCtrlState& published) {
+  controller_state_.kv_hat = vec(published.kv_hat);
+  filter_state_.value = vec(published.filter_value_rad);
+  filter_state_.rate = vec(published.filter_rate_radps);
+}
+
 msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const msg::PlantState& state) {
   control::PositionReference ref;
   ref.position_m = vec(reference.position_m);

@@ -168,6 +168,15 @@ const Table<c::FailsafeParams>& failsafe_table() {
   return table;
 }
 
+const Table<c::StandbyParams>& standby_table() {
+  using S = c::StandbyParams;
+  static const Table<S> table{
+      field("liveliness_lease_ms", &S::liveliness_lease_ms, number(closed(1, 60000), "ms")),
+      field("republish_ms", &S::republish_ms, number(closed(1, 60000), "ms")),
+  };
+  return table;
+}
+
 const Table<c::ControlParams>& control_table() {
   using C = c::ControlParams;
   static const Table<C> table{
@@ -179,6 +188,7 @@ const Table<c::ControlParams>& control_table() {
       field("allocation", &C::allocation, section(allocation_table())),
       field("bridge", &C::bridge, section(bridge_table())),
       field("failsafe", &C::failsafe, section(failsafe_table())),
+      field("standby", &C::standby, section(standby_table())),
   };
   return table;
 }

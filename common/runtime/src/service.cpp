@@ -24,6 +24,8 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
     : kind_(std::move(service_kind)),
       name_(o.name.empty() ? kind_ : o.name),
       mode_(parse_mode(o.mode)),
+      backup_(o.role == "backup"),
+      strength_(o.ownership_strength.value_or(backup_ ? 50 : 100)),
       peer_timeout_s_(o.peer_timeout_s) {
   logger_ = spdlog::stderr_color_mt(name_);
   logger_->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
@@ -49,7 +51,8 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   pc.network_profile = o.network_profile;
   pc.profile_file = o.dds_profile_file;
   participant_.emplace(bus::Participant::create(vendor, pc));
-  logger_->info("{} on {} (domain {}, {} mode)", name_, participant_->library_version(), pc.domain_id, to_string(mode_));
+  logger_->info("{} on {} (domain {}, {} mode, {} with ownership strength {})", name_, participant_->library_version(),
+                pc.domain_id, to_string(mode_), backup_ ? "backup" : "primary", strength_);
 
   heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
   status_writer_.emplace(participant_->writer<msg::FailsafeStatus>(topics::status, qos_for(topics::status, mode_, params_.control.rate_hz)));
@@ -174,6 +177,9 @@ void ServiceContext::publish_heartbeat() {
     hb.mode = mode_text_;
     hb.detail = detail_;
   }
+  if (const uint64_t repeats = standby_repeats_.load()) {
+    hb.detail += (hb.detail.empty() ? "" : "; ") + std::string("standby repeats dropped ") + std::to_string(repeats);
+  }
   if (faults_active_) {
     const bus::FaultCounters c = bus::fault_counters();
     hb.detail += (hb.detail.empty() ? "" : "; ") + std::string("faults: dropped ") + std::to_string(c.dropped) +
@@ -216,6 +222,15 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--dds-profile", options_.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
 }
 
+void ServiceMain::enable_standby() {
+  app_.add_option("--role", options_.role, "hot standby: primary, or backup (follows the primary, takes over when it dies)")
+      ->check(CLI::IsMember({"primary", "backup"}))
+      ->capture_default_str();
+  app_.add_option("--ownership-strength", options_.ownership_strength,
+                  "DDS ownership strength of the standby topics' writers (default: 100 primary, 50 backup)")
+      ->check(CLI::Range(0, 1'000'000'000));
+}
+
 void ServiceMain::require_scenario() {
   app_.add_option("--scenario", options_.scenario_file, "scenario YAML file")->required();
 }
@@ -227,6 +242,7 @@ int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceCont
     return app_.exit(e) == 0 ? 0 : 2;
   }
   if (options_.name.empty()) options_.name = default_name_;
+  if (options_.name.empty() && options_.role == "backup") options_.name = kind_ + "-backup";
   const std::string who = "tandem-" + kind_ + (options_.name.empty() ? "" : " (" + options_.name + ")");
   sigset_t stop_signals;
   block_stop_signals(stop_signals);

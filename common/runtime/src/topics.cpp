@@ -5,6 +5,10 @@
 
 namespace tandem::runtime {
 
+namespace {
+bus::Qos qos_for_kind(const std::string& topic, Mode mode, double rate_hz);
+}
+
 Mode parse_mode(const std::string& text) {
   if (text == "lockstep") return Mode::lockstep;
   if (text == "realtime") return Mode::realtime;
@@ -13,7 +17,27 @@ Mode parse_mode(const std::string& text) {
 
 const char* to_string(Mode mode) { return mode == Mode::lockstep ? "lockstep" : "realtime"; }
 
+bool is_standby_topic(const std::string& topic) {
+  return topic == topics::setpoint || topic == topics::wrench_cmd || topic == topics::allocation ||
+         topic == topics::position_ctrl_state;
+}
+
+bus::Qos standby_writer_qos(bus::Qos qos, double liveliness_lease_ms, int32_t strength) {
+  qos.liveliness_lease = std::chrono::duration_cast<bus::Duration>(std::chrono::duration<double, std::milli>(liveliness_lease_ms));
+  qos.ownership_strength = strength;
+  return qos;
+}
+
 bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
+  bus::Qos q = qos_for_kind(topic, mode, rate_hz);
+  // Ownership must be the same on every endpoint of a topic (DDS does not match EXCLUSIVE with
+  // SHARED), so it is EXCLUSIVE whether or not a backup runs: a lone writer simply owns it.
+  if (is_standby_topic(topic)) q.ownership = bus::Ownership::exclusive;
+  return q;
+}
+
+namespace {
+bus::Qos qos_for_kind(const std::string& topic, Mode mode, double rate_hz) {
   bus::Qos q;
   if (topic == topics::heartbeat) {
     q.reliability = bus::Reliability::reliable;
@@ -45,5 +69,7 @@ bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
   (void)rate_hz;
   return q;
 }
+
+}  // namespace
 
 }  // namespace tandem::runtime

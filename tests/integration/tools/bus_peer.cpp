@@ -6,11 +6,15 @@
 //         unchanged, to --out (default test/pong)
 //   pub   write PlantState on --topic (default test/ping): header.seq 1, 2, ... every
 //         --period-ms (default 10), --count samples (default 0: until stopped)
-//   sub   print "sample seq=<seq> step=<step>" for every PlantState taken from --topic;
+//   sub   print "sample seq=<seq> step=<step> mark=<mark> rx_ns=<ns> lost=<n>" for every
+//         PlantState taken from --topic (mark: the writer's --strength, rx_ns: CLOCK_REALTIME
+//         when taken, lost: the reader's liveliness losses so far);
 //         exits after --count samples if given
 //
 // Options: --name NAME (participant name, default bus_peer), --lease-ms MS (liveliness lease),
-// --deadline-ms MS, --transient-local, --best-effort, --depth N, --no-stdin.
+// --deadline-ms MS, --transient-local, --best-effort, --depth N, --no-stdin,
+// --strength N (pub: EXCLUSIVE ownership with that strength; the samples carry N as their
+// mark in position_m[0]), --exclusive (sub: EXCLUSIVE ownership).
 //
 // Prints "ready" on stdout once its endpoints are matched (echo: its reader and its writer;
 // pub: a reader; sub: a writer). Exits on SIGTERM/SIGINT, or when stdin reaches end of file
@@ -20,6 +24,7 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -52,7 +57,9 @@ struct Options {
   long period_ms = 10;
   long lease_ms = 0;
   long deadline_ms = 0;
+  long strength = -1;   // < 0: shared ownership
   int depth = 0;
+  bool exclusive = false;
   bool transient_local = false;
   bool best_effort = false;
   bool watch_stdin = true;
@@ -62,7 +69,8 @@ struct Options {
   std::cerr << "bus_peer: " << error << "\n"
             << "usage: bus_peer --dds fastdds|cyclonedds --mode echo|pub|sub [--in T] [--out T] "
                "[--topic T] [--count N] [--period-ms MS] [--lease-ms MS] [--deadline-ms MS] "
-               "[--depth N] [--transient-local] [--best-effort] [--name NAME] [--no-stdin]\n";
+               "[--depth N] [--transient-local] [--best-effort] [--strength N] [--exclusive] "
+               "[--name NAME] [--no-stdin]\n";
   std::exit(2);
 }
 
@@ -80,7 +88,8 @@ Options parse(int argc, char** argv) {
   std::map<std::string, long*> numbers{{"--count", &o.count},
                                        {"--period-ms", &o.period_ms},
                                        {"--lease-ms", &o.lease_ms},
-                                       {"--deadline-ms", &o.deadline_ms}};
+                                       {"--deadline-ms", &o.deadline_ms},
+                                       {"--strength", &o.strength}};
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -99,6 +108,8 @@ Options parse(int argc, char** argv) {
       o.transient_local = true;
     } else if (arg == "--best-effort") {
       o.best_effort = true;
+    } else if (arg == "--exclusive") {
+      o.exclusive = true;
     } else if (arg == "--no-stdin") {
       o.watch_stdin = false;
     } else {
@@ -144,6 +155,8 @@ int run(const Options& o) {
   qos.history_depth = o.depth > 0 ? o.depth : (o.mode == "pub" ? 1 : 100);
   qos.liveliness_lease = std::chrono::milliseconds(o.lease_ms);
   qos.deadline = std::chrono::milliseconds(o.deadline_ms);
+  if (o.strength >= 0 || o.exclusive) qos.ownership = bus::Ownership::exclusive;
+  if (o.strength >= 0) qos.ownership_strength = static_cast<int32_t>(o.strength);
   const auto poll_period = std::chrono::milliseconds(20);
 
   if (o.mode == "echo") {
@@ -174,6 +187,7 @@ int run(const Options& o) {
       s.header.stamp_ns = now_ns();
       s.header.step = static_cast<int64_t>(seq);
       s.time_s = static_cast<double>(seq) * 0.01;
+      s.position_m[0] = static_cast<double>(std::max(0L, o.strength));
       writer.write(s);
       next += std::chrono::milliseconds(o.period_ms);
       std::this_thread::sleep_until(next);
@@ -193,7 +207,9 @@ int run(const Options& o) {
       if (!reader.wait(poll_period)) continue;
       while (reader.take(sample)) {
         ++received;
-        say("sample seq=" + std::to_string(sample.header.seq) + " step=" + std::to_string(sample.header.step));
+        say("sample seq=" + std::to_string(sample.header.seq) + " step=" + std::to_string(sample.header.step) +
+            " mark=" + std::to_string(static_cast<long>(sample.position_m[0])) + " rx_ns=" + std::to_string(now_ns()) +
+            " lost=" + std::to_string(reader.status().liveliness_changes));
       }
     }
   }

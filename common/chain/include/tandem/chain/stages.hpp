@@ -106,6 +106,9 @@ class PositionStage {
     controller_state_ = controller;
     filter_state_ = filter;
   }
+  /// The whole state a standby follows (K_v hat and the command filter) from its message: after
+  /// it, this stage continues exactly as the stage that published it.
+  void restore(const msg::PositionCtrlState& published);
 
  private:
   control::PositionController controller_;

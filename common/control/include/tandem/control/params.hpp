@@ -148,6 +148,19 @@ struct FailsafeParams {
   int handback_blend_steps = 500;                 // bumpless: blend from local to chain command
 };
 
+/// Hot standby (docs/failsafe.md, "Hot standby"): a backup position controller, attitude
+/// controller or allocator publishes the same topics as its primary with EXCLUSIVE ownership.
+struct StandbyParams {
+  /// Liveliness lease of every writer of a standby topic: a consumer's reader switches to the
+  /// backup this long after the primary's last liveliness assertion. Shorter than the
+  /// consumers' stale threshold (3 periods, lockstep_input_timeout_ms), so that no failsafe fires.
+  double liveliness_lease_ms = 20.0;
+  /// Lockstep: while the chain stands still after its newest step, a backup publishes that
+  /// step's output again this often, so that a consumer whose reader just switched to it gets
+  /// the step (the first copy was dropped by ownership while the primary was alive).
+  double republish_ms = 10.0;
+};
+
 struct ControlParams {
   double rate_hz = 1000.0;                        // outer and inner loops
   PositionControlParams position{};
@@ -157,6 +170,7 @@ struct ControlParams {
   AllocationParams allocation{};
   BridgeParams bridge{};
   FailsafeParams failsafe{};
+  StandbyParams standby{};
   double dt_s() const { return 1.0 / rate_hz; }
   /// Periods after which an input is lost in the given timing mode.
   int stale_after_periods(bool realtime) const {

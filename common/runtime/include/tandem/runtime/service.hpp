@@ -10,6 +10,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -48,6 +49,10 @@ struct ServiceOptions {
   std::string network_profile = "localhost";
   std::string dds_profile_file;
   std::string scenario_file;
+  /// Hot standby (ServiceMain::enable_standby): "primary" or "backup", and the ownership
+  /// strength of the writers on the standby topics (default: 100 primary, 50 backup).
+  std::string role = "primary";
+  std::optional<int32_t> ownership_strength;
 };
 
 class ServiceContext;
@@ -83,6 +88,9 @@ class ServiceContext {
   /// The scenario given with --scenario; throws if the service takes none.
   const control::Scenario& scenario() const;
   Mode mode() const { return mode_; }
+  /// Hot standby: this instance is a backup (--role backup), and its writers' strength.
+  bool backup() const { return backup_; }
+  int32_t ownership_strength() const { return strength_; }
   double peer_timeout_s() const { return peer_timeout_s_; }
   spdlog::logger& log() { return *logger_; }
   bus::Participant& participant() { return *participant_; }
@@ -90,21 +98,27 @@ class ServiceContext {
   /// A writer on `topic` that must see `expected_readers` readers before the service is ready.
   template <class T>
   Publisher<T> publisher(const std::string& topic, int expected_readers) {
-    auto writer = std::make_shared<bus::Writer<T>>(
-        participant_->writer<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
+    bus::Qos qos = qos_for(topic, mode_, params_.control.rate_hz);
+    if (is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
+    auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
     endpoints_.push_back({topic, expected_readers, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_);
   }
 
   /// A reader on `topic` that must see `expected_writers` writers before the service is ready.
   /// `handler(sample, info)` runs on the middleware's thread for every sample that passes
-  /// validation; the others are counted as rejected and logged (rate-limited).
+  /// validation; the others are counted as rejected and logged (rate-limited). On a standby
+  /// topic each step reaches `handler` at most once per instance: a sample of a step already
+  /// delivered (the new owner's copy after a failover, a backup's repeat) is dropped and
+  /// counted as a standby repeat, not as rejected.
   template <class T, class Handler>
   void subscribe(const std::string& topic, int expected_writers, Handler handler) {
     auto reader = std::make_shared<bus::Reader<T>>(
         participant_->reader<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
     endpoints_.push_back({topic, expected_writers, nullptr, reader->raw(), reader});
-    reader->on_sample([this, topic, handler = std::move(handler)](const T& sample, const bus::SampleInfo& info) mutable {
+    const bool once_per_step = is_standby_topic(topic);
+    reader->on_sample([this, topic, once_per_step, delivered = std::map<int, long long>{},
+                       handler = std::move(handler)](const T& sample, const bus::SampleInfo& info) mutable {
       samples_in_.fetch_add(1, std::memory_order_relaxed);
       if (auto bad = first_non_finite(sample)) {
         reject(topic, *bad);
@@ -113,6 +127,15 @@ class ServiceContext {
       if (auto bad = first_out_of_bounds(sample)) {
         reject(topic, *bad);
         return;
+      }
+      if (once_per_step) {
+        // The middleware calls one reader's callback from one thread at a time.
+        auto [it, first] = delivered.try_emplace(instance_of(sample), sample.header.step);
+        if (!first && sample.header.step <= it->second) {
+          standby_repeats_.fetch_add(1, std::memory_order_relaxed);
+          return;
+        }
+        it->second = sample.header.step;
       }
       // An exception must never escape into the middleware's thread.
       try {
@@ -142,6 +165,7 @@ class ServiceContext {
   void set_mode_text(const std::string& text);
   void set_detail(const std::string& text);
   uint64_t samples_rejected() const { return samples_rejected_.load(); }
+  uint64_t standby_repeats() const { return standby_repeats_.load(); }
 
  private:
   struct Endpoint {
@@ -153,10 +177,21 @@ class ServiceContext {
   };
   void heartbeat_loop();
   void publish_heartbeat();
+  /// The instance a sample belongs to on a keyed standby topic (allocation: its UAV).
+  template <class T>
+  static int instance_of(const T& sample) {
+    if constexpr (requires { sample.uav_id; }) {
+      return static_cast<int>(sample.uav_id);
+    } else {
+      return 0;
+    }
+  }
 
   std::string kind_;
   std::string name_;
   Mode mode_;
+  bool backup_;
+  int32_t strength_;
   double peer_timeout_s_;
   control::Params params_;
   std::optional<control::Scenario> scenario_;
@@ -167,7 +202,7 @@ class ServiceContext {
   std::optional<bus::Writer<msg::FailsafeStatus>> status_writer_;
   std::mutex status_mutex_;
   uint64_t status_seq_ = 0;
-  std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0};
+  std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0}, standby_repeats_{0};
   std::atomic<uint8_t> state_{0};
   std::mutex text_mutex_;
   std::string mode_text_ = "normal";
@@ -190,6 +225,9 @@ class ServiceMain {
   CLI::App& cli() { return app_; }
   /// Adds --scenario FILE (required) for services that need the scenario.
   void require_scenario();
+  /// Adds --role primary|backup and --ownership-strength N for services that can run as a hot
+  /// standby pair (docs/failsafe.md); a backup's default name is "<kind>-backup".
+  void enable_standby();
   /// The instance name used when --name is not given (e.g. "agent-2"); call from a CLI callback.
   void default_name(std::string name) { default_name_ = std::move(name); }
   int run(int argc, char** argv, const std::function<void(ServiceContext&)>& body);

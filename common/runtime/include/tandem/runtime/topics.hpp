@@ -25,6 +25,15 @@ inline const std::string status = "tandem/status";
 inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
 }  // namespace topics
 
+/// The topics a hot-standby pair publishes (setpoint, wrench_cmd, allocation and
+/// position_ctrl_state): EXCLUSIVE ownership for every reader and writer, so that a consumer
+/// takes only the strongest live writer's samples (docs/failsafe.md, "Hot standby").
+bool is_standby_topic(const std::string& topic);
+
+/// A writer's QoS on a standby topic: its ownership strength and a liveliness lease (readers
+/// keep an infinite requested lease, which accepts any offered one).
+bus::Qos standby_writer_qos(bus::Qos qos, double liveliness_lease_ms, int32_t strength);
+
 /// QoS of a topic in a mode. Lockstep: reliable with deep history (no sample of a step may be
 /// lost, and keyed topics keep every instance). Realtime: the control streams are best-effort
 /// KEEP_LAST 1 (a late sample is worth nothing; the newest wins) with a deadline of a few

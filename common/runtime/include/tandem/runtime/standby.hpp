@@ -1,0 +1,102 @@
+// Hot standby helpers (docs/failsafe.md, "Hot standby").
+//
+// A backup runs the same stage on the same inputs as its primary and publishes the same
+// topics with a lower EXCLUSIVE ownership strength: every consumer's reader drops the backup's
+// samples while the primary is alive. When the primary dies, a reader switches to the backup
+// once the primary's liveliness lease has run out, and takes the backup's *next* sample; the
+// copy of the step the consumer is waiting for was dropped before. In lockstep nothing new
+// comes until that step is done, so a backup repeats its newest step's outputs while the chain
+// stands still (StandbyRepublisher); the consumers get each step once (ServiceContext drops
+// repeats on the standby topics). In realtime the next period's sample comes anyway.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "tandem/runtime/service.hpp"
+
+namespace tandem::runtime {
+
+class StandbyRepublisher {
+ public:
+  /// Active for a backup in lockstep; otherwise published() only drops the callback. `mutex`
+  /// is the service's: published() is called with it held, and the repeats run under it.
+  StandbyRepublisher(ServiceContext& ctx, std::mutex& mutex)
+      : ctx_(ctx),
+        mutex_(mutex),
+        active_(ctx.backup() && ctx.mode() == Mode::lockstep),
+        period_(std::chrono::duration_cast<Clock::duration>(
+            std::chrono::duration<double, std::milli>(ctx.params().control.standby.republish_ms))),
+        // Beyond three input timeouts every consumer has decided the step without it.
+        give_up_(std::chrono::duration_cast<Clock::duration>(
+            std::chrono::duration<double, std::milli>(3 * ctx.params().control.failsafe.lockstep_input_timeout_ms))) {
+    if (active_) thread_ = std::thread([this] { loop(); });
+  }
+  ~StandbyRepublisher() {
+    if (thread_.joinable()) thread_.join();   // the loop ends with the service's stop
+  }
+  StandbyRepublisher(const StandbyRepublisher&) = delete;
+  StandbyRepublisher& operator=(const StandbyRepublisher&) = delete;
+
+  /// A step's outputs were just published (service mutex held); `again` publishes them again.
+  void published(std::function<void()> again) {
+    if (!active_) return;
+    again_ = std::move(again);
+    since_ = last_ = Clock::now();
+  }
+  /// How many repeats were published (service mutex held).
+  unsigned long long repeats() const { return repeats_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  void loop() {
+    while (!ctx_.wait_for_stop(period_ / 2)) {
+      std::lock_guard lock(mutex_);
+      const auto now = Clock::now();
+      if (!again_ || now - last_ < period_ || now - since_ > give_up_) continue;
+      again_();
+      last_ = now;
+      if (repeats_++ % 100 == 0) ctx_.log().debug("chain standing still: repeated the newest step ({} repeats)", repeats_);
+    }
+  }
+
+  ServiceContext& ctx_;
+  std::mutex& mutex_;
+  const bool active_;
+  const Clock::duration period_, give_up_;
+  std::function<void()> again_;
+  Clock::time_point since_{}, last_{};
+  unsigned long long repeats_ = 0;
+  std::thread thread_;
+};
+
+/// The recent samples of a topic by step, handed from a middleware callback to the service
+/// under their own lock: a callback that may run inside the service's own write (Cyclone
+/// delivers to readers in the same process synchronously) must not take the service's mutex.
+template <class T>
+class RecentSamples {
+ public:
+  explicit RecentSamples(std::size_t keep = 64) : keep_(keep) {}
+  void put(const T& sample) {
+    std::lock_guard lock(mutex_);
+    by_step_[sample.header.step] = sample;
+    while (by_step_.size() > keep_) by_step_.erase(by_step_.begin());
+  }
+  /// The sample of `step`, if it arrived and is still kept.
+  std::optional<T> of_step(long long step) const {
+    std::lock_guard lock(mutex_);
+    if (auto it = by_step_.find(step); it != by_step_.end()) return it->second;
+    return std::nullopt;
+  }
+
+ private:
+  std::size_t keep_;
+  mutable std::mutex mutex_;
+  std::map<long long, T> by_step_;
+};
+
+}  // namespace tandem::runtime

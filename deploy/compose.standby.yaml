@@ -1,0 +1,117 @@
+# Tandem with hot standby: the default system (compose.yaml, kept identical here: a test
+# checks it) plus a backup of the position controller, the attitude controller and the
+# allocator. Each backup runs the same stage on the same inputs and publishes the same topics
+# with a lower EXCLUSIVE ownership strength; when its primary dies the consumers switch to it
+# with no failsafe (docs/failsafe.md, "Hot standby"). Use it with
+# `tandem run --compose deploy/compose.standby.yaml ...`; a vendor per service with
+# `--dds-of attitude-ctrl-backup=fastdds` as for any service.
+#
+# Used three ways: `tandem run` / `tandem up` start these commands as local processes
+# (honouring command, environment, depends_on, restart and x-tandem; see docs/runner.md),
+# and podman-compose / docker compose run the same file with containers of
+# localhost/tandem:latest. The variables below are set by the runner from its options;
+# for a container run, export them (TANDEM_SCENARIO is required).
+name: tandem
+
+# Shared settings, merged into each service with `<<: *service` (plain YAML merge keys).
+x-service: &service
+  image: localhost/tandem:latest
+  pull_policy: never  # no registry: the image is built locally
+  init: true          # so that `down` does not wait for the stop timeout
+  restart: "no"
+  environment:
+    TANDEM_DDS: "${TANDEM_DDS:-cyclonedds}"
+    TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"
+  networks: [tandem]
+
+services:
+  force-bridge:
+    <<: *service
+    command: ["tandem-force-bridge",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: bridge}
+
+  admittance:
+    <<: *service
+    command: ["tandem-admittance",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}",
+              "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
+    x-tandem: {role: controller}
+
+  position-ctrl:
+    <<: *service
+    command: ["tandem-position-ctrl",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller}
+
+  attitude-ctrl:
+    <<: *service
+    command: ["tandem-attitude-ctrl",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller}
+
+  allocator:
+    <<: *service
+    command: ["tandem-allocator",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: allocator}
+
+  agent-1:
+    <<: *service
+    command: ["tandem-actuator-agent", "--uav", "1",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: agent, uav: 1}
+
+  agent-2:
+    <<: *service
+    command: ["tandem-actuator-agent", "--uav", "2",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: agent, uav: 2}
+
+  # Hot standby: the backups. They take the primaries' inputs and publish the same topics.
+  position-ctrl-backup:
+    <<: *service
+    command: ["tandem-position-ctrl", "--role", "backup",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller, standby_of: position-ctrl}
+
+  attitude-ctrl-backup:
+    <<: *service
+    command: ["tandem-attitude-ctrl", "--role", "backup",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: controller, standby_of: attitude-ctrl}
+
+  allocator-backup:
+    <<: *service
+    command: ["tandem-allocator", "--role", "backup",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}"]
+    x-tandem: {role: allocator, standby_of: allocator}
+
+  # The plant starts last and begins the lockstep once every other service is ready; a run
+  # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
+  plant:
+    <<: *service
+    command: ["tandem-plant",
+              "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
+              "--mode", "${TANDEM_MODE:-lockstep}",
+              "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}",
+              "--out", "${TANDEM_OUT:-/out}",
+              # it waits for the backups too, so that they follow the chain from step 0
+              "--expect", "force-bridge,admittance,position-ctrl,attitude-ctrl,allocator,agent-1,agent-2,position-ctrl-backup,attitude-ctrl-backup,allocator-backup"]
+    depends_on: [force-bridge, admittance, position-ctrl, attitude-ctrl, allocator,
+                 agent-1, agent-2, position-ctrl-backup, attitude-ctrl-backup, allocator-backup]
+    x-tandem: {role: plant}
+
+networks:
+  tandem:
+    internal: true  # nothing routes off the machine; multicast stays on the bridge

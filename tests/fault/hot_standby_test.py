@@ -1,0 +1,93 @@
+"""Hot standby (lockstep, deploy/compose.standby.yaml): SIGKILL of a primary controller during
+a push, with its backup running, on Fast DDS, Cyclone DDS and mixed vendors. No failsafe fires
+and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) to
+within 1 cm of position; every process mapped the vendor it claims."""
+import unittest
+from pathlib import Path
+
+import tandem_testlib as t
+
+SCENARIO = """
+name: hot-standby
+duration_s: 4.5
+takeoff: {altitude_m: 1.5, duration_s: 2.0}
+forces:
+  - {start_s: 2.5, duration_s: 1.5, force_n: [4.0, 0.0, 0.0]}
+"""
+COMPOSE = t.SOURCE / "deploy" / "compose.standby.yaml"
+BACKUPS = ["position-ctrl-backup", "attitude-ctrl-backup", "allocator-backup"]
+POSITION_COLUMNS = ("x_m", "y_m", "z_m")
+
+
+class HotStandby(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = t.tempdir()
+        cls.root = Path(cls.tmp.name)
+        cls.scenario = t.write_scenario(cls.root, SCENARIO)
+        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
+        assert sim.returncode == 0, sim.stderr
+        cls.reference = cls.root / "sim" / "trajectory.csv"
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def fly(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
+        out = self.root / name
+        args = sum((["--dds-of", f"{s}={v}"] for s, v in vendors.items()), [])
+        args += sum((["--fault", f"kill:{s}@{at}"] for s, at in kills.items()), [])
+        res = t.tandem_run(self.scenario, out, "--compose", str(COMPOSE), "--mode", "lockstep", *args, timeout=600)
+        self.assertEqual(res.returncode, 0, res.stdout + res.stderr)
+        summary = t.load_json(out / "summary.json")
+        for fault in summary["faults"]:
+            self.assertIsNotNone(fault["fired_t_s"], f"the kill never fired: {fault}")
+            self.assertIn("SIGKILL", fault["detail"])
+        self.assertEqual(summary["failsafe_events"], [], "a failsafe fired although a backup was running")
+        self.assertEqual(summary["missing_rotor_commands"], 0, "the plant had to hold a rotor command")
+        self.assertFalse(summary["crashed"], summary)
+        # The kill really happened and the backup really flew on: the primary died by SIGKILL,
+        # its backup ran to the end, on the vendor it claims.
+        procs = {p["name"]: p for p in t.load_json(out / "processes.json")}
+        self.assertEqual(sorted(procs), sorted(t.SERVICES + BACKUPS))
+        for name, p in procs.items():
+            vendor = vendors.get(name, "cyclonedds")
+            self.assertEqual(p["vendor"], vendor, p)
+            self.assertIn(t.VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
+        for killed in kills:
+            self.assertEqual(procs[killed]["signal"], "SIGKILL", procs[killed])
+            self.assertIsNone(procs[killed + "-backup"]["signal"], procs[killed + "-backup"])
+        header, rows = t.read_csv(self.reference)
+        got_header, got = t.read_csv(out / "trajectory.csv")
+        self.assertEqual(header, got_header)
+        self.assertEqual(len(rows), len(got), "the flight was cut short")
+        columns = [header.index(c) for c in POSITION_COLUMNS]
+        position_error = max(abs(a[i] - b[i]) for a, b in zip(rows, got) for i in columns)
+        worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
+        self.assertLess(position_error, 0.01, f"extra position error {position_error} m")
+        print(f"{name}: kills {kills}: no failsafe, extra position error {position_error:.3g} m, "
+              f"largest difference from the fault-free flight {worst:.3g} ({where or 'none'})")
+        return worst
+
+    def test_attitude_ctrl_fastdds(self):
+        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
+        self.fly("fast", vendors, {"attitude-ctrl": 3.0})
+
+    def test_attitude_ctrl_cyclonedds(self):
+        self.fly("cyclone", {}, {"attitude-ctrl": 3.0})
+
+    def test_attitude_ctrl_mixed(self):
+        # The primary and its consumers on different vendors, the backup on the primary's
+        # consumers' vendor and the other way round.
+        vendors = {"attitude-ctrl": "fastdds", "allocator": "fastdds", "position-ctrl-backup": "fastdds",
+                   "agent-2": "fastdds"}
+        self.fly("mixed", vendors, {"attitude-ctrl": 3.0})
+
+    def test_every_primary_in_turn_mixed(self):
+        vendors = {"position-ctrl": "fastdds", "attitude-ctrl-backup": "fastdds", "allocator": "fastdds",
+                   "agent-1": "fastdds"}
+        self.fly("mixed-all", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)

@@ -1,0 +1,265 @@
+// EXCLUSIVE ownership across processes and vendors, the DDS mechanism of hot standby
+// (docs/failsafe.md, "Hot standby"): three writer processes of strength 30, 20 and 10 publish
+// the same topic to a reader process; the reader takes only the strongest live writer's
+// samples; after a SIGKILL of the strongest (liveliness lease expiry) it takes the next one's,
+// and after a clean exit of that one (the writer is unmatched) the weakest one's. Writers on
+// either vendor and mixed, the reader on Cyclone DDS (see the note at the end for Fast DDS).
+// The failover times are printed, not asserted (a shared machine).
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kBinDir = TANDEM_TEST_BIN_DIR;
+constexpr int kLeaseMs = 20;   // the hot-standby topics' lease (control.standby.liveliness_lease_ms)
+
+int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// A bus_peer child with its stdin and stdout on pipes; closing stdin makes it exit cleanly.
+class Peer {
+ public:
+  explicit Peer(const std::vector<std::string>& args) {
+    // Close-on-exec: a later peer must not inherit this one's stdin, or closing it would not
+    // reach this peer as end of file.
+    int in[2], out[2];
+    if (pipe2(in, O_CLOEXEC) != 0 || pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+    pid_ = fork();
+    if (pid_ < 0) throw std::runtime_error("fork failed");
+    if (pid_ == 0) {
+      dup2(in[0], STDIN_FILENO);
+      dup2(out[1], STDOUT_FILENO);
+      close(in[0]), close(in[1]), close(out[0]), close(out[1]);
+      std::vector<char*> argv;
+      const std::string exe = kBinDir + "/bus_peer";
+      argv.push_back(const_cast<char*>(exe.c_str()));
+      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      execv(exe.c_str(), argv.data());
+      _exit(127);
+    }
+    close(in[0]);
+    close(out[1]);
+    stdin_ = in[1];
+    stdout_ = out[0];
+  }
+  Peer(const Peer&) = delete;
+  Peer& operator=(const Peer&) = delete;
+  ~Peer() { stop(); }
+
+  /// The next stdout line, or nothing after the timeout / at end of output.
+  std::optional<std::string> line(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (auto pos = buffer_.find('\n'); pos != std::string::npos) {
+        std::string got = buffer_.substr(0, pos);
+        buffer_.erase(0, pos + 1);
+        return got;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+      if (left <= 0ms) return std::nullopt;
+      pollfd fd{stdout_, POLLIN, 0};
+      if (poll(&fd, 1, static_cast<int>(left.count())) <= 0) continue;
+      char buf[4096];
+      const ssize_t n = read(stdout_, buf, sizeof buf);
+      if (n <= 0) return std::nullopt;
+      buffer_.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  bool wait_for_line(const std::string& want, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      auto got = line(std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now()));
+      if (!got) return false;
+      if (*got == want) return true;
+    }
+    return false;
+  }
+  void kill_hard() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+      pid_ = -1;
+    }
+  }
+  /// Clean exit: stdin EOF, the peer deletes its entities (its writer is unmatched at once).
+  int stop() {
+    if (stdin_ >= 0) close(stdin_), stdin_ = -1;
+    int status = -1;
+    if (pid_ > 0) {
+      const auto end = std::chrono::steady_clock::now() + 5s;
+      while (waitpid(pid_, &status, WNOHANG) == 0) {
+        if (std::chrono::steady_clock::now() > end) {
+          ::kill(pid_, SIGKILL);
+          waitpid(pid_, &status, 0);
+          break;
+        }
+        std::this_thread::sleep_for(5ms);
+      }
+      pid_ = -1;
+    }
+    if (stdout_ >= 0) close(stdout_), stdout_ = -1;
+    return status;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int stdin_ = -1;
+  int stdout_ = -1;
+  std::string buffer_;
+};
+
+struct Sample {
+  long seq = 0;
+  long mark = -1;
+  int64_t rx_ns = 0;
+  long lost = 0;   // the reader's liveliness losses (alive -> not alive) before this sample
+};
+
+std::optional<Sample> parse(const std::string& line) {
+  if (line.rfind("sample ", 0) != 0) return std::nullopt;
+  Sample s;
+  std::istringstream in(line.substr(7));
+  for (std::string kv; in >> kv;) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
+    if (k == "seq") s.seq = std::stol(v);
+    if (k == "mark") s.mark = std::stol(v);
+    if (k == "rx_ns") s.rx_ns = std::stoll(v);
+    if (k == "lost") s.lost = std::stol(v);
+  }
+  return s;
+}
+
+struct Pairing {
+  std::string strong, middle, weak, reader;
+};
+
+std::string name_of(const testing::TestParamInfo<Pairing>& info) {
+  auto v = [](const std::string& s) { return s == "fastdds" ? std::string("Fast") : std::string("Cyclone"); };
+  const auto& p = info.param;
+  return v(p.strong) + v(p.middle) + v(p.weak) + "To" + v(p.reader);
+}
+
+class ExclusiveOwnership : public testing::TestWithParam<Pairing> {};
+
+// Reads the reader's samples until `done(sample)` or the timeout; returns them.
+std::vector<Sample> collect(Peer& reader, const std::function<bool(const Sample&)>& done, std::chrono::milliseconds timeout) {
+  std::vector<Sample> got;
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    auto l = reader.line(100ms);
+    if (!l) continue;
+    if (auto s = parse(*l)) {
+      got.push_back(*s);
+      if (done(*s)) break;
+    }
+  }
+  return got;
+}
+
+TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
+  const Pairing& p = GetParam();
+  const std::string topic = "test/ownership/" + name_of({p, 0});
+  auto writer = [&](const std::string& vendor, int strength) {
+    return std::make_unique<Peer>(std::vector<std::string>{
+        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
+        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
+  };
+  // The reader requests the writers' lease: Fast DDS tracks a writer's liveliness only for a
+  // reader with a finite lease, and with the reader's own lease.
+  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
+               std::to_string(kLeaseMs), "--name", "owned-reader"});
+  auto strong = writer(p.strong, 30);
+  auto middle = writer(p.middle, 20);
+  auto weak = writer(p.weak, 10);
+  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
+
+  // Phase 1, all three alive: once the strongest writer's samples arrive, only its samples.
+  // Discovery takes a while (and at 2 ms per sample the reader's first samples may come from a
+  // writer discovered earlier), so look at the 300 samples after the first strong one. A
+  // weaker writer may legitimately win only after the reader saw a liveliness loss (a 20 ms
+  // lease can expire on a loaded machine): those are counted apart.
+  int strong_seen = 0, others_after_strong = 0, others_after_a_loss = 0;
+  long lost_at_first_strong = -1;
+  collect(
+      reader,
+      [&](const Sample& s) {
+        if (s.mark == 30) {
+          if (strong_seen++ == 0) lost_at_first_strong = s.lost;
+        } else if (strong_seen > 0) {
+          ++(s.lost > lost_at_first_strong ? others_after_a_loss : others_after_strong);
+        }
+        return strong_seen >= 300;
+      },
+      20s);
+  ASSERT_GE(strong_seen, 300) << "the strongest writer's samples did not arrive";
+  EXPECT_EQ(others_after_strong, 0) << "samples of a weaker writer were taken while the strongest was alive";
+  if (others_after_a_loss > 0) {
+    std::printf("[ note ] %d samples of a weaker writer after a spurious liveliness loss\n", others_after_a_loss);
+  }
+
+  // Phase 2: SIGKILL of the strongest. Its liveliness lease expires; the middle one takes over.
+  const int64_t killed_ns = now_ns();
+  strong->kill_hard();
+  auto after_kill = collect(reader, [](const Sample& s) { return s.mark == 20; }, 10s);
+  ASSERT_FALSE(after_kill.empty());
+  ASSERT_EQ(after_kill.back().mark, 20) << "the next-strongest writer never took over after the kill";
+  const double kill_failover_ms = (after_kill.back().rx_ns - killed_ns) / 1e6;
+  // Only the middle one's from now on (the weakest must not win while the middle one lives).
+  int middle_seen = 0, weak_while_middle = 0;
+  const long lost_at_switch = after_kill.back().lost;
+  collect(
+      reader,
+      [&](const Sample& s) {
+        if (s.mark == 20) ++middle_seen;
+        else if (s.lost == lost_at_switch) ++weak_while_middle;
+        return middle_seen >= 100;
+      },
+      10s);
+  EXPECT_GE(middle_seen, 100);
+  EXPECT_EQ(weak_while_middle, 0) << "the weakest writer's samples were taken while a stronger one was alive";
+
+  // Phase 3: clean exit of the middle one (its writer is deleted and unmatched).
+  const int64_t stopped_ns = now_ns();
+  middle->stop();
+  auto after_stop = collect(reader, [](const Sample& s) { return s.mark == 10; }, 10s);
+  ASSERT_FALSE(after_stop.empty());
+  ASSERT_EQ(after_stop.back().mark, 10) << "the weakest writer never took over after the clean exit";
+  const double stop_failover_ms = (after_stop.back().rx_ns - stopped_ns) / 1e6;
+  std::printf("[ measured ] %s: lease %d ms, failover after SIGKILL %.1f ms, after a clean exit %.1f ms\n",
+              name_of({p, 0}).c_str(), kLeaseMs, kill_failover_ms, stop_failover_ms);
+}
+
+// Readers on Cyclone DDS only: a Fast DDS 2.9 reader does not give up an owner whose liveliness
+// lease expired; it takes the next writer only once the owner is unmatched, when the killed
+// participant's lease (10 s Cyclone, 20 s Fast DDS by default) has run out (docs/failsafe.md).
+INSTANTIATE_TEST_SUITE_P(Vendors, ExclusiveOwnership,
+                         testing::Values(Pairing{"cyclonedds", "cyclonedds", "cyclonedds", "cyclonedds"},
+                                         Pairing{"fastdds", "fastdds", "fastdds", "cyclonedds"},
+                                         Pairing{"fastdds", "cyclonedds", "fastdds", "cyclonedds"},
+                                         Pairing{"cyclonedds", "fastdds", "cyclonedds", "cyclonedds"}),
+                         name_of);
+
+}  // namespace
