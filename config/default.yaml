@@ -94,5 +94,6 @@ control:
     state_loss_ramp_s: 2.0         # then ramp the thrust down over this time [s]
     handback_blend_steps: 500      # bumpless hand-back: blend over this many steps
   standby:                         # hot standby: backup controllers, EXCLUSIVE ownership (docs/failsafe.md)
+    enabled: false                 # EXCLUSIVE ownership on the standby topics; the same in every process
     liveliness_lease_ms: 20        # lease of the standby topics' writers: failover time [ms]
     republish_ms: 10               # lockstep: a backup repeats its newest step this often while the chain stands still [ms]

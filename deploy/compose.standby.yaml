@@ -2,7 +2,10 @@
 # checks it) plus a backup of the position controller, the attitude controller and the
 # allocator. Each backup runs the same stage on the same inputs and publishes the same topics
 # with a lower EXCLUSIVE ownership strength; when its primary dies the consumers switch to it
-# with no failsafe (docs/failsafe.md, "Hot standby"). Use it with
+# with no failsafe (docs/failsafe.md, "Hot standby"). Every process gets
+# control.standby.enabled=true (EXCLUSIVE ownership: DDS matches only endpoints that agree).
+# The consumers of the standby topics (attitude controllers, allocators, agents, plant) must
+# run on Cyclone DDS: a Fast DDS 2.9 reader does not leave a dead owner. Use it with
 # `tandem run --compose deploy/compose.standby.yaml ...`; a vendor per service with
 # `--dds-of attitude-ctrl-backup=fastdds` as for any service.
 #
@@ -27,14 +30,14 @@ x-service: &service
 services:
   force-bridge:
     <<: *service
-    command: ["tandem-force-bridge",
+    command: ["tandem-force-bridge", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: bridge}
 
   admittance:
     <<: *service
-    command: ["tandem-admittance",
+    command: ["tandem-admittance", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}",
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
@@ -42,35 +45,35 @@ services:
 
   position-ctrl:
     <<: *service
-    command: ["tandem-position-ctrl",
+    command: ["tandem-position-ctrl", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: controller}
 
   attitude-ctrl:
     <<: *service
-    command: ["tandem-attitude-ctrl",
+    command: ["tandem-attitude-ctrl", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: controller}
 
   allocator:
     <<: *service
-    command: ["tandem-allocator",
+    command: ["tandem-allocator", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: allocator}
 
   agent-1:
     <<: *service
-    command: ["tandem-actuator-agent", "--uav", "1",
+    command: ["tandem-actuator-agent", "--set", "control.standby.enabled=true", "--uav", "1",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: agent, uav: 1}
 
   agent-2:
     <<: *service
-    command: ["tandem-actuator-agent", "--uav", "2",
+    command: ["tandem-actuator-agent", "--set", "control.standby.enabled=true", "--uav", "2",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: agent, uav: 2}
@@ -78,21 +81,21 @@ services:
   # Hot standby: the backups. They take the primaries' inputs and publish the same topics.
   position-ctrl-backup:
     <<: *service
-    command: ["tandem-position-ctrl", "--role", "backup",
+    command: ["tandem-position-ctrl", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: controller, standby_of: position-ctrl}
 
   attitude-ctrl-backup:
     <<: *service
-    command: ["tandem-attitude-ctrl", "--role", "backup",
+    command: ["tandem-attitude-ctrl", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: controller, standby_of: attitude-ctrl}
 
   allocator-backup:
     <<: *service
-    command: ["tandem-allocator", "--role", "backup",
+    command: ["tandem-allocator", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem: {role: allocator, standby_of: allocator}
@@ -101,7 +104,7 @@ services:
   # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
   plant:
     <<: *service
-    command: ["tandem-plant",
+    command: ["tandem-plant", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}",
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}",

@@ -171,6 +171,7 @@ const Table<c::FailsafeParams>& failsafe_table() {
 const Table<c::StandbyParams>& standby_table() {
   using S = c::StandbyParams;
   static const Table<S> table{
+      field("enabled", &S::enabled, boolean()),
       field("liveliness_lease_ms", &S::liveliness_lease_ms, number(closed(1, 60000), "ms")),
       field("republish_ms", &S::republish_ms, number(closed(1, 60000), "ms")),
   };

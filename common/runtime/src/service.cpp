@@ -35,6 +35,11 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   params_ = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
                                 o.sets);
   if (!o.scenario_file.empty()) scenario_ = config::load_scenario(o.scenario_file);
+  use_standby_ownership(params_.control.standby.enabled);
+  if (backup_ && !params_.control.standby.enabled) {
+    throw std::invalid_argument("--role backup needs control.standby.enabled=true in every process of the system "
+                                "(deploy/compose.standby.yaml sets it)");
+  }
 
   // Before any reader exists: readers take the plan when they subscribe.
   const bus::FaultPlan faults = bus::FaultPlan::from_env();

@@ -1,5 +1,6 @@
 #include "tandem/runtime/topics.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 
@@ -17,6 +18,13 @@ Mode parse_mode(const std::string& text) {
 
 const char* to_string(Mode mode) { return mode == Mode::lockstep ? "lockstep" : "realtime"; }
 
+namespace {
+std::atomic<bool> g_standby_ownership{false};
+}
+
+void use_standby_ownership(bool on) { g_standby_ownership.store(on); }
+bool standby_ownership() { return g_standby_ownership.load(); }
+
 bool is_standby_topic(const std::string& topic) {
   return topic == topics::setpoint || topic == topics::wrench_cmd || topic == topics::allocation ||
          topic == topics::position_ctrl_state;
@@ -31,8 +39,9 @@ bus::Qos standby_writer_qos(bus::Qos qos, double liveliness_lease_ms, int32_t st
 bus::Qos qos_for(const std::string& topic, Mode mode, double rate_hz) {
   bus::Qos q = qos_for_kind(topic, mode, rate_hz);
   // Ownership must be the same on every endpoint of a topic (DDS does not match EXCLUSIVE with
-  // SHARED), so it is EXCLUSIVE whether or not a backup runs: a lone writer simply owns it.
-  if (is_standby_topic(topic)) q.ownership = bus::Ownership::exclusive;
+  // SHARED): the whole system runs with hot standby on or off. Off by default: Fast DDS 2.9
+  // readers misbehave with EXCLUSIVE ownership and short leases (docs/failsafe.md).
+  if (standby_ownership() && is_standby_topic(topic)) q.ownership = bus::Ownership::exclusive;
   return q;
 }
 

@@ -151,6 +151,9 @@ struct FailsafeParams {
 /// Hot standby (docs/failsafe.md, "Hot standby"): a backup position controller, attitude
 /// controller or allocator publishes the same topics as its primary with EXCLUSIVE ownership.
 struct StandbyParams {
+  /// EXCLUSIVE ownership on the standby topics. DDS matches only endpoints that agree, so every
+  /// process of a system must have the same value (deploy/compose.standby.yaml sets it for all).
+  bool enabled = false;
   /// Liveliness lease of every writer of a standby topic: a consumer's reader switches to the
   /// backup this long after the primary's last liveliness assertion. Shorter than the
   /// consumers' stale threshold (3 periods, lockstep_input_timeout_ms), so that no failsafe fires.

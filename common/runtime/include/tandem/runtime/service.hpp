@@ -99,7 +99,7 @@ class ServiceContext {
   template <class T>
   Publisher<T> publisher(const std::string& topic, int expected_readers) {
     bus::Qos qos = qos_for(topic, mode_, params_.control.rate_hz);
-    if (is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
+    if (standby_ownership() && is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
     auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
     endpoints_.push_back({topic, expected_readers, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_);
@@ -116,7 +116,7 @@ class ServiceContext {
     auto reader = std::make_shared<bus::Reader<T>>(
         participant_->reader<T>(topic, qos_for(topic, mode_, params_.control.rate_hz)));
     endpoints_.push_back({topic, expected_writers, nullptr, reader->raw(), reader});
-    const bool once_per_step = is_standby_topic(topic);
+    const bool once_per_step = standby_ownership() && is_standby_topic(topic);
     reader->on_sample([this, topic, once_per_step, delivered = std::map<int, long long>{},
                        handler = std::move(handler)](const T& sample, const bus::SampleInfo& info) mutable {
       samples_in_.fetch_add(1, std::memory_order_relaxed);

@@ -28,7 +28,7 @@ class StandbyRepublisher {
   StandbyRepublisher(ServiceContext& ctx, std::mutex& mutex)
       : ctx_(ctx),
         mutex_(mutex),
-        active_(ctx.backup() && ctx.mode() == Mode::lockstep),
+        active_(ctx.backup() && ctx.mode() == Mode::lockstep && standby_ownership()),
         period_(std::chrono::duration_cast<Clock::duration>(
             std::chrono::duration<double, std::milli>(ctx.params().control.standby.republish_ms))),
         // Beyond three input timeouts every consumer has decided the step without it.

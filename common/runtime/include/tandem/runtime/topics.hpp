@@ -26,9 +26,14 @@ inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
 }  // namespace topics
 
 /// The topics a hot-standby pair publishes (setpoint, wrench_cmd, allocation and
-/// position_ctrl_state): EXCLUSIVE ownership for every reader and writer, so that a consumer
-/// takes only the strongest live writer's samples (docs/failsafe.md, "Hot standby").
+/// position_ctrl_state): with hot standby on, EXCLUSIVE ownership for every reader and writer,
+/// so that a consumer takes only the strongest live writer's samples (docs/failsafe.md).
 bool is_standby_topic(const std::string& topic);
+
+/// Hot standby on or off for this process (control.standby.enabled; set once by the service
+/// context before any endpoint exists): qos_for gives the standby topics EXCLUSIVE ownership.
+void use_standby_ownership(bool on);
+bool standby_ownership();
 
 /// A writer's QoS on a standby topic: its ownership strength and a liveliness lease (readers
 /// keep an infinite requested lease, which accepts any offered one).
