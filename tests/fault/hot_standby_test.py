@@ -51,8 +51,8 @@ class HotStandby(unittest.TestCase):
         # its backup ran to the end, on the vendor it claims.
         procs = {p["name"]: p for p in t.load_json(out / "processes.json")}
         self.assertEqual(sorted(procs), sorted(t.SERVICES + BACKUPS))
-        for name, p in procs.items():
-            vendor = vendors.get(name, "cyclonedds")
+        for service, p in procs.items():
+            vendor = vendors.get(service, "cyclonedds")
             self.assertEqual(p["vendor"], vendor, p)
             self.assertIn(t.VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
         for killed in kills:
