@@ -95,3 +95,7 @@ control:
     handback_blend_steps: 500      # bumpless hand-back: blend over this many steps
     watchdog_max_tilt_deg: 35      # loss of control (agents): tilt above this lands [deg]
     watchdog_max_body_rate_radps: 4.0  # ... or a roll/pitch rate above this [rad/s]
+  standby:                         # hot standby: backup controllers, EXCLUSIVE ownership (docs/failsafe.md)
+    enabled: false                 # EXCLUSIVE ownership on the standby topics; the same in every process
+    liveliness_lease_ms: 20        # lease of the standby topics' writers: failover time [ms]
+    republish_ms: 10               # lockstep: a backup repeats its newest step this often while the chain stands still [ms]

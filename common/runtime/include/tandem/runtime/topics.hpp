@@ -27,6 +27,20 @@ inline const std::string admittance_state = "tandem/admittance_state";
 inline const std::string bridge_state = "tandem/bridge_state";
 }  // namespace topics
 
+/// The topics a hot-standby pair publishes (setpoint, wrench_cmd, allocation and
+/// position_ctrl_state): with hot standby on, EXCLUSIVE ownership for every reader and writer,
+/// so that a consumer takes only the strongest live writer's samples (docs/failsafe.md).
+bool is_standby_topic(const std::string& topic);
+
+/// Hot standby on or off for this process (control.standby.enabled; set once by the service
+/// context before any endpoint exists): qos_for gives the standby topics EXCLUSIVE ownership.
+void use_standby_ownership(bool on);
+bool standby_ownership();
+
+/// A writer's QoS on a standby topic: its ownership strength and a liveliness lease (readers
+/// keep an infinite requested lease, which accepts any offered one).
+bus::Qos standby_writer_qos(bus::Qos qos, double liveliness_lease_ms, int32_t strength);
+
 /// QoS of a topic in a mode. Lockstep: reliable with deep history (no sample of a step may be
 /// lost, and keyed topics keep every instance). Realtime: the control streams are best-effort
 /// KEEP_LAST 1 (a late sample is worth nothing; the newest wins) with a deadline of a few
