@@ -62,7 +62,8 @@ struct Plant {
   void keep_states(long long k) {
     if (k % kKeepEverySteps != 0) return;
     std::lock_guard lock(mutex);
-    kept_position.republish();
+    // With hot standby the backup keeps the controller's state alive (EXCLUSIVE ownership).
+    if (!ctx.params().control.standby.enabled) kept_position.republish();
     kept_admittance.republish();
     kept_bridge.republish();
   }
