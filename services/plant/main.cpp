@@ -37,31 +37,40 @@ constexpr long long kKeepEverySteps = 10;
 template <class T>
 struct KeptState {
   KeptState(runtime::ServiceContext& ctx, const std::string& topic) : out(ctx.publisher<T>(topic, 0)) {}
+  /// From the topic's reader. Its own lock, not the plant's: Cyclone delivers the plant's own
+  /// republished sample to this reader synchronously, inside republish()'s write.
   void saw(const T& sample) {
+    std::lock_guard lock(mutex);
     if (!latest || sample.header.step > latest->header.step) latest = sample;
   }
+  /// From the plant's loop only; publishes outside every lock.
   void republish() {
-    if (!latest || latest->header.step <= republished) return;
-    T copy = *latest;
-    republished = copy.header.step;
-    out.publish(copy);
+    std::optional<T> copy;
+    {
+      std::lock_guard lock(mutex);
+      if (!latest || latest->header.step <= republished) return;
+      copy = latest;
+      republished = copy->header.step;
+    }
+    out.publish(*copy);
   }
   runtime::Publisher<T> out;
+  std::mutex mutex;
   std::optional<T> latest;
   long long republished = -1;
-};   // steps of publication times kept for latency matching
+};
 
 struct Plant {
   Plant(runtime::ServiceContext& ctx, int n)
       : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), log(ctx.params(), ctx.scenario()), rotors(n),
-        latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 3 + n)),
+        // The state's readers: force bridge, admittance, position and attitude controllers, n agents.
+        latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 4 + n)),
         ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 1)), publish_ns(kRing, 0), arrivals(kRing, 0),
         kept_position(ctx, topics::position_ctrl_state), kept_admittance(ctx, topics::admittance_state),
         kept_bridge(ctx, topics::bridge_state) {}
 
   void keep_states(long long k) {
     if (k % kKeepEverySteps != 0) return;
-    std::lock_guard lock(mutex);
     // With hot standby the backup keeps the controller's state alive (EXCLUSIVE ownership).
     if (!ctx.params().control.standby.enabled) kept_position.republish();
     kept_admittance.republish();
@@ -394,9 +403,9 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
     ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
     ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->on_status(st); });
-    ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0, [p](const msg::PositionCtrlState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_position.saw(m); });
-    ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_admittance.saw(m); });
-    ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { std::lock_guard l(p->mutex); p->kept_bridge.saw(m); });
+    ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0, [p](const msg::PositionCtrlState& m, const bus::SampleInfo&) { p->kept_position.saw(m); });
+    ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { p->kept_admittance.saw(m); });
+    ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { p->kept_bridge.saw(m); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
     if (!ctx.wait_ready()) return;
 

@@ -229,7 +229,6 @@ class CycloneReader final : public RawReader {
   std::once_flag waitset_once_;
   dds_entity_t waitset_ = 0;
   std::function<void()> on_data_;
-  std::atomic<bool> closing_{false};
   std::atomic<uint32_t> last_alive_{0};
   std::atomic<uint64_t> deadline_missed_{0};
   std::atomic<uint64_t> liveliness_changes_{0};
