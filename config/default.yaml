@@ -93,8 +93,11 @@ control:
     state_loss_hold_s: 0.5         # state lost: agents hold the last command this long [s]
     state_loss_ramp_s: 2.0         # then ramp the thrust down over this time [s]
     handback_blend_steps: 500      # bumpless hand-back: blend over this many steps
-    watchdog_max_tilt_deg: 35      # loss of control (agents): tilt above this lands [deg]
-    watchdog_max_body_rate_radps: 4.0  # ... or a roll/pitch rate above this [rad/s]
+    # Loss of control (agents): the paper mission and the pushes stay below 11.1 deg and
+    # 0.80 rad/s; 20 ms of actuator delay trips the rate at about 0.6 s, before the oscillation
+    # outgrows what the local controller recovers from (at 4 rad/s it no longer did).
+    watchdog_max_tilt_deg: 25      # tilt above this lands [deg]
+    watchdog_max_body_rate_radps: 2.0  # ... or a roll/pitch rate above this [rad/s]
   standby:                         # hot standby: backup controllers, EXCLUSIVE ownership (docs/failsafe.md)
     enabled: false                 # EXCLUSIVE ownership on the standby topics; the same in every process
     liveliness_lease_ms: 20        # lease of the standby topics' writers: failover time [ms]

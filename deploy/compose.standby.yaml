@@ -16,6 +16,10 @@
 # for a container run, export them (TANDEM_SCENARIO is required).
 name: tandem
 
+# Topics per service for `tandem keystore` (as in compose.yaml; docs/security.md).
+x-tandem:
+  every-service: {publishes: [tandem/heartbeat, tandem/status]}
+
 # Shared settings, merged into each service with `<<: *service` (plain YAML merge keys).
 x-service: &service
   image: localhost/tandem:latest
@@ -33,7 +37,10 @@ services:
     command: ["tandem-force-bridge", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: bridge}
+    x-tandem:
+      role: bridge
+      publishes: [tandem/human_wrench, tandem/bridge_state]
+      subscribes: [tandem/ft_raw, tandem/state, tandem/bridge_state]
 
   admittance:
     <<: *service
@@ -41,42 +48,59 @@ services:
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}",
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/reference, tandem/admittance_state]
+      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state]
 
   position-ctrl:
     <<: *service
     command: ["tandem-position-ctrl", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/setpoint, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
 
   attitude-ctrl:
     <<: *service
     command: ["tandem-attitude-ctrl", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller}
+    x-tandem:
+      role: controller
+      publishes: [tandem/wrench_cmd]
+      subscribes: [tandem/setpoint, tandem/state]
 
   allocator:
     <<: *service
     command: ["tandem-allocator", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: allocator}
+    x-tandem: {role: allocator, publishes: [tandem/allocation], subscribes: [tandem/wrench_cmd]}
 
   agent-1:
     <<: *service
     command: ["tandem-actuator-agent", "--set", "control.standby.enabled=true", "--uav", "1",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: agent, uav: 1}
+    x-tandem:
+      role: agent
+      uav: 1
+      publishes: [tandem/rotor_cmd]
+      subscribes: [tandem/allocation, tandem/state]
 
   agent-2:
     <<: *service
     command: ["tandem-actuator-agent", "--set", "control.standby.enabled=true", "--uav", "2",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: agent, uav: 2}
+    x-tandem:
+      role: agent
+      uav: 2
+      publishes: [tandem/rotor_cmd]
+      subscribes: [tandem/allocation, tandem/state]
 
   # Hot standby: the backups. They take the primaries' inputs and publish the same topics.
   position-ctrl-backup:
@@ -84,21 +108,33 @@ services:
     command: ["tandem-position-ctrl", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller, standby_of: position-ctrl}
+    x-tandem:
+      role: controller
+      publishes: [tandem/setpoint, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
+      standby_of: position-ctrl
 
   attitude-ctrl-backup:
     <<: *service
     command: ["tandem-attitude-ctrl", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: controller, standby_of: attitude-ctrl}
+    x-tandem:
+      role: controller
+      publishes: [tandem/wrench_cmd]
+      subscribes: [tandem/setpoint, tandem/state]
+      standby_of: attitude-ctrl
 
   allocator-backup:
     <<: *service
     command: ["tandem-allocator", "--role", "backup", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: allocator, standby_of: allocator}
+    x-tandem:
+      role: allocator
+      publishes: [tandem/allocation]
+      subscribes: [tandem/wrench_cmd]
+      standby_of: allocator
 
   # The plant starts last and begins the lockstep once every other service is ready; a run
   # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
@@ -113,7 +149,10 @@ services:
               "--expect", "force-bridge,admittance,position-ctrl,attitude-ctrl,allocator,agent-1,agent-2,position-ctrl-backup,attitude-ctrl-backup,allocator-backup"]
     depends_on: [force-bridge, admittance, position-ctrl, attitude-ctrl, allocator,
                  agent-1, agent-2, position-ctrl-backup, attitude-ctrl-backup, allocator-backup]
-    x-tandem: {role: plant}
+    x-tandem:
+      role: plant
+      publishes: [tandem/state, tandem/ft_raw, tandem/position_ctrl_state, tandem/admittance_state, tandem/bridge_state]
+      subscribes: [tandem/rotor_cmd, tandem/reference, tandem/setpoint, tandem/wrench_cmd, tandem/status, tandem/heartbeat, tandem/position_ctrl_state, tandem/admittance_state, tandem/bridge_state]
 
 networks:
   tandem:

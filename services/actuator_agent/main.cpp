@@ -153,7 +153,7 @@ struct Agent {
         local.disengage();
       }
     }
-    publish(stage.step(applied), k, RotorMode::normal);
+    publish(stage.step(applied), k, mode == Mode::handback ? RotorMode::handback : RotorMode::normal);
   }
   void publish_local(const msg::PlantState& s) {
     allocations.drop_before(s.header.step);   // seen for freshness only

@@ -20,7 +20,9 @@ struct Admittance {
   explicit Admittance(runtime::ServiceContext& ctx)
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
         stage(ctx.params(), ctx.scenario()),
-        wrench_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
+        // Tolerance 1 in both modes: during the failsafe a step is decided without waiting, so
+        // the returning input of that step arrives just after it (as for the agents).
+        wrench_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, 1),
         out(ctx.publisher<msg::Reference>(topics::reference, 2)),
         state_out(ctx.publisher<msg::AdmittanceState>(topics::admittance_state, 0)),
         deadline(fs.lockstep_input_timeout_ms) {}
@@ -68,7 +70,10 @@ struct Admittance {
   }
 
   void produce(msg::HumanWrench w, const msg::PlantState& s) {
-    if (s.control_mode != 0) stage.reanchor(s);   // the agents fly on their own: follow them
+    // The agents fly on their own, or this instance resumes after a restart (the position
+    // controller coasted to rest meanwhile, where the vehicle is now): follow the vehicle.
+    if (s.control_mode != 0 || resumed) stage.reanchor(s);
+    resumed = false;
     if (!wrench_live.live()) w.force_n = w.torque_nm = {0.0, 0.0, 0.0};
     msg::Reference r = stage.step(w);
     out.publish(r);
@@ -89,6 +94,7 @@ struct Admittance {
     std::lock_guard lock(mutex);
     st.velocity_mps = st.filtered_force_n = {0.0, 0.0, 0.0};
     stage.restore(st);
+    resumed = true;
     ctx.log().warn("resuming from the published state of step {}: position [{}, {}, {}]", st.header.step,
                    st.position_m[0], st.position_m[1], st.position_m[2]);
   }
@@ -115,6 +121,7 @@ struct Admittance {
   runtime::Publisher<msg::AdmittanceState> state_out;
   runtime::StepDeadline deadline;
   long long done_step = -1;
+  bool resumed = false;   // restored from a predecessor's state: re-anchor at the first step
 };
 }  // namespace
 

@@ -22,8 +22,11 @@ struct Bridge {
         tare_out(ctx.publisher<msg::BridgeState>(runtime::topics::bridge_state, 0)) {}
 
   // Both inputs of a step come from the plant's same tick; compute once both are complete.
+  // The newest complete step, older ones dropped: in lockstep there is only one pending step
+  // (the next comes after this one's answer), except for a restarted bridge, whose first step
+  // may lack a sensor's reading that was sent before it subscribed.
   void try_step() {
-    const auto k = ctx.mode() == runtime::Mode::lockstep ? readings.oldest() : readings.newest_complete();
+    const auto k = readings.newest_complete();
     if (!k || !readings.complete(*k) || !states.complete(*k)) return;
     const auto ft = readings.take(*k);
     const auto s = states.take(*k);

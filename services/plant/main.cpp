@@ -28,12 +28,14 @@ namespace topics = runtime::topics;
 
 namespace {
 constexpr std::size_t kRing = 4096;
-constexpr long long kKeepEverySteps = 10;
+constexpr long long kQuietSteps = 3;
 
 // Restart with state needs the last state sample after its writer died: TRANSIENT_LOCAL data
 // lives only as long as its writer. The plant (the world: it outlives every other service)
-// keeps the newest sample of each state topic and republishes it every kKeepEverySteps steps,
-// so a restarted service finds it (docs/failsafe.md).
+// keeps the newest sample of each state topic and, once the topic has been quiet for
+// kQuietSteps steps (its writer stopped, or publishes only once, like the bridge's tare),
+// republishes that sample, so a restarted service finds exactly its predecessor's last state
+// (docs/failsafe.md). In a normal flight that costs no write per step.
 template <class T>
 struct KeptState {
   KeptState(runtime::ServiceContext& ctx, const std::string& topic) : out(ctx.publisher<T>(topic, 0)) {}
@@ -43,12 +45,12 @@ struct KeptState {
     std::lock_guard lock(mutex);
     if (!latest || sample.header.step > latest->header.step) latest = sample;
   }
-  /// From the plant's loop only; publishes outside every lock.
-  void republish() {
+  /// From the plant's loop only, at step k; publishes outside every lock.
+  void republish_if_quiet(long long k) {
     std::optional<T> copy;
     {
       std::lock_guard lock(mutex);
-      if (!latest || latest->header.step <= republished) return;
+      if (!latest || latest->header.step <= republished || latest->header.step > k - kQuietSteps) return;
       copy = latest;
       republished = copy->header.step;
     }
@@ -70,11 +72,10 @@ struct Plant {
         kept_bridge(ctx, topics::bridge_state) {}
 
   void keep_states(long long k) {
-    if (k % kKeepEverySteps != 0) return;
     // With hot standby the backup keeps the controller's state alive (EXCLUSIVE ownership).
-    if (!ctx.params().control.standby.enabled) kept_position.republish();
-    kept_admittance.republish();
-    kept_bridge.republish();
+    if (!ctx.params().control.standby.enabled) kept_position.republish_if_quiet(k);
+    kept_admittance.republish_if_quiet(k);
+    kept_bridge.republish_if_quiet(k);
   }
 
   template <class T>
@@ -115,6 +116,7 @@ struct Plant {
   void on_heartbeat(const msg::Heartbeat& hb) {
     std::lock_guard lock(mutex);
     service_state[hb.service] = hb.state;
+    last_heartbeat[hb.service] = std::chrono::steady_clock::now();
     rejected_by_service[hb.service] = hb.samples_rejected;
     cv.notify_all();
   }
@@ -169,10 +171,13 @@ struct Plant {
                                                                   std::chrono::duration<double>(k * ctx.params().control.dt_s() / pace)));
       const msg::PlantState s = publish_step();
       std::unique_lock lock(mutex);
-      // Wait for every input that is live; a lost one is not waited for.
+      // Wait for every input that is live; a lost one is not waited for, except the command of
+      // an agent that is still running (its heartbeat says so): the plant is the clock, and
+      // without waiting for it the agent could never answer a step in time again to be handed
+      // back (after a few bad state samples, say). A dead agent costs nothing per step.
       const auto in_or_lost = [&] {
         for (int i = 0; i < n; ++i) {
-          if ((rotor_live[i].live() || !rotor_live[i].established()) && !rotors.has(k, i + 1)) return false;
+          if ((rotor_live[i].live() || !rotor_live[i].established() || agent_alive(i)) && !rotors.has(k, i + 1)) return false;
         }
         return (refs.complete(k) || !ref_live.live()) && (setpoints.complete(k) || !sp_live.live()) &&
                (wrenches.complete(k) || !w_live.live());
@@ -346,6 +351,13 @@ struct Plant {
   std::optional<msg::AttitudeSetpoint> latest_setpoint;
   std::optional<msg::WrenchCmd> latest_wrench;
   std::map<std::string, uint8_t> service_state;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_heartbeat;
+
+  /// The agent of UAV i (0-based) is running: its heartbeat (every 100 ms) is recent (mutex held).
+  bool agent_alive(int i) const {
+    const auto it = last_heartbeat.find("agent-" + std::to_string(i + 1));
+    return it != last_heartbeat.end() && std::chrono::steady_clock::now() - it->second < std::chrono::milliseconds(300);
+  }
   std::vector<msg::FailsafeStatus> failsafe_events;
   bool failsafe_seen = false;   // from then on late samples are expected, not rejected
   std::string clock_file = [] { const char* f = std::getenv("TANDEM_SIM_CLOCK_FILE"); return f ? std::string(f) : std::string(); }();

@@ -19,7 +19,9 @@ namespace {
 struct Position {
   explicit Position(runtime::ServiceContext& ctx)
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
-        stage(ctx.params()), coast(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, lockstep ? 0 : 1),
+        // Tolerance 1 in both modes: during the failsafe a step is decided without waiting, so
+        // the returning input of that step arrives just after it (as for the agents).
+        stage(ctx.params()), coast(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, 1),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
         deadline(fs.lockstep_input_timeout_ms) {}

@@ -50,7 +50,11 @@ WRITERS = {
     "tandem/state": {"plant"},
     "tandem/heartbeat": set(t.SERVICES),
     "tandem/status": set(t.SERVICES),
-    "tandem/position_ctrl_state": {"position-ctrl"},
+    # The plant keeps the newest state of each service and republishes it, so that a restarted
+    # service finds it after its predecessor's writer is gone (docs/failsafe.md).
+    "tandem/position_ctrl_state": {"position-ctrl", "plant"},
+    "tandem/admittance_state": {"admittance", "plant"},
+    "tandem/bridge_state": {"force-bridge", "plant"},
 }
 VENDOR_ID = {"fastdds": "0x010f", "cyclonedds": "0x0110"}
 MIXED = {"position-ctrl": "cyclonedds", "allocator": "cyclonedds", "plant": "cyclonedds"}

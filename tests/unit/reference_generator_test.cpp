@@ -210,10 +210,11 @@ TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhas
   for (; k < takeoff_steps + 500; ++k) gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   ASSERT_GT(st.admittance.filtered_force_n.x(), 1.0);
   const tc::Vec3 hold = st.admittance.hold_point_m;
+  const tc::Vec3 pushing = st.admittance.filtered_force_n;
   gen.reanchor(st, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.1, 0.0, -0.05));
   EXPECT_EQ(st.admittance.position_m, tc::Vec3(0.3, -0.2, 1.4));
   EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3(0.1, 0.0, -0.05));
-  EXPECT_EQ(st.admittance.filtered_force_n, tc::Vec3::Zero());
+  EXPECT_EQ(st.admittance.filtered_force_n, pushing);   // the push goes on: no acceleration step
   EXPECT_EQ(st.admittance.hold_point_m, hold);
   // The next reference starts exactly there: no jump at the hand-back.
   const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3::Zero());

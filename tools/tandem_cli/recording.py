@@ -299,6 +299,11 @@ def trajectory(rec):
             uav, rotor = (int(x) for x in c[2:-len("_radps")].split("_"))
             index = rotor_names.index(f"rotor_speed_radps[{rotor - 1}]")
             getters.append(lambda k, rows, u=uav, i=index: min(max(rotors[(k, u)][i], lo), hi))
+        elif c == "control_mode":
+            # Who flew the step: 0 the chain, else the highest failsafe mode of an agent
+            # (chain::FlightLog does the same with the rotor commands of the step).
+            index = rotor_names.index("mode")
+            getters.append(lambda k, rows, i=index: float(max(rotors[(k, u)][i] for u in range(1, n + 1))))
         elif c in _TRAJECTORY_FIELDS:
             topic, field = _TRAJECTORY_FIELDS[c]
             index = parts[topic][0].index(field)

@@ -95,6 +95,9 @@ class ServiceProcess:
 
     def start(self):
         env = {**os.environ, **self.spec.env}
+        if self.restarts:
+            # A restarted service waits longer for its predecessor's state (runtime::read_last).
+            env["TANDEM_RESTART_COUNT"] = str(self.restarts)
         mode = "a" if self.restarts else "w"  # a restart keeps the earlier output
         with open(self.spec.log_path, mode, encoding="utf-8") as log:
             if self.restarts:

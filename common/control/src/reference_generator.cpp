@@ -139,7 +139,8 @@ void ReferenceGenerator::reanchor(ReferenceState& state, const Vec3& position_m,
   if (!position_m.allFinite() || !velocity_mps.allFinite()) return;   // keep the last good state
   state.admittance.position_m = position_m;
   state.admittance.velocity_mps = velocity_mps;
-  state.admittance.filtered_force_n = Vec3::Zero();
+  // The filtered force is kept: it is what the person pushes now, and resetting it would step
+  // the reference's acceleration (a tilt step) at the hand-back.
 }
 
 }  // namespace tandem::control

@@ -102,6 +102,11 @@ std::string NetworkSettings::describe() const {
   return text;
 }
 
+bool restarted_by_runner() {
+  const char* count = std::getenv("TANDEM_RESTART_COUNT");
+  return count && *count && std::string(count) != "0";
+}
+
 // ------------------------------------------------------------------ context
 
 ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o)

@@ -30,7 +30,9 @@ using control::Vec3;
 using control::Vec4;
 
 /// Rotor command modes (RotorCmd.mode).
-enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3 };
+// handback: blending from the local controller to the chain's allocation (the admittance
+// follows the vehicle until the chain flies alone again).
+enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3, handback = 4 };
 
 /// The plant: integrates the dynamics from all agents' rotor commands, applies the scenario's
 /// human force, and produces the state and every force-torque sensor's raw reading.

@@ -148,8 +148,8 @@ struct FailsafeParams {
   int handback_blend_steps = 500;                 // bumpless: blend from local to chain command
   /// Loss-of-control watchdog of the agents (e.g. too much delay in the loop): above either
   /// limit the chain no longer flies the vehicle and the agents land on their local controller.
-  double watchdog_max_tilt_deg = 35.0;
-  double watchdog_max_body_rate_radps = 4.0;
+  double watchdog_max_tilt_deg = 25.0;
+  double watchdog_max_body_rate_radps = 2.0;
 };
 
 /// Hot standby (docs/failsafe.md, "Hot standby"): a backup position controller, attitude
