@@ -16,6 +16,8 @@ using namespace tandem;
 namespace topics = runtime::topics;
 
 namespace {
+constexpr long long kMaxCatchUpSteps = 100;   // longer gaps are a loss, handled as such
+
 struct Admittance {
   explicit Admittance(runtime::ServiceContext& ctx)
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
@@ -75,6 +77,16 @@ struct Admittance {
     if (s.control_mode != 0 || resumed) stage.reanchor(s);
     resumed = false;
     if (!wrench_live.live()) w.force_n = w.torque_nm = {0.0, 0.0, 0.0};
+    if (!lockstep && done_step >= 0) {
+      // Realtime: a wrench lost on the way (best effort, newest sample only) would lose its
+      // period of integration, and the push's displacement (the integral of F / C) with it.
+      // Hold this force over the gap.
+      for (long long k = done_step + 1; k < w.header.step && k <= done_step + kMaxCatchUpSteps; ++k) {
+        msg::HumanWrench held = w;
+        held.header.step = k;
+        stage.step(held);
+      }
+    }
     msg::Reference r = stage.step(w);
     out.publish(r);
     msg::AdmittanceState st = stage.state_message(w.header.step);

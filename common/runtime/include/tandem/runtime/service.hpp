@@ -271,14 +271,15 @@ class ServiceContext {
 /// Restart with state: the last sample a previous instance of this service left on a
 /// TRANSIENT_LOCAL state topic (none on a first start). A restarted instance
 /// ($TANDEM_RESTART_COUNT set by the runner) waits up to `restarted_wait` for it: discovery of a
-/// new participant plus the durable delivery takes a few hundred ms on Fast DDS; any other start
-/// looks only for `first_wait` (a state left by a crashed instance that no runner restarted). The
+/// new Fast DDS participant took up to 3 s here, and starting without the state in mid-flight
+/// would be worse than waiting (its consumers hold meanwhile); any other start looks only for
+/// `first_wait` (a state left by a crashed instance that no runner restarted). The
 /// sample is validated like every other input; a bad one is rejected and not used.
 bool restarted_by_runner();
 template <class T>
 std::optional<T> read_last(ServiceContext& ctx, const std::string& topic,
                            std::chrono::milliseconds first_wait = std::chrono::milliseconds(300),
-                           std::chrono::milliseconds restarted_wait = std::chrono::milliseconds(3000)) {
+                           std::chrono::milliseconds restarted_wait = std::chrono::milliseconds(10000)) {
   auto reader = ctx.participant().reader<T>(topic, qos_for(topic, ctx.mode(), ctx.params().control.rate_hz));
   T sample{};
   const auto wait = restarted_by_runner() ? restarted_wait : first_wait;
