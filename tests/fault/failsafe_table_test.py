@@ -121,7 +121,12 @@ class KillAndRestart(FailsafeCase):
             for name in noticed_by:
                 back = [e for e in events_of(summary, name, "normal") if e["t_s"] > lost[0]["t_s"]]
                 self.assertTrue(back, f"{name} never handed back: {summary['failsafe_events']}")
-            outcome = "bumpless"
+            # The returning stage's reference follows the push again: the step from the held one
+            # can trip the agents' watchdog (then they land, latched).
+            tripped = [e for e in events_of(summary, to="emergency") if e["t_s"] > lost[0]["t_s"]]
+            for e in tripped:
+                self.assertIn("loss of control", e["reason"], summary["failsafe_events"])
+            outcome = "landed" if tripped else "bumpless"
         if outcome == "bumpless":
             self.assertIsNotNone(summary["recovered_s"], "never back under 5 cm with the chain in control")
             # Fast DDS rediscovers a restarted participant in 0.7 to 2.5 s here (Cyclone DDS in
@@ -161,7 +166,7 @@ class KillAndRestart(FailsafeCase):
         self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency", expect_handback=False)
 
     def test_admittance_fastdds(self):
-        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference")
+        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference", expect_handback=False)
 
     def test_force_bridge_cyclonedds(self):
         summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "zero-force")

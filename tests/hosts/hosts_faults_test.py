@@ -124,7 +124,7 @@ class LinkFaults(unittest.TestCase):
         # A link fault acts on both directions: 5 ms on the allocation into the UAV host and 5 ms
         # on its rotor commands out, 10 ms on the actuator loop, where ERRATA "Delay tolerance"
         # puts the start of the degradation (measured 5.6 cm; 5 ms on the allocation alone,
-        # tests/fault: 3.5 cm). Bounded here at 8 cm; the 5 cm of the issue is not met.
+        # tests/fault: 3.5 cm). Bounded here at 8 cm: the 5 cm goal is not met.
         self.assertLess(summary["max_position_error_m"], 0.08)
         self.assertEqual([e for e in summary["failsafe_events"] if e["service"].startswith("agent")], [])
         self.assertFalse(summary["crashed"])
