@@ -103,7 +103,13 @@ class FailsafeCase(unittest.TestCase):
 
 
 class KillAndRestart(FailsafeCase):
-    """SIGKILL during a push; the runner restarts the service (restart: on-failure)."""
+    """SIGKILL during a push; the runner restarts the service (restart: on-failure).
+
+    expect_handback=False: handing a controller's or the admittance's job back during the push
+    may trip the agents' loss-of-control watchdog (an open limit, docs/failsafe.md); the case
+    then asserts that the agents stayed latched on their local controller, without a crash.
+    The force bridge and an agent must hand back, and every case must detect its loss within
+    3 periods and restore its state."""
 
     def restart_case(self, vendor, service, noticed_by, to_mode, expect_handback=True):
         summary, traj, _ = self.fly(vendor, f"kill:{service}@{FAULT_T}", restart=[service], pace=True,
@@ -160,7 +166,7 @@ class KillAndRestart(FailsafeCase):
             self.assertLess(max(abs(b - a) for a, b in zip(values, values[1:])), 1e-3, axis)
 
     def test_attitude_ctrl_fastdds(self):
-        self.restart_case("fastdds", "attitude-ctrl", ["agent-1", "agent-2"], "emergency")
+        self.restart_case("fastdds", "attitude-ctrl", ["agent-1", "agent-2"], "emergency", expect_handback=False)
 
     def test_allocator_cyclonedds(self):
         self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency", expect_handback=False)

@@ -604,7 +604,9 @@ class ProcessSampler:
             (t0, c0, v0, i0), (t1, c1, v1, i1) = self.first[pid], self.last[pid]
             entry = {"cpu_percent": round(100.0 * (c1 - c0) / self.tick / (t1 - t0), 1) if t1 > t0 else None,
                      "rss_mb": round(self.rss_kb[pid] / 1024.0, 1)}
-            if steps >= 100:
+            # The plant writes its sim clock every 20 steps: a shorter window measured nothing.
+            # (A --quick run of a slow system, N = 8 say, may see only a few hundred steps.)
+            if steps >= 20:
                 entry["cpu_us_per_step"] = round(1e6 * (c1 - c0) / self.tick / steps, 1)
                 entry["context_switches_per_step"] = round((v1 - v0 + i1 - i0) / steps, 2)
             out[name] = entry
