@@ -31,13 +31,7 @@ duration_s: 9.0
 takeoff: {altitude_m: 1.5, duration_s: 3.0}
 forces: []
 """
-ONE_PUSH = """
-name: hosts-push
-duration_s: 9.0
-takeoff: {altitude_m: 1.5, duration_s: 3.0}
-forces:
-  - {start_s: 4.0, duration_s: 2.0, force_n: [4.0, 0.0, 0.0]}
-"""
+
 
 class LinkFaults(unittest.TestCase):
     def setUp(self):
@@ -103,7 +97,7 @@ class LinkFaults(unittest.TestCase):
     def test_netem_on_the_actuator_links_during_a_push(self):
         # The push of tests/fault (4 N along x for 2 s): without a fault its tracking error is
         # under 5 cm, so the delay's effect is what the bound measures.
-        scenario = t.write_scenario(self.root, ONE_PUSH)
+        scenario = t.write_scenario(self.root, t.X_PUSH_SCENARIO)
         sim = t.tandem_sim(scenario, self.root / "sim")
         self.assertEqual(sim.returncode, 0, sim.stderr)
         sim_error = t.load_json(self.root / "sim" / "summary.json")["max_position_error_m"]

@@ -24,6 +24,14 @@ def write_scenario(directory: Path, text: str, name: str = "scenario.yaml") -> P
     return path
 
 
+# One 4 N push along x: its fault-free tracking error stays under 5 cm (tests/fault, tests/hosts).
+X_PUSH_SCENARIO = """
+name: test-x-push
+duration_s: 9.0
+takeoff: {altitude_m: 1.5, duration_s: 3.0}
+forces:
+  - {start_s: 4.0, duration_s: 2.0, force_n: [4.0, 0.0, 0.0]}
+"""
 PUSH_SCENARIO = """
 name: test-push
 duration_s: 9.0

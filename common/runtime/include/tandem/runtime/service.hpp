@@ -282,9 +282,10 @@ std::optional<T> read_last(ServiceContext& ctx, const std::string& topic,
                            std::chrono::milliseconds restarted_wait = std::chrono::milliseconds(10000)) {
   auto reader = ctx.participant().reader<T>(topic, qos_for(topic, ctx.mode(), ctx.params().control.rate_hz));
   T sample{};
-  const auto wait = restarted_by_runner() ? restarted_wait : first_wait;
+  const bool restarted = restarted_by_runner();
+  const auto wait = restarted ? restarted_wait : first_wait;
   if (!reader.wait(wait) || !reader.take(sample)) {
-    if (restarted_by_runner()) ctx.log().warn("restarted, but no previous state on {} within {} ms: starting fresh", topic, wait.count());
+    if (restarted) ctx.log().warn("restarted, but no previous state on {} within {} ms: starting fresh", topic, wait.count());
     return std::nullopt;
   }
   if (auto bad = first_non_finite(sample)) {
