@@ -210,16 +210,23 @@ TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhas
   for (; k < takeoff_steps + 500; ++k) gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   ASSERT_GT(st.admittance.filtered_force_n.x(), 1.0);
   const tc::Vec3 hold = st.admittance.hold_point_m;
-  const tc::Vec3 pushing = st.admittance.filtered_force_n;
-  gen.reanchor(st, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.1, 0.0, -0.05));
+  gen.reanchor(st, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.0, 0.0, 0.0));
   EXPECT_EQ(st.admittance.position_m, tc::Vec3(0.3, -0.2, 1.4));
-  EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3(0.1, 0.0, -0.05));
-  EXPECT_EQ(st.admittance.filtered_force_n, pushing);   // the push goes on: no acceleration step
+  EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3::Zero());
+  // The push's force restarts from zero, so that the returning chain is not asked for the
+  // whole push's acceleration at once (a tilt step at the hand-back).
+  EXPECT_EQ(st.admittance.filtered_force_n, tc::Vec3::Zero());
   EXPECT_EQ(st.admittance.hold_point_m, hold);
-  // The next reference starts exactly there: no jump at the hand-back.
-  const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3::Zero());
+  // The next reference starts exactly there, at rest, with no acceleration: no jump at the
+  // hand-back, although the person still pushes.
+  const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   EXPECT_EQ(r.position_m, tc::Vec3(0.3, -0.2, 1.4));
-  EXPECT_EQ(r.velocity_mps, tc::Vec3(0.1, 0.0, -0.05));
+  EXPECT_EQ(r.velocity_mps, tc::Vec3::Zero());
+  EXPECT_EQ(r.accel_mps2, tc::Vec3::Zero());
+  // ... and the push takes hold again through the low-pass, as at the start of a push.
+  const tc::ReferenceOutput next = gen.step(st, k + 1, tc::Vec3(6.0, 0.0, 0.0));
+  EXPECT_GT(next.accel_mps2.x(), 0.0);
+  EXPECT_LT(next.accel_mps2.x(), 0.1 * 6.0 / tc::AdmittanceParams{}.virtual_mass_kg.x());
   // A non-finite measurement keeps the last good state.
   const tc::ReferenceState before = st;
   gen.reanchor(st, tc::Vec3(std::nan(""), 0, 0), tc::Vec3::Zero());

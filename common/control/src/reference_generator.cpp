@@ -139,8 +139,11 @@ void ReferenceGenerator::reanchor(ReferenceState& state, const Vec3& position_m,
   if (!position_m.allFinite() || !velocity_mps.allFinite()) return;   // keep the last good state
   state.admittance.position_m = position_m;
   state.admittance.velocity_mps = velocity_mps;
-  // The filtered force is kept: it is what the person pushes now, and resetting it would step
-  // the reference's acceleration (a tilt step) at the hand-back.
+  // The filtered force restarts from zero. The local controller brought the vehicle to rest
+  // while the person may still push: a kept force would ask the returning chain for the whole
+  // push's acceleration at once (4 N on M = 0.95 kg is 0.4 rad of tilt, past the watchdog),
+  // whereas from zero it rises with the low-pass time constant, as at the start of any push.
+  state.admittance.filtered_force_n = Vec3::Zero();
 }
 
 }  // namespace tandem::control

@@ -40,7 +40,8 @@ class ReferenceGenerator {
   /// integrating a force nobody acts on, so that the chain's reference equals the vehicle's
   /// state when control is handed back. Only the admittance part (interactive phase; x and y
   /// while landing) is re-anchored; take-off and the landing's z profile run on the clock.
-  /// The filtered force (the push going on) and the hold point R_d are kept.
+  /// The hold point R_d is kept; the filtered force restarts from zero, so that a push going
+  /// on is taken up again through the low-pass rather than as an acceleration step.
   void reanchor(ReferenceState& state, const Vec3& position_m, const Vec3& velocity_mps) const;
 
  private:
