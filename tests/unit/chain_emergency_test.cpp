@@ -3,6 +3,9 @@
 // softly and idles the rotors; the agents' commands agree with each other.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "tandem/chain/emergency.hpp"
 #include "tandem/chain/flight_log.hpp"
 
@@ -27,6 +30,7 @@ TEST(EmergencyController, HoldsThenDescendsAndLandsSoftly) {
 
   const long long cut = 8000;   // the chain is lost at t = 8 s
   double hold_z = 0.0, worst_hold_error = 0.0, fastest_descent = 0.0, speed_at_cut = 0.0;
+  double fastest_tilt_rate_before = 0.0, fastest_tilt_rate_after = 0.0;
   for (long long k = 0; k < 30000; ++k) {
     const msg::PlantState state = plant.state_message();
     const auto readings = plant.sensor_messages(state);
@@ -34,6 +38,12 @@ TEST(EmergencyController, HoldsThenDescendsAndLandsSoftly) {
     const msg::AttitudeSetpoint sp = position.step(ref, state);
     const msg::WrenchCmd w = attitude.step(sp, state);
     std::vector<msg::RotorCmd> cmds;
+    const double tilt_rate = std::hypot(state.body_rate_radps[0], state.body_rate_radps[1]);
+    if (k < cut) {
+      fastest_tilt_rate_before = std::max(fastest_tilt_rate_before, tilt_rate);
+    } else if (k < cut + 500) {   // the take-over (the push ends at 9 s, a step release)
+      fastest_tilt_rate_after = std::max(fastest_tilt_rate_after, tilt_rate);
+    }
     if (k < cut) {
       const auto alloc = allocator.step(w);
       cmds = {agent1.step(alloc[0]), agent2.step(alloc[1])};
@@ -55,6 +65,12 @@ TEST(EmergencyController, HoldsThenDescendsAndLandsSoftly) {
   }
   EXPECT_NEAR(hold_z, 1.5, 0.01);
   EXPECT_GT(speed_at_cut, 1.0) << "the test should cut the chain while the system moves";
+  // Taking over in mid-push is smooth: the local controller starts at the vehicle's attitude
+  // (not at the measured acceleration, which includes the push), so the roll/pitch rate stays
+  // of the order of the push's own, far below the loss-of-control watchdog.
+  EXPECT_GT(fastest_tilt_rate_before, 0.1) << "the push should tilt the vehicle";
+  EXPECT_LT(fastest_tilt_rate_after, params.control.failsafe.watchdog_max_body_rate_radps / 2)
+      << "before the cut: " << fastest_tilt_rate_before;
   EXPECT_LT(log.summary().max_tilt_deg, 30.0);
   EXPECT_LT(worst_hold_error, 0.02) << "the local controller should hold where it took over";
   EXPECT_LE(fastest_descent, 0.5);

@@ -337,3 +337,30 @@ TEST(PositionController, RejectsInvalidParameters) {
   expect_rejected(p, 1e-3, "max_tilt_rad");
   expect_rejected(tc::PositionControlParams{}, 0.0, "dt_s");
 }
+
+// A controller taking over a flying vehicle: with the reference acceleration from
+// accel_for_attitude and zero error, compute() asks for exactly the attitude the vehicle has.
+TEST(PositionController, AccelForAttitudeInvertsTheDesiredAttitude) {
+  for (const double yaw : {0.0, 0.7, -2.0}) {
+    tc::PositionControlParams p;
+    p.yaw_des_rad = yaw;
+    const tc::PositionController ctrl(p, tc::VehicleParams{}, 1e-3);
+    for (const Vec3 attitude : {Vec3(0.0, 0.0, 0.0), Vec3(0.0, 0.084, 0.0), Vec3(-0.12, 0.2, 0.0), Vec3(0.3, -0.25, 0.0)}) {
+      const Vec3 x(0.3, -0.7, 1.5), v(0.8, -0.2, 0.1);
+      tc::PositionReference r = hold_at(x);
+      r.velocity_mps = v;
+      r.accel_mps2 = ctrl.accel_for_attitude(attitude, v, -0.4);
+      EXPECT_NEAR(r.accel_mps2.z(), -0.4, 1e-12);
+      const auto out = ctrl.compute(r, x, v, ctrl.initial_state());
+      EXPECT_NEAR(out.attitude_des_rad.x(), attitude.x(), 1e-12) << "yaw " << yaw;
+      EXPECT_NEAR(out.attitude_des_rad.y(), attitude.y(), 1e-12) << "yaw " << yaw;
+    }
+  }
+  // Level attitude at rest: no horizontal acceleration, whatever the vertical one.
+  const tc::PositionController ctrl(tc::PositionControlParams{}, tc::VehicleParams{}, 1e-3);
+  const Vec3 a = ctrl.accel_for_attitude(Vec3::Zero(), Vec3::Zero(), 1.0);
+  EXPECT_NEAR(a.x(), 0.0, 1e-15);
+  EXPECT_NEAR(a.y(), 0.0, 1e-15);
+  // A pitch forward accelerates forward (+x for theta > 0, as the plant's sign convention).
+  EXPECT_GT(ctrl.accel_for_attitude(Vec3(0.0, 0.1, 0.0), Vec3::Zero(), 0.0).x(), 0.0);
+}

@@ -22,9 +22,16 @@ void EmergencyController::engage(const msg::PlantState& state) {
   start_m_ = to_vec3(state.position_m);
   start_mps_ = to_vec3(state.velocity_mps);
   start_mps2_ = to_vec3(state.accel_mps2);
+  // The measured acceleration includes what a person pushing does; the vehicle's own attitude
+  // gives the part the rotors make. Their difference is the push's: the reference's
+  // acceleration feedforward starts with it (so the first attitude command is the attitude the
+  // vehicle has) and lets it fade with the stop time constant, so that the local controller
+  // takes the push over gradually instead of answering it at once with a tilt step (3 rad/s of
+  // pitch rate measured, engaging during a 4 N push).
+  push_mps2_ = position_.accel_for_attitude(state) - start_mps2_;
   // A reference that stopped dead while the system moves would ask for a tilt step the rotors
-  // cannot follow. Instead the reference starts with the measured position, velocity and
-  // acceleration and comes to rest as a critically damped system with the admittance's time
+  // cannot follow. Instead the reference starts with the measured position and velocity and
+  // that acceleration and comes to rest as a critically damped system with the admittance's time
   // constant M / C per axis: v(t) = (v0 + b t) e^{-t/tau}, b = a0 + v0 / tau — continuous in
   // acceleration, so the commanded tilt does not jump.
   const auto& adm = params_.control.admittance;
@@ -60,7 +67,7 @@ msg::Reference EmergencyController::reference(long long step) const {
     const double b = start_mps2_(i) + v0 / tau;
     p(i) = start_m_(i) + v0 * tau * (1.0 - decay) + b * (tau * tau * (1.0 - decay) - tau * t * decay);
     v(i) = (v0 + b * t) * decay;
-    a(i) = (b - (v0 + b * t) / tau) * decay;
+    a(i) = (b - (v0 + b * t) / tau) * decay + push_mps2_(i) * decay;
   }
   // After the hold, descend at the bounded speed to slightly below the ground.
   const double target_z = ground_z_ - kBelowGroundM;

@@ -94,6 +94,27 @@ PositionControlOutput PositionController::compute(const PositionReference& ref,
   return out;
 }
 
+Vec3 PositionController::accel_for_attitude(const Vec3& attitude_rad, const Vec3& velocity_mps,
+                                            double vertical_accel_mps2) const {
+  const Vec3 q_p = -linear_drag_ * velocity_mps / mass_kg_;
+  // At zero error u_v = R_d'' - q_p (eq. designed_virtual_cont_equ); the E5 guard as in compute().
+  double u_z = vertical_accel_mps2 - q_p.z();
+  const double min_lift = params_.min_vertical_accel_g * gravity_;
+  if (u_z + gravity_ < min_lift) u_z = min_lift - gravity_;
+  const double lift = u_z + gravity_;
+  // equ_des_orient solved for u_x, u_y: with c = cos psi_d, s = sin psi_d,
+  //   u_x c + u_y s = lift tan theta,  u_x s - u_y c = lift tan phi / cos theta,
+  // and [c s; s -c] is its own inverse.
+  const double theta = std::clamp(attitude_rad.y(), -params_.max_tilt_rad, params_.max_tilt_rad);
+  const double phi = std::clamp(attitude_rad.x(), -params_.max_tilt_rad, params_.max_tilt_rad);
+  const double along = lift * std::tan(theta);
+  const double across = lift * std::tan(phi) / std::cos(theta);
+  const double c_psi = std::cos(params_.yaw_des_rad);
+  const double s_psi = std::sin(params_.yaw_des_rad);
+  const Vec3 u_v(c_psi * along + s_psi * across, s_psi * along - c_psi * across, u_z);
+  return u_v + q_p;
+}
+
 void PositionController::adapt(PositionControllerState& state,
                                const PositionControlOutput& out) const {
   if (!params_.adaptation_enabled) return;

@@ -36,6 +36,7 @@ class EmergencyController {
   control::Vec3 start_m_ = control::Vec3::Zero();      // position when engaged
   control::Vec3 start_mps_ = control::Vec3::Zero();    // velocity when engaged
   control::Vec3 start_mps2_ = control::Vec3::Zero();   // acceleration when engaged
+  control::Vec3 push_mps2_ = control::Vec3::Zero();    // attitude's minus measured acceleration when engaged
   control::Vec3 stop_time_constant_s_ = control::Vec3::Zero();
   control::Vec3 hold_m_ = control::Vec3::Zero();       // where the system comes to rest
   double ground_z_ = 0.0;

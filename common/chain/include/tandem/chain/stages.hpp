@@ -29,6 +29,10 @@ namespace tandem::chain {
 using control::Vec3;
 using control::Vec4;
 
+/// Helpers shared by stages and services.
+inline Vec3 to_vec3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
 /// Rotor command modes (RotorCmd.mode).
 // handback: blending from the local controller to the chain's allocation (the admittance
 // follows the vehicle until the chain flies alone again).
@@ -133,6 +137,11 @@ class PositionStage {
     controller_state_ = controller;
     filter_state_ = filter;
   }
+  /// control::PositionController::accel_for_attitude: the reference acceleration that asks for
+  /// the state's own roll and pitch.
+  control::Vec3 accel_for_attitude(const msg::PlantState& state) const {
+    return controller_.accel_for_attitude(to_vec3(state.attitude_rad), to_vec3(state.velocity_mps), state.accel_mps2[2]);
+  }
   /// The whole state a standby follows (K_v hat and the command filter) from its message: after
   /// it, this stage continues exactly as the stage that published it.
   void restore(const msg::PositionCtrlState& published);
@@ -176,9 +185,5 @@ class AgentStage {
   int uav_id_;
   control::Mixer mixer_;
 };
-
-/// Helpers shared by stages and services.
-inline Vec3 to_vec3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
-inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace tandem::chain

@@ -32,6 +32,13 @@ class PositionController {
   /// eq. designed_virtual_cont_equ and equ_des_orient for the given reference and state.
   PositionControlOutput compute(const PositionReference& ref, const Vec3& position_m,
                                 const Vec3& velocity_mps, const PositionControllerState& state) const;
+  /// The inverse of equ_des_orient: the reference acceleration for which compute(), with zero
+  /// position and velocity error, asks for exactly the given roll and pitch (yaw: psi_d) at this
+  /// velocity and vertical acceleration. A controller taking over a flying vehicle starts its
+  /// reference with it, so that its first attitude command is the attitude the vehicle has:
+  /// the measured acceleration would include external forces (a person's push) that the
+  /// controller would answer with a tilt step.
+  Vec3 accel_for_attitude(const Vec3& attitude_rad, const Vec3& velocity_mps, double vertical_accel_mps2) const;
   /// eq. adaptation_law, one period (explicit Euler), with the optional projection bound.
   void adapt(PositionControllerState& state, const PositionControlOutput& out) const;
 
