@@ -34,6 +34,13 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <!-- Announce every 250 ms, not every 3 s: see localhost.xml. -->
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>250000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
           <!--@TANDEM_LAN_DISCOVERY@-->
         </builtin>
       </rtps>

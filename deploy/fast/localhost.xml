@@ -13,6 +13,10 @@
   - maxInitialPeersRange 60: each participant on the host takes the next participant id, and
     discovery probes the well-known unicast ports of ids 0..59 (the default of 4 loses
     participants once more than four processes run).
+  - leaseAnnouncement 250 ms (default 3 s): a restarted service is a new participant, and the
+    running ones match it only once they and it have exchanged announcements; with the default
+    period a restart took 0.3 to 3.3 s to rejoin (tests/fault), with 250 ms about 0.25 s, as on
+    Cyclone DDS. The lease itself stays at its default (20 s).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -34,6 +38,12 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>250000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator>
               <udpv4>
