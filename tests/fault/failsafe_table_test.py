@@ -96,22 +96,24 @@ class FailsafeCase(unittest.TestCase):
             return "bumpless"
         for e in tripped:
             self.assertIn("loss of control", e["reason"], summary["failsafe_events"])
-            # Latched: the agent stays on its local controller (hold, descend, land).
+            # Latched: the agent stays on its local controller (hold, descend, land). A lapse of
+            # the plant state on a loaded machine may take it to state-lost and back to the
+            # emergency (the agent resumes the mode it had); it must never hand back again.
             later = [x for x in events_of(summary, e["service"]) if x["t_s"] > e["t_s"]]
-            self.assertEqual(later, [], f"{e['service']} left the emergency after a loss of control")
+            self.assertEqual([x for x in later if x["to"] not in ("state-lost", "emergency")], [],
+                             f"{e['service']} left the emergency after a loss of control")
+            if later:
+                self.assertEqual(later[-1]["to"], "emergency", later)
         return "landed"
 
 
 class KillAndRestart(FailsafeCase):
     """SIGKILL during a push; the runner restarts the service (restart: on-failure).
 
-    expect_handback=False: handing a controller's or the admittance's job back during the push
-    may trip the agents' loss-of-control watchdog (an open limit, docs/failsafe.md); the case
-    then asserts that the agents stayed latched on their local controller, without a crash.
-    The force bridge and an agent must hand back, and every case must detect its loss within
-    3 periods and restore its state."""
+    Every case must detect its loss within 3 periods, restore its state, hand back without
+    tripping the agents' loss-of-control watchdog and be back under 5 cm within 2 s."""
 
-    def restart_case(self, vendor, service, noticed_by, to_mode, expect_handback=True):
+    def restart_case(self, vendor, service, noticed_by, to_mode):
         summary, traj, _ = self.fly(vendor, f"kill:{service}@{FAULT_T}", restart=[service], pace=True,
                                     extra=FAST_TIMEOUT)
         fired = self.fired(summary)
@@ -127,27 +129,23 @@ class KillAndRestart(FailsafeCase):
             for name in noticed_by:
                 back = [e for e in events_of(summary, name, "normal") if e["t_s"] > lost[0]["t_s"]]
                 self.assertTrue(back, f"{name} never handed back: {summary['failsafe_events']}")
-            # The returning stage's reference follows the push again: the step from the held one
-            # can trip the agents' watchdog (then they land, latched).
+            # The returning stage's reference follows the push again, from where the vehicle is:
+            # no step that could trip the agents' watchdog.
             tripped = [e for e in events_of(summary, to="emergency") if e["t_s"] > lost[0]["t_s"]]
             for e in tripped:
                 self.assertIn("loss of control", e["reason"], summary["failsafe_events"])
             outcome = "landed" if tripped else "bumpless"
-        if outcome == "bumpless":
-            self.assertIsNotNone(summary["recovered_s"], "never back under 5 cm with the chain in control")
-            # Fast DDS rediscovers a restarted participant in 0.7 to 2.5 s here (Cyclone DDS in
-            # about 0.2 s), and the restart is part of the recovery time (docs/failsafe.md).
-            self.assertLessEqual(summary["recovered_s"], 2.0 if vendor == "cyclonedds" else 4.0)
-        else:
-            self.assertFalse(expect_handback, f"hand-back tripped the watchdog: {summary['failsafe_events']}")
+        self.assertEqual(outcome, "bumpless", f"hand-back tripped the watchdog: {summary['failsafe_events']}")
+        self.assertIsNotNone(summary["recovered_s"], "never back under 5 cm with the chain in control")
+        # The restart (about 0.25 s on both vendors) is part of the recovery time.
+        self.assertLessEqual(summary["recovered_s"], 2.0)
         recovered = "-" if summary["recovered_s"] is None else f"{summary['recovered_s']:.2f} s"
         print(f"{vendor} kill+restart {service}: noticed at t={lost[0]['t_s']:.3f} s (kill {fired:.3f} s), "
               f"hand-back {outcome}, recovered after {recovered}, max error {summary['max_position_error_m'] * 100:.1f} cm")
         return summary, traj
 
     def test_position_ctrl_cyclonedds_and_kv_continuity(self):
-        summary, traj = self.restart_case("cyclonedds", "position-ctrl", ["agent-1", "agent-2"], "emergency",
-                                          expect_handback=False)
+        summary, traj = self.restart_case("cyclonedds", "position-ctrl", ["agent-1", "agent-2"], "emergency")
         # K_v hat resumes from the published state: the restarted controller's first value
         # continues the last one before the kill, far closer to it than to K_v hat(0) = 2
         # (a restart from K_v hat(0) would differ by all the adaptation so far).
@@ -166,13 +164,13 @@ class KillAndRestart(FailsafeCase):
             self.assertLess(max(abs(b - a) for a, b in zip(values, values[1:])), 1e-3, axis)
 
     def test_attitude_ctrl_fastdds(self):
-        self.restart_case("fastdds", "attitude-ctrl", ["agent-1", "agent-2"], "emergency", expect_handback=False)
+        self.restart_case("fastdds", "attitude-ctrl", ["agent-1", "agent-2"], "emergency")
 
     def test_allocator_cyclonedds(self):
-        self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency", expect_handback=False)
+        self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency")
 
     def test_admittance_fastdds(self):
-        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference", expect_handback=False)
+        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference")
 
     def test_force_bridge_cyclonedds(self):
         summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "zero-force")
@@ -226,9 +224,8 @@ class KillWithoutRestart(FailsafeCase):
 
 
 class StopAndContinue(FailsafeCase):
-    """SIGSTOP of a controller for 200 ms during a push (realtime 1 kHz): noticed, the hand-back
-    starts after SIGCONT, no crash. The blend may trip the loss-of-control watchdog (then the
-    agents stay on their local controller and land): an open limit, docs/failsafe.md."""
+    """SIGSTOP of a controller for 200 ms during a push (realtime 1 kHz): noticed, handed back
+    after SIGCONT without tripping the loss-of-control watchdog, no crash."""
 
     def stop_case(self, vendor, service):
         summary, _, _ = self.fly(vendor, f"stop:{service}@{FAULT_T}+0.2", mode="realtime")
@@ -240,6 +237,7 @@ class StopAndContinue(FailsafeCase):
             self.assertLess(e["t_s"] - fired, 0.2, "noticed only after the stop ended")
         self.assert_no_crash(summary)
         outcome = self.handback_outcome(summary, lost[0]["t_s"])
+        self.assertEqual(outcome, "bumpless", f"hand-back tripped the watchdog: {summary['failsafe_events']}")
         print(f"{vendor} stop {service} 200 ms: noticed after {(lost[0]['t_s'] - fired) * 1000:.0f} ms, "
               f"hand-back {outcome}, recovered after {summary['recovered_s']} s")
 
