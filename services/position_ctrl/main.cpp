@@ -1,5 +1,6 @@
 // tandem-position-ctrl: reference + state -> attitude setpoint (U_th, Phi_c and derivatives).
-// If the reference goes stale (admittance lost) it holds the last reference (docs/failsafe.md);
+// If the reference goes stale (admittance lost) it coasts the last reference to rest and blends
+// the returning admittance's back in (docs/failsafe.md);
 // it publishes its own state (K_v hat, command filter) on a TRANSIENT_LOCAL topic and resumes
 // from it after a restart. Wiring only; the controller is chain::PositionStage.
 #include <mutex>
@@ -72,6 +73,7 @@ struct Position {
                             t->now_live ? "normal" : "hold-reference", t->reason);
     }
     msg::Reference r;
+    bool from_admittance = true;
     if (lockstep && have) {
       r = references.take(k).front();
     } else if (latest_reference) {
@@ -79,14 +81,21 @@ struct Position {
       // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
       if (!ref_live.live()) {
         if (!coasting) coast.start(*latest_reference);
+        coasting = true;
+        from_admittance = false;
         r = coast.next(k);
       } else {
         r = *latest_reference;
       }
-      coasting = !ref_live.live();
     } else {
       return;   // nothing to track yet
     }
+    // The admittance is back after a coast: blend its reference in (chain::ReferenceCoast).
+    if (from_admittance && coasting) {
+      coasting = false;
+      coast.hand_back();
+    }
+    if (from_admittance) r = coast.blend(r, k);
     // Hot standby: a backup continues from the primary's state after the previous step.
     if (ctx.backup()) if (const auto primary = primary_state.of_step(k - 1)) stage.restore(*primary);
     msg::AttitudeSetpoint sp = stage.step(r, *latest_state);

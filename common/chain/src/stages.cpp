@@ -221,7 +221,8 @@ void AdmittanceStage::restore(const msg::AdmittanceState& m) {
 // ---------------------------------------------------------------- position
 
 ReferenceCoast::ReferenceCoast(const control::Params& params)
-    : admittance_(params.control.admittance, params.control.dt_s()) {}
+    : admittance_(params.control.admittance, params.control.dt_s()),
+      blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {}
 
 void ReferenceCoast::start(const msg::Reference& last) {
   last_ = last;
@@ -241,6 +242,27 @@ msg::Reference ReferenceCoast::next(long long step) {
   r.gated_force_n = {0.0, 0.0, 0.0};
   admittance_.advance(state_, Vec3::Zero());
   r.filtered_force_n = to_array(state_.filtered_force_n);
+  return r;
+}
+
+msg::Reference ReferenceCoast::blend(const msg::Reference& fresh, long long step) {
+  if (!blend_step_) return fresh;
+  if (*blend_step_ == 0) {
+    // The difference of the two at the hand-back; fading it (not mixing the two trajectories,
+    // which drift apart while the person pushes) keeps every derivative small.
+    const msg::Reference coasting = next(step);
+    offset_position_m_ = vec(coasting.position_m) - vec(fresh.position_m);
+    offset_velocity_mps_ = vec(coasting.velocity_mps) - vec(fresh.velocity_mps);
+    offset_accel_mps2_ = vec(coasting.accel_mps2) - vec(fresh.accel_mps2);
+  }
+  const double alpha = static_cast<double>(++*blend_step_) / blend_steps_;
+  if (*blend_step_ >= blend_steps_) blend_step_.reset();
+  // Smoothstep (quintic): no kink where the fade starts or ends.
+  const double keep = 1.0 - alpha * alpha * alpha * (10.0 - 15.0 * alpha + 6.0 * alpha * alpha);
+  msg::Reference r = fresh;
+  r.position_m = to_array(vec(fresh.position_m) + keep * offset_position_m_);
+  r.velocity_mps = to_array(vec(fresh.velocity_mps) + keep * offset_velocity_mps_);
+  r.accel_mps2 = to_array(vec(fresh.accel_mps2) + keep * offset_accel_mps2_);
   return r;
 }
 

@@ -9,6 +9,7 @@
 // business; a stage sets only header.step.
 #pragma once
 
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -114,16 +115,28 @@ class AdmittanceStage {
 /// The position controller's reference while the admittance is lost: from the last reference
 /// the admittance would go on with no force — it comes to rest with its own time constant M/C
 /// instead of stopping dead (a velocity step asks for a tilt step the rotors cannot deliver).
+/// When the admittance returns, its reference is blended in over `handback_blend_steps`: the
+/// returning admittance starts where the vehicle is, at rest and without the coasting force,
+/// so taking it at once would step the acceleration (the tilt) by what the coast still had.
 class ReferenceCoast {
  public:
   explicit ReferenceCoast(const control::Params& params);
   void start(const msg::Reference& last);
   msg::Reference next(long long step);
+  /// The admittance's reference is back: blend from the coast into it from the next blend() on.
+  void hand_back() { blend_step_ = 0; }
+  bool handing_back() const { return blend_step_.has_value(); }
+  /// The reference to fly at `step` during the hand-back: `fresh` plus the coast's difference
+  /// from it at the hand-back, faded out smoothly; `fresh` itself once the blend is complete.
+  msg::Reference blend(const msg::Reference& fresh, long long step);
 
  private:
   control::Admittance admittance_;
+  int blend_steps_;
   control::AdmittanceState state_;
   msg::Reference last_;
+  std::optional<int> blend_step_;
+  Vec3 offset_position_m_ = Vec3::Zero(), offset_velocity_mps_ = Vec3::Zero(), offset_accel_mps2_ = Vec3::Zero();
 };
 
 /// Adaptive backstepping position controller plus the attitude command filter.

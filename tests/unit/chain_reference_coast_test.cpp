@@ -1,0 +1,85 @@
+// The position controller's reference while the admittance is lost (chain::ReferenceCoast):
+// it coasts to rest from the last reference, and when the admittance returns its reference is
+// blended in without a step in position, velocity or acceleration.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "tandem/chain/stages.hpp"
+
+using namespace tandem;
+
+namespace {
+
+msg::Reference moving_reference(long long step) {
+  msg::Reference r;
+  r.header.step = step;
+  r.position_m = {0.6, 0.0, 1.5};
+  r.velocity_mps = {0.9, 0.0, 0.0};
+  r.accel_mps2 = {1.5, 0.0, 0.0};
+  r.filtered_force_n = {3.0, 0.0, 0.0};   // a push going on when the admittance was lost
+  return r;
+}
+
+double largest_change(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  double m = 0.0;
+  for (int i = 0; i < 3; ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  return m;
+}
+
+}  // namespace
+
+TEST(ReferenceCoast, ComesToRestFromTheLastReference) {
+  const control::Params params;
+  chain::ReferenceCoast coast(params);
+  coast.start(moving_reference(1000));
+  msg::Reference r = coast.next(1001);
+  EXPECT_DOUBLE_EQ(r.position_m[0], 0.6);
+  EXPECT_DOUBLE_EQ(r.velocity_mps[0], 0.9);
+  for (long long k = 1002; k < 6000; ++k) r = coast.next(k);
+  EXPECT_LT(std::abs(r.velocity_mps[0]), 1e-3);
+  EXPECT_GT(r.position_m[0], 0.6);
+  EXPECT_FALSE(coast.handing_back());
+}
+
+TEST(ReferenceCoast, TheReturningReferenceIsBlendedInWithoutAStep) {
+  const control::Params params;
+  const int blend_steps = params.control.failsafe.handback_blend_steps;
+  chain::ReferenceCoast coast(params);
+  coast.start(moving_reference(1000));
+  msg::Reference coasting;
+  for (long long k = 1001; k < 1200; ++k) coasting = coast.next(k);
+  // The returning admittance re-anchored where the vehicle is: a little apart from the coast,
+  // at rest and without the push's filtered force, so its acceleration differs by ~1.7 m/s^2.
+  msg::Reference fresh = coasting;
+  fresh.position_m[0] += 0.02;
+  fresh.velocity_mps[0] -= 0.05;
+  fresh.accel_mps2 = {-1.4, 0.0, 0.0};
+  ASSERT_GT(std::abs(fresh.accel_mps2[0] - coasting.accel_mps2[0]), 1.0) << "the test needs a step to smooth";
+
+  EXPECT_EQ(coast.blend(fresh, 1200).position_m, fresh.position_m) << "no blend before hand_back()";
+  coast.hand_back();
+  EXPECT_TRUE(coast.handing_back());
+  msg::Reference previous = coasting;
+  double worst_accel_change = 0.0, worst_position_change = 0.0;
+  long long k = 1200;
+  for (int i = 0; i < blend_steps; ++i, ++k) {
+    fresh.header.step = k;
+    const msg::Reference r = coast.blend(fresh, k);
+    worst_accel_change = std::max(worst_accel_change, largest_change(r.accel_mps2, previous.accel_mps2));
+    worst_position_change = std::max(worst_position_change, largest_change(r.position_m, previous.position_m));
+    previous = r;
+  }
+  // Taken at once the acceleration would step by the whole difference; faded (smoothstep, at
+  // most 1.875 / N of it per step), by a small fraction.
+  const double step_at_once = std::abs(fresh.accel_mps2[0] - coasting.accel_mps2[0]);
+  EXPECT_LT(worst_accel_change, 2.0 * step_at_once / blend_steps + 0.01);
+  EXPECT_LT(worst_accel_change, 0.05 * step_at_once);
+  EXPECT_LT(worst_position_change, 0.003);
+  // Complete: the admittance's own reference from here on.
+  EXPECT_FALSE(coast.handing_back());
+  EXPECT_EQ(previous.position_m, fresh.position_m);
+  EXPECT_EQ(previous.accel_mps2, fresh.accel_mps2);
+  EXPECT_EQ(coast.blend(fresh, k).velocity_mps, fresh.velocity_mps);
+}
