@@ -5,6 +5,7 @@ in steps, and the restart costs sim time as it would in flight. SIGSTOP, link de
 plant's loss need the wall clock, so they run in realtime at 1 kHz. docs/failsafe.md holds the
 figures these tests print."""
 import math
+import os
 import re
 import unittest
 from pathlib import Path
@@ -43,8 +44,16 @@ def events_of(summary, service=None, to=None):
             if (service is None or e["service"] == service) and (to is None or e["to"] == to)]
 
 
+# Each case names the vendor it runs on; TANDEM_FAILSAFE_OTHER_VENDOR=1 runs every case on the
+# other one (how docs/failsafe.md measures the table on both vendors).
+OTHER_VENDOR = {"cyclonedds": "fastdds", "fastdds": "cyclonedds"}
+SWAP_VENDORS = os.environ.get("TANDEM_FAILSAFE_OTHER_VENDOR") == "1"
+
+
 class FailsafeCase(unittest.TestCase):
     def fly(self, vendor, *faults, mode="lockstep", duration=9.0, restart=(), pace=False, extra=()):
+        vendor = OTHER_VENDOR[vendor] if SWAP_VENDORS else vendor
+        self.vendor = vendor
         with t.tempdir() as tmp:
             root = Path(tmp)
             scenario = t.write_scenario(root, PUSH.format(duration=duration))
@@ -140,7 +149,7 @@ class KillAndRestart(FailsafeCase):
         # The restart (about 0.25 s on both vendors) is part of the recovery time.
         self.assertLessEqual(summary["recovered_s"], 2.0)
         recovered = "-" if summary["recovered_s"] is None else f"{summary['recovered_s']:.2f} s"
-        print(f"{vendor} kill+restart {service}: noticed at t={lost[0]['t_s']:.3f} s (kill {fired:.3f} s), "
+        print(f"{self.vendor} kill+restart {service}: noticed at t={lost[0]['t_s']:.3f} s (kill {fired:.3f} s), "
               f"hand-back {outcome}, recovered after {recovered}, max error {summary['max_position_error_m'] * 100:.1f} cm")
         return summary, traj
 
@@ -187,7 +196,7 @@ class KillAndRestart(FailsafeCase):
         self.assert_no_crash(summary)
         self.assertIsNotNone(summary["recovered_s"])
         self.assertLessEqual(summary["recovered_s"], 2.0)
-        print(f"cyclonedds kill+restart agent-1: plant holds at t={held[0]['t_s']:.3f} s, recovered after "
+        print(f"{self.vendor} kill+restart agent-1: plant holds at t={held[0]['t_s']:.3f} s, recovered after "
               f"{summary['recovered_s']:.2f} s")
 
 
@@ -238,7 +247,7 @@ class StopAndContinue(FailsafeCase):
         self.assert_no_crash(summary)
         outcome = self.handback_outcome(summary, lost[0]["t_s"])
         self.assertEqual(outcome, "bumpless", f"hand-back tripped the watchdog: {summary['failsafe_events']}")
-        print(f"{vendor} stop {service} 200 ms: noticed after {(lost[0]['t_s'] - fired) * 1000:.0f} ms, "
+        print(f"{self.vendor} stop {service} 200 ms: noticed after {(lost[0]['t_s'] - fired) * 1000:.0f} ms, "
               f"hand-back {outcome}, recovered after {summary['recovered_s']} s")
 
     def test_position_ctrl_cyclonedds(self):
@@ -260,7 +269,7 @@ class ActuatorDelay(FailsafeCase):
         self.assertEqual(summary["failsafe_events"], [])
         self.assertLess(summary["max_position_error_m"], 0.05)
         self.assert_no_crash(summary)
-        print(f"delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm")
+        print(f"{self.vendor} delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm")
 
     def test_20_ms_is_detected_and_the_agents_land(self):
         summary, _, logs = self.fly("cyclonedds", "delay:tandem/allocation@3.5=20", mode="realtime",
@@ -273,7 +282,7 @@ class ActuatorDelay(FailsafeCase):
         self.assert_no_crash(summary)
         self.assertIsNotNone(summary["touchdown_speed_mps"], "did not land")
         self.assertLess(summary["touchdown_speed_mps"], 0.5)
-        print(f"delay 20 ms: {lost[0]['reason']} at t={lost[0]['t_s']:.3f} s; touchdown "
+        print(f"{self.vendor} delay 20 ms: {lost[0]['reason']} at t={lost[0]['t_s']:.3f} s; touchdown "
               f"{summary['touchdown_speed_mps']:.2f} m/s, max tilt {summary['max_tilt_deg']:.1f} deg")
 
 
@@ -294,7 +303,7 @@ class PlantLoss(FailsafeCase):
         # answer the first fresh states at once. The agents' side is in their logs above.
         self.assert_no_crash(summary)
         noticed = [e["reason"] for e in events_of(summary, to="state-lost")]
-        print(f"fastdds plant stopped 3.5 s: {noticed}")
+        print(f"{self.vendor} plant stopped 3.5 s: {noticed}")
 
 
 class CorruptEveryTopic(FailsafeCase):
@@ -325,7 +334,7 @@ class CorruptEveryTopic(FailsafeCase):
         for column in [c for c in traj if c.startswith("w_")]:
             self.assertLess(max(traj[column]), 1e4)
         self.assert_no_crash(summary)
-        print(f"{vendor} corrupt on every topic: rejected {rejected}")
+        print(f"{self.vendor} corrupt on every topic: rejected {rejected}")
 
     def test_fastdds(self):
         self.corrupt_case("fastdds")
