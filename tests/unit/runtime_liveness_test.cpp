@@ -51,3 +51,38 @@ TEST(InputLiveness, NeverSeenIsNotDeclaredLost) {
   for (long long k = 0; k < 10; ++k) EXPECT_FALSE(in.evaluate(k).has_value());
   EXPECT_TRUE(in.live());
 }
+
+TEST(InputLiveness, AGapInTheConsumersOwnClockIsNotALossOfItsInput) {
+  // Realtime, 50 periods: the consumer was stopped from step 100 to 300 while its input kept
+  // coming; after the gap the input gets 50 periods to show up before it counts as lost.
+  InputLiveness in(50, 10, 1);
+  for (long long k = 0; k <= 100; ++k) {
+    in.saw(k);
+    EXPECT_FALSE(in.evaluate(k).has_value());
+  }
+  EXPECT_FALSE(in.evaluate(300).has_value()) << "its own stall is not the input's loss";
+  EXPECT_TRUE(in.live());
+  EXPECT_EQ(in.age(300), 1);
+  in.saw(300);
+  for (long long k = 301; k < 320; ++k) {
+    in.saw(k);
+    EXPECT_FALSE(in.evaluate(k).has_value());
+    EXPECT_TRUE(in.live());
+  }
+  // An input really lost in the gap is still declared lost, 50 periods after it.
+  InputLiveness lost_input(50, 10, 1);
+  for (long long k = 0; k <= 100; ++k) {
+    lost_input.saw(k);
+    lost_input.evaluate(k);
+  }
+  for (long long k = 300; k < 349; ++k) EXPECT_FALSE(lost_input.evaluate(k).has_value()) << k;
+  const auto lost = lost_input.evaluate(349);
+  ASSERT_TRUE(lost.has_value());
+  EXPECT_FALSE(lost->now_live);
+  // Small gaps (a few dropped periods) change nothing: lost 50 periods after the last sample.
+  InputLiveness steady(50, 10, 1);
+  steady.saw(0);
+  steady.evaluate(0);
+  for (long long k = 3; k < 50; k += 3) EXPECT_FALSE(steady.evaluate(k).has_value());
+  ASSERT_TRUE(steady.evaluate(51).has_value());
+}

@@ -28,13 +28,23 @@ class InputLiveness {
   }
   std::optional<long long> newest() const { return newest_; }
 
-  /// Age of the input at step k, in periods (k + 1 if it was never seen).
-  long long age(long long k) const { return newest_ ? k - *newest_ : k + 1; }
+  /// Age of the input at step k, in periods (k + 1 if it was never seen), counted from a gap
+  /// in the consumer's own clock at the latest (see evaluate()).
+  long long age(long long k) const {
+    if (!newest_) return k + 1;
+    return k - (origin_ && *origin_ > *newest_ ? *origin_ : *newest_);
+  }
   bool fresh(long long k) const { return newest_ && k - *newest_ <= tolerance_; }
 
   /// Evaluates step k (call once per step, in order); returns a transition if the input was
   /// just lost or just handed back.
   std::optional<LivenessTransition> evaluate(long long k) {
+    // A jump of more than stale_after steps in the consumer's own clock means that it (or its
+    // clock input) did not run meanwhile — a SIGSTOP, a stalled host: its inputs' samples of
+    // the gap may still be on their way, so every input gets stale_after periods from the gap
+    // before it counts as lost, instead of being declared lost by the consumer's own stall.
+    if (last_evaluated_ && k - *last_evaluated_ > stale_after_) origin_ = k - 1;
+    last_evaluated_ = k;
     if (fresh(k)) {
       ever_fresh_ = true;
       if (!live_ && ++fresh_run_ >= fresh_to_recover_) {
@@ -63,6 +73,7 @@ class InputLiveness {
   int fresh_to_recover_;
   int tolerance_;
   std::optional<long long> newest_;
+  std::optional<long long> last_evaluated_, origin_;
   bool live_ = true;
   bool ever_fresh_ = false;
   int fresh_run_ = 0;
