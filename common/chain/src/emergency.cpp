@@ -30,8 +30,8 @@ void EmergencyController::engage(const msg::PlantState& state) {
   // pitch rate measured, engaging during a 4 N push).
   push_mps2_ = position_.accel_for_attitude(state) - start_mps2_;
   // A reference that stopped dead while the system moves would ask for a tilt step the rotors
-  // cannot follow. Instead the reference starts with the measured position and velocity and
-  // that acceleration and comes to rest as a critically damped system with the admittance's time
+  // cannot follow. Instead the reference starts with the measured position, velocity and
+  // acceleration and comes to rest as a critically damped system with the admittance's time
   // constant M / C per axis: v(t) = (v0 + b t) e^{-t/tau}, b = a0 + v0 / tau — continuous in
   // acceleration, so the commanded tilt does not jump.
   const auto& adm = params_.control.admittance;
