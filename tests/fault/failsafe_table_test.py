@@ -87,33 +87,20 @@ class FailsafeCase(unittest.TestCase):
                 first.setdefault(e["service"], e)
         return list(first.values())
 
-    def handback_outcome(self, summary, agents_lost_at):
-        """After the agents flew their local controller: 'bumpless' if every agent blended back
-        to normal, or 'landed' if the loss-of-control watchdog tripped during the blend (an open
-        limit, docs/failsafe.md: the local controller and the chain pull towards different
-        attitudes while the push goes on). Anything else fails."""
+    def assert_handed_back(self, summary, agents_lost_at):
+        """After the agents flew their local controller, every agent blended back to normal
+        without the loss-of-control watchdog tripping during the blend (which would latch it on
+        its local controller: hold, descend, land)."""
         agents = ("agent-1", "agent-2")
         for name in agents:
             self.assertTrue([e for e in events_of(summary, name, "handback") if e["t_s"] > agents_lost_at],
                             f"{name} never started the hand-back: {summary['failsafe_events']}")
         tripped = [e for e in events_of(summary, to="emergency") if e["t_s"] > agents_lost_at
                    and e["from"] == "handback"]
-        if not tripped:
-            for name in agents:
-                self.assertTrue([e for e in events_of(summary, name, "normal") if e["t_s"] > agents_lost_at],
-                                f"{name} never handed back: {summary['failsafe_events']}")
-            return "bumpless"
-        for e in tripped:
-            self.assertIn("loss of control", e["reason"], summary["failsafe_events"])
-            # Latched: the agent stays on its local controller (hold, descend, land). A lapse of
-            # the plant state on a loaded machine may take it to state-lost and back to the
-            # emergency (the agent resumes the mode it had); it must never hand back again.
-            later = [x for x in events_of(summary, e["service"]) if x["t_s"] > e["t_s"]]
-            self.assertEqual([x for x in later if x["to"] not in ("state-lost", "emergency")], [],
-                             f"{e['service']} left the emergency after a loss of control")
-            if later:
-                self.assertEqual(later[-1]["to"], "emergency", later)
-        return "landed"
+        self.assertEqual(tripped, [], f"hand-back tripped the watchdog: {summary['failsafe_events']}")
+        for name in agents:
+            self.assertTrue([e for e in events_of(summary, name, "normal") if e["t_s"] > agents_lost_at],
+                            f"{name} never handed back: {summary['failsafe_events']}")
 
 
 class KillAndRestart(FailsafeCase):
@@ -133,7 +120,7 @@ class KillAndRestart(FailsafeCase):
             self.assertLessEqual(e["t_s"] - fired, 3 * PERIOD_S + 0.021)   # the sim clock file: every 20 steps
         self.assert_no_crash(summary)
         if to_mode == "emergency":
-            outcome = self.handback_outcome(summary, lost[0]["t_s"])
+            self.assert_handed_back(summary, lost[0]["t_s"])
         else:
             for name in noticed_by:
                 back = [e for e in events_of(summary, name, "normal") if e["t_s"] > lost[0]["t_s"]]
@@ -141,16 +128,13 @@ class KillAndRestart(FailsafeCase):
             # The returning stage's reference follows the push again, from where the vehicle is:
             # no step that could trip the agents' watchdog.
             tripped = [e for e in events_of(summary, to="emergency") if e["t_s"] > lost[0]["t_s"]]
-            for e in tripped:
-                self.assertIn("loss of control", e["reason"], summary["failsafe_events"])
-            outcome = "landed" if tripped else "bumpless"
-        self.assertEqual(outcome, "bumpless", f"hand-back tripped the watchdog: {summary['failsafe_events']}")
+            self.assertEqual(tripped, [], f"hand-back tripped the watchdog: {summary['failsafe_events']}")
         self.assertIsNotNone(summary["recovered_s"], "never back under 5 cm with the chain in control")
         # The restart (about 0.25 s on both vendors) is part of the recovery time.
         self.assertLessEqual(summary["recovered_s"], 2.0)
         recovered = "-" if summary["recovered_s"] is None else f"{summary['recovered_s']:.2f} s"
         print(f"{self.vendor} kill+restart {service}: noticed at t={lost[0]['t_s']:.3f} s (kill {fired:.3f} s), "
-              f"hand-back {outcome}, recovered after {recovered}, max error {summary['max_position_error_m'] * 100:.1f} cm")
+              f"handed back, recovered after {recovered}, max error {summary['max_position_error_m'] * 100:.1f} cm")
         return summary, traj
 
     def test_position_ctrl_cyclonedds_and_kv_continuity(self):
@@ -245,10 +229,9 @@ class StopAndContinue(FailsafeCase):
             self.assertRegex(e["reason"], r"no sample for \d+ periods")
             self.assertLess(e["t_s"] - fired, 0.2, "noticed only after the stop ended")
         self.assert_no_crash(summary)
-        outcome = self.handback_outcome(summary, lost[0]["t_s"])
-        self.assertEqual(outcome, "bumpless", f"hand-back tripped the watchdog: {summary['failsafe_events']}")
+        self.assert_handed_back(summary, lost[0]["t_s"])
         print(f"{self.vendor} stop {service} 200 ms: noticed after {(lost[0]['t_s'] - fired) * 1000:.0f} ms, "
-              f"hand-back {outcome}, recovered after {summary['recovered_s']} s")
+              f"handed back, recovered after {summary['recovered_s']} s")
 
     def test_position_ctrl_cyclonedds(self):
         self.stop_case("cyclonedds", "position-ctrl")
