@@ -115,7 +115,9 @@ class BenchQuick(unittest.TestCase):
             # The N-quadrotor vehicle flies: lockstep is deterministic, whatever the load.
             self.assertFalse(e["lockstep_flight"]["crashed"], (n, e["lockstep_flight"]))
             self.assertFalse(e["lockstep_flight"]["diverged"], (n, e["lockstep_flight"]))
-            self.assertGreater(e["lockstep_cpu"]["agent_mean_us_per_step"], 0, n)
+            agent_cpu = e["lockstep_cpu"]["agent_mean_us_per_step"]
+            self.assertIsNotNone(agent_cpu, (n, e["lockstep_cpu"], e.get("lockstep_processes")))
+            self.assertGreater(agent_cpu, 0, n)
             for rate in (500, 1000):
                 # Measured, not judged: on a loaded machine N = 8 at 1 kHz may complete no step
                 # in time at all (then its latency has no samples, and says so).

@@ -57,7 +57,9 @@ class Durations:
         self.ddsperf_s = 3 if quick else 10
         self.lockstep_s = 2.0 if quick else 9.0
         self.realtime_s = 3.0 if quick else 60.0
-        self.scaling_lockstep_s = 1.0 if quick else 9.0
+        # 2 s: a quick N = 2 run on an idle machine lasts about a second of wall time, which
+        # must hold several process samples for a CPU-per-step figure.
+        self.scaling_lockstep_s = 2.0 if quick else 9.0
         self.scaling_realtime_s = 2.0 if quick else 20.0
         self.allocation_iterations = 20000 if quick else 500000
         self.sim_runs = 1 if quick else 5
@@ -195,7 +197,7 @@ class Bench:
         while proc.poll() is None:
             if usage:
                 usage.sample()
-            time.sleep(0.25)
+            time.sleep(0.1)
         stdout, stderr = proc.communicate()
         wall = time.monotonic() - started
         if proc.returncode != 0:
