@@ -193,11 +193,11 @@ class Bench:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env=full_env)
         rate_hz = next((float(p.split("=", 1)[1]) for p in sets if p.startswith("control.rate_hz=")), 1000.0)
-        usage = ProcessSampler(out, rate_hz) if sample_processes else None
+        usage = ProcessSampler(out, rate_hz, proc.pid) if sample_processes else None
         while proc.poll() is None:
             if usage:
                 usage.sample()
-            time.sleep(0.1)
+            time.sleep(0.2)
         stdout, stderr = proc.communicate()
         wall = time.monotonic() - started
         if proc.returncode != 0:
@@ -550,24 +550,20 @@ class ProcessSampler:
     last sample before the end). CPU time and context switches per step hardly depend on the
     machine's load, unlike wall-clock rates: they compare hot paths on a busy machine."""
 
-    def __init__(self, out_dir, rate_hz):
+    def __init__(self, out_dir, rate_hz, runner_pid):
         self.out = out_dir
         self.rate_hz = rate_hz
-        self.pids = None
+        # The services are the runner's children. processes.json names them, but the runner
+        # writes it only once every service's DDS library has been seen (half a second after
+        # the last one): a short lockstep run may be nearly over by then.
+        self.runner_pid = runner_pid
         self.first = {}   # pid -> (t, ticks, voluntary, involuntary)
         self.last = {}
         self.rss_kb = {}
-        self.names = {}
         self.sim = [None, None]   # sim time at the first and the last sample
         self.tick = os.sysconf("SC_CLK_TCK")
 
     def sample(self):
-        if self.pids is None:
-            try:
-                with open(os.path.join(self.out, "processes.json")) as f:
-                    self.pids = {p["pid"]: p["name"] for p in json.load(f)}
-            except (OSError, ValueError):
-                return
         try:
             with open(os.path.join(self.out, ".sim_clock")) as f:
                 sim_t = float(f.read().strip())
@@ -575,7 +571,7 @@ class ProcessSampler:
             return   # not running yet: start-up and discovery are not the loop's cost
         now = time.monotonic()
         sampled = False
-        for pid, name in self.pids.items():
+        for pid in children_of(self.runner_pid):
             try:
                 with open(f"/proc/{pid}/stat") as f:
                     fields = f.read().rsplit(")", 1)[1].split()
@@ -590,7 +586,6 @@ class ProcessSampler:
             except (OSError, KeyError, ValueError, IndexError):
                 continue
             sampled = True
-            self.names[pid] = name
             self.first.setdefault(pid, (now, ticks, *switches))
             self.last[pid] = (now, ticks, *switches)
             self.rss_kb[pid] = max(self.rss_kb.get(pid, 0), rss)
@@ -601,8 +596,16 @@ class ProcessSampler:
 
     def report(self):
         steps = (self.sim[1] - self.sim[0]) * self.rate_hz if self.sim[0] is not None else 0
+        try:
+            with open(os.path.join(self.out, "processes.json")) as f:
+                names = {p["pid"]: p["name"] for p in json.load(f)}
+        except (OSError, ValueError):
+            names = {}
         out = {}
-        for pid, name in self.names.items():
+        for pid in self.first:
+            name = names.get(pid)
+            if name is None:
+                continue   # a helper of the runner, not a service
             (t0, c0, v0, i0), (t1, c1, v1, i1) = self.first[pid], self.last[pid]
             entry = {"cpu_percent": round(100.0 * (c1 - c0) / self.tick / (t1 - t0), 1) if t1 > t0 else None,
                      "rss_mb": round(self.rss_kb[pid] / 1024.0, 1)}
@@ -613,6 +616,21 @@ class ProcessSampler:
                 entry["context_switches_per_step"] = round((v1 - v0 + i1 - i0) / steps, 2)
             out[name] = entry
         return out
+
+
+def children_of(parent_pid):
+    """The pids of the running processes whose parent is parent_pid."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                if int(f.read().rsplit(")", 1)[1].split()[1]) == parent_pid:
+                    pids.append(int(entry))
+        except (OSError, ValueError, IndexError):
+            continue   # a process that ended meanwhile
+    return pids
 
 
 def foreign_state(logs_dir):
