@@ -95,6 +95,13 @@ class Peer {
     }
     return false;
   }
+  /// One line to the peer's stdin (bus_peer pub takes "strength N").
+  void send(const std::string& text) {
+    const std::string l = text + "\n";
+    if (stdin_ < 0 || write(stdin_, l.data(), l.size()) != static_cast<ssize_t>(l.size())) {
+      throw std::runtime_error("cannot write to the peer's stdin");
+    }
+  }
   void kill_hard() {
     if (pid_ > 0) {
       ::kill(pid_, SIGKILL);
@@ -251,6 +258,97 @@ TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
   std::printf("[ measured ] %s: lease %d ms, failover after SIGKILL %.1f ms, after a clean exit %.1f ms\n",
               name_of({p, 0}).c_str(), kLeaseMs, kill_failover_ms, stop_failover_ms);
 }
+
+// The hot-standby takeover (runtime::StandbyRepublisher): a backup that sees the chain stand
+// still raises its writers' strength above the primary's. Readers of both vendors follow a
+// strength change at once, a Fast DDS reader included, which keeps a killed owner until the
+// owner's participant lease (10-20 s) runs out.
+class RaisedStrength : public testing::TestWithParam<Pairing> {};
+
+// strong and weak writers, reader (middle unused).
+std::string raised_name(const Pairing& p) {
+  auto v = [](const std::string& s) { return s == "fastdds" ? std::string("Fast") : std::string("Cyclone"); };
+  return v(p.strong) + v(p.weak) + "To" + v(p.reader);
+}
+
+TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterFromALiveOwner) {
+  const Pairing& p = GetParam();
+  const std::string topic = "test/raised_live/" + raised_name(p);
+  auto writer = [&](const std::string& vendor, int strength) {
+    return std::make_unique<Peer>(std::vector<std::string>{
+        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
+        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
+  };
+  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
+               std::to_string(kLeaseMs), "--name", "owned-reader"});
+  auto strong = writer(p.strong, 30);
+  auto weak = writer(p.weak, 10);
+  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
+  int strong_seen = 0;
+  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
+  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+
+  const int64_t raised_ns = now_ns();
+  weak->send("strength 40");
+  auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 5s);
+  ASSERT_FALSE(after.empty());
+  ASSERT_EQ(after.back().mark, 10) << "the reader kept the old owner after the other writer's strength rose above it";
+  const long lost_at_switch = after.back().lost;
+  // From now on only the raised writer's samples (unless a lease expired on a loaded machine).
+  int raised_seen = 0, old_owner_after = 0;
+  collect(
+      reader,
+      [&](const Sample& s) {
+        if (s.mark == 10) ++raised_seen;
+        else if (s.lost == lost_at_switch) ++old_owner_after;
+        return raised_seen >= 100;
+      },
+      10s);
+  EXPECT_GE(raised_seen, 100);
+  EXPECT_EQ(old_owner_after, 0) << "the old owner's samples were taken after the other writer outranked it";
+  std::printf("[ measured ] %s: switch to the raised writer after %.1f ms\n", raised_name(p).c_str(),
+              (after.back().rx_ns - raised_ns) / 1e6);
+}
+
+TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterAfterTheOwnerIsKilled) {
+  const Pairing& p = GetParam();
+  const std::string topic = "test/raised_kill/" + raised_name(p);
+  auto writer = [&](const std::string& vendor, int strength) {
+    return std::make_unique<Peer>(std::vector<std::string>{
+        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
+        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
+  };
+  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
+               std::to_string(kLeaseMs), "--name", "owned-reader"});
+  auto strong = writer(p.strong, 30);
+  auto weak = writer(p.weak, 10);
+  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
+  int strong_seen = 0;
+  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
+  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+
+  // As in the system: the backup raises its strength once the chain has stood still for a
+  // while after the kill (two leases here).
+  const int64_t killed_ns = now_ns();
+  strong->kill_hard();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2 * kLeaseMs));
+  weak->send("strength 40");
+  // Well under the killed participant's lease (10 s Cyclone, 20 s Fast DDS), after which a
+  // Fast DDS reader would switch anyway.
+  auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 3s);
+  ASSERT_FALSE(after.empty()) << "no sample at all after the kill";
+  ASSERT_EQ(after.back().mark, 10) << "the raised writer did not take over within 3 s of the kill";
+  std::printf("[ measured ] %s: takeover %.1f ms after the SIGKILL (raised %d ms after it)\n",
+              raised_name(p).c_str(), (after.back().rx_ns - killed_ns) / 1e6, 2 * kLeaseMs);
+}
+
+INSTANTIATE_TEST_SUITE_P(Vendors, RaisedStrength,
+                         testing::Values(Pairing{"fastdds", "", "fastdds", "fastdds"},
+                                         Pairing{"cyclonedds", "", "cyclonedds", "fastdds"},
+                                         Pairing{"cyclonedds", "", "fastdds", "fastdds"},
+                                         Pairing{"fastdds", "", "cyclonedds", "cyclonedds"},
+                                         Pairing{"cyclonedds", "", "cyclonedds", "cyclonedds"}),
+                         [](const testing::TestParamInfo<Pairing>& info) { return raised_name(info.param); });
 
 // Readers on Cyclone DDS only: a Fast DDS 2.9 reader does not give up an owner whose liveliness
 // lease expired; it takes the next writer only once the owner is unmatched, when the killed

@@ -16,6 +16,9 @@
 // --strength N (pub: EXCLUSIVE ownership with that strength; the samples carry N as their
 // mark in position_m[0]), --exclusive (sub: EXCLUSIVE ownership).
 //
+// pub with --strength reads commands from stdin: a line "strength N" changes the writer's
+// ownership strength to N (the mark stays), and it answers "strength N set".
+//
 // Prints "ready" on stdout once its endpoints are matched (echo: its reader and its writer;
 // pub: a reader; sub: a writer). Exits on SIGTERM/SIGINT, or when stdin reaches end of file
 // (so a test that dies takes its peers with it) unless --no-stdin. Uses only tandem::bus, so it
@@ -36,6 +39,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "tandem/bus/bus.hpp"
 #include "tandem/msg/messages.hpp"
@@ -120,7 +124,12 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// True once stdin is at end of file (the parent closed its end or died).
+// What arrived on stdin and is not yet a whole line; the whole lines wait in g_commands.
+std::string g_stdin_buffer;
+std::vector<std::string> g_commands;
+
+// True once stdin is at end of file (the parent closed its end or died). Whole lines read on
+// the way are kept in g_commands.
 bool stdin_closed() {
   pollfd fd{STDIN_FILENO, POLLIN, 0};
   if (poll(&fd, 1, 0) <= 0) return false;
@@ -128,7 +137,14 @@ bool stdin_closed() {
     if (!(fd.revents & POLLIN)) return true;
   }
   char buf[256];
-  return read(STDIN_FILENO, buf, sizeof buf) == 0;
+  const ssize_t n = read(STDIN_FILENO, buf, sizeof buf);
+  if (n <= 0) return n == 0;
+  g_stdin_buffer.append(buf, static_cast<std::size_t>(n));
+  for (auto pos = g_stdin_buffer.find('\n'); pos != std::string::npos; pos = g_stdin_buffer.find('\n')) {
+    g_commands.push_back(g_stdin_buffer.substr(0, pos));
+    g_stdin_buffer.erase(0, pos + 1);
+  }
+  return false;
 }
 
 bool should_stop(const Options& o) { return g_stop || (o.watch_stdin && stdin_closed()); }
@@ -188,6 +204,13 @@ int run(const Options& o) {
       s.header.step = static_cast<int64_t>(seq);
       s.time_s = static_cast<double>(seq) * 0.01;
       s.position_m[0] = static_cast<double>(std::max(0L, o.strength));
+      for (const auto& command : g_commands) {
+        if (command.rfind("strength ", 0) != 0) continue;
+        const int32_t strength = static_cast<int32_t>(std::stol(command.substr(9)));
+        writer.set_ownership_strength(strength);
+        say("strength " + std::to_string(strength) + " set");
+      }
+      g_commands.clear();
       writer.write(s);
       next += std::chrono::milliseconds(o.period_ms);
       std::this_thread::sleep_until(next);

@@ -73,6 +73,17 @@ class CycloneWriter final : public RawWriter {
     return wait_for_matched([this] { return status().matched_readers; }, count, timeout);
   }
 
+  void set_ownership_strength(int32_t strength) override {
+    std::unique_ptr<dds_qos_t, QosDeleter> q(dds_create_qos());
+    dds_qset_ownership_strength(q.get(), strength);
+    const dds_return_t rc = dds_set_qos(writer_, q.get());
+    if (rc != DDS_RETCODE_OK) {
+      fail("Cyclone DDS refused ownership strength " + std::to_string(strength) + " for the writer on topic '" +
+               topic_ + "' (expected a changeable OWNERSHIP_STRENGTH)",
+           rc);
+    }
+  }
+
  private:
   std::shared_ptr<ParticipantCore> core_;
   std::string topic_;

@@ -312,6 +312,16 @@ class FastWriter final : public RawWriter {
     return wait_for_matched([this] { return status().matched_readers; }, count, timeout);
   }
 
+  void set_ownership_strength(int32_t strength) override {
+    std::lock_guard lock(mutex_);
+    dds::DataWriterQos wq = writer_->get_qos();
+    wq.ownership_strength().value = static_cast<uint32_t>(std::max<int32_t>(0, strength));
+    if (writer_->set_qos(wq) != ReturnCode_t::RETCODE_OK) {
+      throw BusError("Fast DDS refused ownership strength " + std::to_string(strength) + " for the writer on topic '" +
+                     topic_name_ + "': expected a changeable OWNERSHIP_STRENGTH");
+    }
+  }
+
  private:
   std::shared_ptr<ParticipantState> state_;
   std::string topic_name_;

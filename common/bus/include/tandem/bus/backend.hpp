@@ -122,6 +122,10 @@ class RawWriter {
   virtual WriterStatus status() const = 0;
   /// Block until at least `count` readers are matched or the timeout passes.
   virtual bool wait_for_readers(int count, Duration timeout) = 0;
+  /// Change the EXCLUSIVE ownership strength of this live writer (OWNERSHIP_STRENGTH is a
+  /// changeable policy); matched readers learn it through discovery. Throws BusError if the
+  /// middleware refuses.
+  virtual void set_ownership_strength(int32_t strength) = 0;
 };
 
 class RawReader {

@@ -32,6 +32,7 @@ class Writer {
   void write(const T& sample) { raw_->write(&sample); }
   WriterStatus status() const { return raw_->status(); }
   bool wait_for_readers(int count, Duration timeout) { return raw_->wait_for_readers(count, timeout); }
+  void set_ownership_strength(int32_t strength) { raw_->set_ownership_strength(strength); }
   RawWriter* raw() { return raw_.get(); }
   explicit operator bool() const { return static_cast<bool>(raw_); }
 
