@@ -35,6 +35,14 @@ class ServiceErrors(unittest.TestCase):
         self.assertIn("plant.arm_length_m", res.stderr)
         self.assertIn("-1", res.stderr)
 
+    def test_strength_at_the_takeover_strength_is_refused(self):
+        # A writer as strong as a backup that took over would never be outranked by it.
+        res = t.run([str(t.BIN / "tandem-attitude-ctrl"), "--set", "control.standby.enabled=true",
+                     "--ownership-strength", "1000"], timeout=30)
+        self.assertEqual(res.returncode, 2, res.stderr)
+        self.assertIn("--ownership-strength 1000", res.stderr)
+        self.assertIn("control.standby.takeover_strength (1000)", res.stderr)
+
     def test_no_peers_for_too_long(self):
         res = t.run([str(t.BIN / "tandem-attitude-ctrl"), "--peer-timeout-s", "1.5"], timeout=30)
         self.assertEqual(res.returncode, 3, res.stderr)

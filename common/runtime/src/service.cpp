@@ -129,6 +129,12 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
     throw std::invalid_argument("--role backup needs control.standby.enabled=true in every process of the system "
                                 "(deploy/compose.standby.yaml sets it)");
   }
+  if (params_.control.standby.enabled && strength_ >= params_.control.standby.takeover_strength) {
+    throw std::invalid_argument("--ownership-strength " + std::to_string(strength_) +
+                                ": expected less than control.standby.takeover_strength (" +
+                                std::to_string(params_.control.standby.takeover_strength) +
+                                "), the strength a backup raises its writers to when it takes over");
+  }
 
   // The recorder (its name in $TANDEM_RECORDER) reads every topic: each writer waits for it too.
   if (const char* recorder = std::getenv("TANDEM_RECORDER"); recorder && *recorder && name_ != recorder) {
@@ -297,6 +303,7 @@ void ServiceContext::publish_heartbeat() {
     hb.mode = mode_text_;
     hb.detail = detail_;
   }
+  if (took_over_.load()) hb.detail += (hb.detail.empty() ? "" : "; ") + std::string("standby: took over");
   if (const uint64_t repeats = standby_repeats_.load()) {
     hb.detail += (hb.detail.empty() ? "" : "; ") + std::string("standby repeats dropped ") + std::to_string(repeats);
   }
@@ -355,6 +362,17 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_flag("--fast-statistics", options_.fast_statistics,
                 "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
       ->envname("TANDEM_FAST_STATISTICS");
+}
+
+bool ServiceContext::take_over_standby() {
+  const int32_t strength = params_.control.standby.takeover_strength;
+  if (strength_ >= strength) return false;
+  for (const auto& endpoint : endpoints_) {
+    if (endpoint.writer && is_standby_topic(endpoint.topic)) endpoint.writer->set_ownership_strength(strength);
+  }
+  strength_ = strength;
+  took_over_.store(true);
+  return true;
 }
 
 void ServiceMain::enable_standby() {

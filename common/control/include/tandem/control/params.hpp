@@ -166,6 +166,13 @@ struct StandbyParams {
   /// step's output again this often, so that a consumer whose reader just switched to it gets
   /// the step (the first copy was dropped by ownership while the primary was alive).
   double republish_ms = 10.0;
+  /// Lockstep: a backup that has seen the chain stand still this long after its newest step
+  /// takes over: it raises its writers' ownership strength to takeover_strength, above every
+  /// primary's. A Cyclone DDS reader gives up a killed owner after its lease; a Fast DDS 2.9
+  /// reader keeps it until the owner's participant lease runs out (10-20 s), but follows a
+  /// strength change at once.
+  double takeover_after_ms = 40.0;
+  int takeover_strength = 1000;
 };
 
 struct ControlParams {

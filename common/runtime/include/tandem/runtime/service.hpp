@@ -111,6 +111,12 @@ class ServiceContext {
   /// Hot standby: this instance is a backup (--role backup), and its writers' strength.
   bool backup() const { return backup_; }
   int32_t ownership_strength() const { return strength_; }
+  /// Hot standby takeover (a lockstep backup whose chain stands still, StandbyRepublisher):
+  /// raises the ownership strength of every writer on a standby topic to
+  /// control.standby.takeover_strength, so that every consumer's reader takes this instance's
+  /// samples whatever its vendor. False if this instance had already taken over. Throws
+  /// bus::BusError if the middleware refuses the change.
+  bool take_over_standby();
   double peer_timeout_s() const { return peer_timeout_s_; }
   spdlog::logger& log() { return *logger_; }
   bus::Participant& participant() { return *participant_; }
@@ -253,6 +259,7 @@ class ServiceContext {
   std::mutex status_mutex_;
   uint64_t status_seq_ = 0;
   std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0}, standby_repeats_{0};
+  std::atomic<bool> took_over_{false};   // hot standby: this backup raised its strength
   std::atomic<uint8_t> state_{0};
   std::mutex text_mutex_;
   std::string mode_text_ = "normal";

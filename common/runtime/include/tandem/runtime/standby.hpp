@@ -8,6 +8,13 @@
 // comes until that step is done, so a backup repeats its newest step's outputs while the chain
 // stands still (StandbyRepublisher); the consumers get each step once (ServiceContext drops
 // repeats on the standby topics). In realtime the next period's sample comes anyway.
+//
+// A Fast DDS 2.9 reader does not give up an owner whose lease expired: it keeps a killed
+// primary until the primary's participant lease runs out (10-20 s). So once the chain has
+// stood still for control.standby.takeover_after_ms, the backup also takes over for good: it
+// raises its writers' strength above every primary's (ServiceContext::take_over_standby),
+// which readers of both vendors follow at once. A takeover while the primary is merely slow
+// costs nothing in lockstep, where both publish the same samples.
 #pragma once
 
 #include <chrono>
@@ -33,7 +40,9 @@ class StandbyRepublisher {
             std::chrono::duration<double, std::milli>(ctx.params().control.standby.republish_ms))),
         // Beyond three input timeouts every consumer has decided the step without it.
         give_up_(std::chrono::duration_cast<Clock::duration>(
-            std::chrono::duration<double, std::milli>(3 * ctx.params().control.failsafe.lockstep_input_timeout_ms))) {
+            std::chrono::duration<double, std::milli>(3 * ctx.params().control.failsafe.lockstep_input_timeout_ms))),
+        take_over_after_(std::chrono::duration_cast<Clock::duration>(
+            std::chrono::duration<double, std::milli>(ctx.params().control.standby.takeover_after_ms))) {
     if (active_) thread_ = std::thread([this] { loop(); });
   }
   ~StandbyRepublisher() {
@@ -58,16 +67,31 @@ class StandbyRepublisher {
       std::lock_guard lock(mutex_);
       const auto now = Clock::now();
       if (!again_ || now - last_ < period_ || now - since_ > give_up_) continue;
+      if (!took_over_ && now - since_ >= take_over_after_) take_over(now - since_);
       again_();
       last_ = now;
       if (repeats_++ % 100 == 0) ctx_.log().debug("chain standing still: repeated the newest step ({} repeats)", repeats_);
     }
   }
 
+  void take_over(Clock::duration still) {
+    took_over_ = true;   // once: a refusal is not retried every period
+    const double still_ms = std::chrono::duration<double, std::milli>(still).count();
+    try {
+      if (ctx_.take_over_standby()) {
+        ctx_.log().warn("took over: the chain stood still for {:.0f} ms; the standby topics' writers now have "
+                        "ownership strength {}", still_ms, ctx_.ownership_strength());
+      }
+    } catch (const std::exception& e) {
+      ctx_.log().error("could not take over after the chain stood still for {:.0f} ms: {}", still_ms, e.what());
+    }
+  }
+
   ServiceContext& ctx_;
   std::mutex& mutex_;
   const bool active_;
-  const Clock::duration period_, give_up_;
+  const Clock::duration period_, give_up_, take_over_after_;
+  bool took_over_ = false;
   std::function<void()> again_;
   Clock::time_point since_{}, last_{};
   unsigned long long repeats_ = 0;
