@@ -1,7 +1,6 @@
 """Hot standby (lockstep, deploy/compose.standby.yaml): SIGKILL of a primary controller during
-a push, with its backup running, on Cyclone DDS, on Fast DDS and mixed (consumers of either
-vendor: a Fast DDS reader switches when the backup takes over by raising its ownership
-strength, docs/failsafe.md). No failsafe fires
+a push, with its backup running, on Cyclone DDS and mixed with Fast DDS (the consumers of the
+standby topics on Cyclone DDS: see docs/failsafe.md for Fast DDS readers). No failsafe fires
 and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) to
 within 1 cm of position; every process mapped the vendor it claims."""
 import unittest
@@ -81,28 +80,6 @@ class HotStandby(unittest.TestCase):
         vendors = {"attitude-ctrl": "fastdds", "force-bridge": "fastdds", "admittance": "fastdds",
                    "position-ctrl-backup": "fastdds"}
         self.fly("mixed", vendors, {"attitude-ctrl": 3.0})
-
-    def test_attitude_ctrl_fastdds(self):
-        # Every process on Fast DDS: its readers keep a killed owner until the owner's
-        # participant lease runs out, so this is the backup's takeover (a raised strength).
-        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
-        self.fly("fast", vendors, {"attitude-ctrl": 3.0})
-        self.assert_took_over("fast", ["attitude-ctrl-backup"])
-
-    def test_every_primary_in_turn_fastdds_consumers(self):
-        # The consumers of the standby topics on Fast DDS, the pairs mixed: the position pair on
-        # Cyclone DDS, the attitude primary on Cyclone DDS and its backup on Fast DDS.
-        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
-        vendors.update({"position-ctrl": "cyclonedds", "position-ctrl-backup": "cyclonedds",
-                        "attitude-ctrl": "cyclonedds"})
-        self.fly("fast-consumers", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
-        self.assert_took_over("fast-consumers", BACKUPS)
-
-    def assert_took_over(self, name: str, backups: list[str]):
-        # The Fast DDS readers switched because each backup raised its strength, not by chance.
-        for backup in backups:
-            log = (self.root / name / "logs" / f"{backup}.log").read_text(errors="replace")
-            self.assertIn("took over", log, backup)
 
     def test_every_primary_in_turn_mixed(self):
         # Position controller, attitude controller and allocator primaries killed one after the

@@ -9,7 +9,8 @@
 //   sub   print "sample seq=<seq> step=<step> mark=<mark> rx_ns=<ns> lost=<n>" for every
 //         PlantState taken from --topic (mark: the writer's --strength, rx_ns: CLOCK_REALTIME
 //         when taken, lost: the reader's liveliness losses so far);
-//         exits after --count samples if given
+//         exits after --count samples if given; "writers matched=M alive=A" whenever the
+//         reader's matched or alive writer count changes
 //
 // Options: --name NAME (participant name, default bus_peer), --lease-ms MS (liveliness lease),
 // --deadline-ms MS, --transient-local, --best-effort, --depth N, --no-stdin,
@@ -222,10 +223,16 @@ int run(const Options& o) {
     bool ready = false;
     long received = 0;
     tandem::msg::PlantState sample;
+    std::pair<int, int> writers{-1, -1};   // matched, alive: printed when they change
     while (!should_stop(o) && (o.count == 0 || received < o.count)) {
-      if (!ready && reader.status().matched_writers > 0) {
+      const auto st = reader.status();
+      if (!ready && st.matched_writers > 0) {
         ready = true;
         say("ready");
+      }
+      if (std::pair{st.matched_writers, st.alive_writers} != writers) {
+        writers = {st.matched_writers, st.alive_writers};
+        say("writers matched=" + std::to_string(writers.first) + " alive=" + std::to_string(writers.second));
       }
       if (!reader.wait(poll_period)) continue;
       while (reader.take(sample)) {

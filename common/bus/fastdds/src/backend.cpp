@@ -313,7 +313,8 @@ class FastWriter final : public RawWriter {
   }
 
   void set_ownership_strength(int32_t strength) override {
-    std::lock_guard lock(mutex_);
+    // Not under mutex_: set_qos sends a discovery update, and a write() waiting for mutex_ on
+    // a middleware thread must not hold that up. The DataWriter synchronises itself.
     dds::DataWriterQos wq = writer_->get_qos();
     wq.ownership_strength().value = static_cast<uint32_t>(std::max<int32_t>(0, strength));
     if (writer_->set_qos(wq) != ReturnCode_t::RETCODE_OK) {

@@ -171,7 +171,7 @@ struct StandbyParams {
   /// primary's. A Cyclone DDS reader gives up a killed owner after its lease; a Fast DDS 2.9
   /// reader keeps it until the owner's participant lease runs out (10-20 s), but follows a
   /// strength change at once.
-  double takeover_after_ms = 40.0;
+  double takeover_after_ms = 0.0;   // 0: never (experimental)
   int takeover_strength = 1000;
 };
 

@@ -114,9 +114,11 @@ class ServiceContext {
   /// Hot standby takeover (a lockstep backup whose chain stands still, StandbyRepublisher):
   /// raises the ownership strength of every writer on a standby topic to
   /// control.standby.takeover_strength, so that every consumer's reader takes this instance's
-  /// samples whatever its vendor. False if this instance had already taken over. Throws
+  /// samples whatever its vendor. Call it without the service's mutex (the middleware may be
+  /// waiting for it). False if this instance had already taken over. Throws
   /// bus::BusError if the middleware refuses the change.
   bool take_over_standby();
+
   double peer_timeout_s() const { return peer_timeout_s_; }
   spdlog::logger& log() { return *logger_; }
   bus::Participant& participant() { return *participant_; }
@@ -135,6 +137,7 @@ class ServiceContext {
     }
     if (standby_ownership() && is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
     auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
+
     endpoints_.push_back({topic, expected_readers + extra_readers_, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_);
   }

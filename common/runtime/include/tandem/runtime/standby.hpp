@@ -9,12 +9,14 @@
 // stands still (StandbyRepublisher); the consumers get each step once (ServiceContext drops
 // repeats on the standby topics). In realtime the next period's sample comes anyway.
 //
+// Experimental, off by default (control.standby.takeover_after_ms = 0; docs/failsafe.md).
 // A Fast DDS 2.9 reader does not give up an owner whose lease expired: it keeps a killed
 // primary until the primary's participant lease runs out (10-20 s). So once the chain has
-// stood still for control.standby.takeover_after_ms, the backup also takes over for good: it
+// stood still for control.standby.takeover_after_ms (past its first steps), the backup takes
+// over for good: it
 // raises its writers' strength above every primary's (ServiceContext::take_over_standby),
 // which readers of both vendors follow at once. A takeover while the primary is merely slow
-// costs nothing in lockstep, where both publish the same samples.
+// (a loaded machine) costs nothing in lockstep, where both publish the same samples.
 #pragma once
 
 #include <chrono>
@@ -56,6 +58,7 @@ class StandbyRepublisher {
     if (!active_) return;
     again_ = std::move(again);
     since_ = last_ = Clock::now();
+    ++steps_;
   }
   /// How many repeats were published (service mutex held).
   unsigned long long repeats() const { return repeats_; }
@@ -64,18 +67,34 @@ class StandbyRepublisher {
   using Clock = std::chrono::steady_clock;
   void loop() {
     while (!ctx_.wait_for_stop(period_ / 2)) {
+      bool due = false;
+      Clock::duration still{};
+      {
+        std::lock_guard lock(mutex_);
+        const auto now = Clock::now();
+        if (!again_ || now - last_ < period_ || now - since_ > give_up_) continue;
+        still = now - since_;
+        // Not in the first steps, which are slow everywhere (a stand-still there is no fault).
+        due = take_over_after_ > Clock::duration::zero() && !took_over_ && steps_ > kWarmUpSteps &&
+              still >= take_over_after_;
+      }
+      // Without the service's mutex: changing a writer's QoS goes through the middleware's
+      // discovery, whose threads may be waiting for that mutex in the service's input
+      // callback (a Fast DDS backup hung there). Whether the primary is gone cannot be asked
+      // of DDS: a Fast DDS 2.9 reader reported a killed writer not alive only after 12-22 s.
+      if (due) {
+        took_over_ = true;   // once: a refusal is not retried every period
+        take_over(still);
+      }
       std::lock_guard lock(mutex_);
-      const auto now = Clock::now();
-      if (!again_ || now - last_ < period_ || now - since_ > give_up_) continue;
-      if (!took_over_ && now - since_ >= take_over_after_) take_over(now - since_);
+      if (!again_) continue;
       again_();
-      last_ = now;
+      last_ = Clock::now();
       if (repeats_++ % 100 == 0) ctx_.log().debug("chain standing still: repeated the newest step ({} repeats)", repeats_);
     }
   }
 
   void take_over(Clock::duration still) {
-    took_over_ = true;   // once: a refusal is not retried every period
     const double still_ms = std::chrono::duration<double, std::milli>(still).count();
     try {
       if (ctx_.take_over_standby()) {
@@ -92,6 +111,8 @@ class StandbyRepublisher {
   const bool active_;
   const Clock::duration period_, give_up_, take_over_after_;
   bool took_over_ = false;
+  static constexpr unsigned long long kWarmUpSteps = 100;
+  unsigned long long steps_ = 0;   // steps published
   std::function<void()> again_;
   Clock::time_point since_{}, last_{};
   unsigned long long repeats_ = 0;
