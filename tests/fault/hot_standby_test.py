@@ -1,8 +1,11 @@
 """Hot standby (lockstep, deploy/compose.standby.yaml): SIGKILL of a primary controller during
-a push, with its backup running, on Cyclone DDS and mixed with Fast DDS (the consumers of the
-standby topics on Cyclone DDS: see docs/failsafe.md for Fast DDS readers). No failsafe fires
+a push, with its backup running, on Cyclone DDS, on Fast DDS and mixed. Consumers on Fast DDS
+need the backups' takeover (a raised ownership strength, docs/failsafe.md), which the Fast DDS
+cases switch on; they run with TANDEM_STANDBY_TAKEOVER=1 only. No failsafe fires
 and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) to
 within 1 cm of position; every process mapped the vendor it claims."""
+import datetime
+import os
 import unittest
 from pathlib import Path
 
@@ -18,6 +21,8 @@ forces:
 COMPOSE = t.SOURCE / "deploy" / "compose.standby.yaml"
 BACKUPS = ["position-ctrl-backup", "attitude-ctrl-backup", "allocator-backup"]
 POSITION_COLUMNS = ("x_m", "y_m", "z_m")
+# The backups' takeover (docs/failsafe.md, "Takeover"): off by default.
+TAKEOVER = ["--set", "control.standby.takeover_after_ms=40"]
 
 
 class HotStandby(unittest.TestCase):
@@ -34,9 +39,9 @@ class HotStandby(unittest.TestCase):
     def tearDownClass(cls):
         cls.tmp.cleanup()
 
-    def fly(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
+    def fly(self, name: str, vendors: dict[str, str], kills: dict[str, float], extra=()):
         out = self.root / name
-        args = sum((["--dds-of", f"{s}={v}"] for s, v in vendors.items()), [])
+        args = list(extra) + sum((["--dds-of", f"{s}={v}"] for s, v in vendors.items()), [])
         args += sum((["--fault", f"kill:{s}@{at}"] for s, at in kills.items()), [])
         res = t.tandem_run(self.scenario, out, "--compose", str(COMPOSE), "--mode", "lockstep", *args, timeout=600)
         self.assertEqual(res.returncode, 0, res.stdout + res.stderr)
@@ -81,12 +86,65 @@ class HotStandby(unittest.TestCase):
                    "position-ctrl-backup": "fastdds"}
         self.fly("mixed", vendors, {"attitude-ctrl": 3.0})
 
+    def test_attitude_ctrl_fastdds(self):
+        # Every process on Fast DDS: its readers keep a killed owner until the owner's
+        # participant lease runs out, so this is the backup's takeover (a raised strength).
+        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
+        self.fly_taking_over("fast", vendors, {"attitude-ctrl": 3.0})
+
+    def test_every_primary_in_turn_fastdds_consumers(self):
+        # The consumers of the standby topics on Fast DDS, the pairs mixed: the position pair on
+        # Cyclone DDS, the attitude primary on Cyclone DDS and its backup on Fast DDS.
+        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
+        vendors.update({"position-ctrl": "cyclonedds", "position-ctrl-backup": "cyclonedds",
+                        "attitude-ctrl": "cyclonedds"})
+        self.fly_taking_over("fast-consumers", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
+
+    def fly_taking_over(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
+        """fly() with the takeover on, and each killed primary's backup took over after the
+        kill: the Fast DDS readers switched because the backup raised its strength. A backup
+        may take over before (its primary lagged a step by the takeover time on a loaded
+        machine); then the flight did not exercise the takeover, and it is flown once more."""
+        if os.environ.get("TANDEM_STANDBY_TAKEOVER") != "1":
+            self.skipTest("the takeover is experimental and off by default: under load a backup took over "
+                          "before the kill, and once a rotor command was held (docs/failsafe.md); "
+                          "TANDEM_STANDBY_TAKEOVER=1 runs it")
+        for attempt in (1, 2):
+            run = f"{name}-{attempt}"
+            self.fly(run, vendors, kills, TAKEOVER)
+            summary = t.load_json(self.root / run / "summary.json")
+            killed_at = {f["target"]: f["wall_time"] for f in summary["faults"]}
+            took_over = {}
+            for primary in kills:
+                backup = primary + "-backup"
+                log = (self.root / run / "logs" / f"{backup}.log").read_text(errors="replace")
+                line = next((l for l in log.splitlines() if "took over" in l), None)
+                self.assertIsNotNone(line, f"{backup} never took over: {log[-2000:]}")
+                took_over[primary] = log_wall_time(line, killed_at[primary])
+            early = [p for p in kills if took_over[p] < killed_at[p]]
+            if not early:
+                for p in kills:
+                    print(f"{run}: {p}-backup took over {1000 * (took_over[p] - killed_at[p]):.0f} ms after the kill")
+                return
+            print(f"{run}: the backups of {early} took over before their primary was killed (it lagged "
+                  f"under load); the takeover was not exercised, flying again")
+        self.fail(f"in both flights a backup took over before its primary was killed: {early}")
+
     def test_every_primary_in_turn_mixed(self):
         # Position controller, attitude controller and allocator primaries killed one after the
         # other during the push; the position controller pair on Fast DDS.
         vendors = {"position-ctrl": "fastdds", "position-ctrl-backup": "fastdds", "force-bridge": "fastdds",
                    "admittance": "fastdds"}
         self.fly("mixed-all", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
+
+
+def log_wall_time(line: str, near: float) -> float:
+    """The wall time of a service log line ("[HH:MM:SS.mmm] ..." local time) on the day of
+    the wall time `near`."""
+    clock = datetime.datetime.strptime(line[1:13], "%H:%M:%S.%f").time()
+    day = datetime.datetime.fromtimestamp(near)
+    stamp = datetime.datetime.combine(day.date(), clock).timestamp()
+    return stamp + 86400 if stamp < near - 43200 else stamp   # a line just past midnight
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@
 #include "tandem/control/params.hpp"
 #include "tandem/control/scenario.hpp"
 #include "tandem/msg/messages.hpp"
+#include "tandem/runtime/standby_watch.hpp"
 #include "tandem/runtime/topics.hpp"
 #include "tandem/runtime/validate.hpp"
 
@@ -81,11 +82,13 @@ template <class T>
 class Publisher {
  public:
   Publisher() = default;
-  Publisher(bus::Writer<T>* writer, std::atomic<uint64_t>* out) : writer_(writer), out_(out) {}
+  Publisher(bus::Writer<T>* writer, std::atomic<uint64_t>* out, StandbyWatch* watch = nullptr)
+      : writer_(writer), out_(out), watch_(watch) {}
   /// Stamps seq and source time, then writes.
   void publish(T& sample) {
     sample.header.seq = ++seq_;
     sample.header.stamp_ns = wall_clock_ns();
+    if (watch_) watch_->own(sample.header.step, sample.header.stamp_ns);
     writer_->write(sample);
     out_->fetch_add(1, std::memory_order_relaxed);
   }
@@ -93,6 +96,7 @@ class Publisher {
  private:
   bus::Writer<T>* writer_ = nullptr;
   std::atomic<uint64_t>* out_ = nullptr;
+  StandbyWatch* watch_ = nullptr;
   uint64_t seq_ = 0;
 };
 
@@ -118,6 +122,9 @@ class ServiceContext {
   /// waiting for it). False if this instance had already taken over. Throws
   /// bus::BusError if the middleware refuses the change.
   bool take_over_standby();
+  /// Hot standby, a backup with the takeover on: its primary has not delivered the newest step
+  /// this instance published, on its first standby topic (StandbyWatch). False otherwise.
+  bool standby_primary_behind() const { return standby_watch_ && standby_watch_->primary_behind(); }
 
   double peer_timeout_s() const { return peer_timeout_s_; }
   spdlog::logger& log() { return *logger_; }
@@ -139,7 +146,7 @@ class ServiceContext {
     auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
 
     endpoints_.push_back({topic, expected_readers + extra_readers_, writer->raw(), nullptr, writer});
-    return Publisher<T>(writer.get(), &samples_out_);
+    return Publisher<T>(writer.get(), &samples_out_, watch_standby_topic<T>(topic));
   }
 
   /// A reader on `topic` that must see `expected_writers` writers before the service is ready.
@@ -263,6 +270,24 @@ class ServiceContext {
   uint64_t status_seq_ = 0;
   std::atomic<uint64_t> samples_in_{0}, samples_out_{0}, samples_rejected_{0}, standby_repeats_{0};
   std::atomic<bool> took_over_{false};   // hot standby: this backup raised its strength
+  /// Hot standby, a backup with the takeover on: its first standby topic watched by a reader
+  /// like its consumers' (StandbyWatch); the samples are only looked at.
+  std::unique_ptr<StandbyWatch> standby_watch_;
+  std::unique_ptr<bus::RawReader> standby_watch_reader_;
+  template <class T>
+  StandbyWatch* watch_standby_topic(const std::string& topic) {
+    if (!backup_ || !standby_ownership() || !is_standby_topic(topic) || standby_watch_ ||
+        params_.control.standby.takeover_after_ms <= 0) {
+      return nullptr;
+    }
+    standby_watch_ = std::make_unique<StandbyWatch>();
+    standby_watch_reader_ = participant_->raw()->create_reader(topic, T::kTypeName, qos_for(topic, mode_, params_.control.rate_hz));
+    standby_watch_reader_->set_on_data([raw = standby_watch_reader_.get(), watch = standby_watch_.get()] {
+      T sample;
+      while (raw->take(&sample, nullptr)) watch->seen(sample.header.step, sample.header.stamp_ns);
+    });
+    return standby_watch_.get();
+  }
   std::atomic<uint8_t> state_{0};
   std::mutex text_mutex_;
   std::string mode_text_ = "normal";

@@ -12,7 +12,8 @@
 // Experimental, off by default (control.standby.takeover_after_ms = 0; docs/failsafe.md).
 // A Fast DDS 2.9 reader does not give up an owner whose lease expired: it keeps a killed
 // primary until the primary's participant lease runs out (10-20 s). So once the chain has
-// stood still for control.standby.takeover_after_ms (past its first steps), the backup takes
+// stood still for control.standby.takeover_after_ms (past its first steps) while its primary
+// has not delivered the newest step (ServiceContext::standby_primary_behind), the backup takes
 // over for good: it
 // raises its writers' strength above every primary's (ServiceContext::take_over_standby),
 // which readers of both vendors follow at once. A takeover while the primary is merely slow
@@ -78,11 +79,11 @@ class StandbyRepublisher {
         due = take_over_after_ > Clock::duration::zero() && !took_over_ && steps_ > kWarmUpSteps &&
               still >= take_over_after_;
       }
-      // Without the service's mutex: changing a writer's QoS goes through the middleware's
-      // discovery, whose threads may be waiting for that mutex in the service's input
-      // callback (a Fast DDS backup hung there). Whether the primary is gone cannot be asked
-      // of DDS: a Fast DDS 2.9 reader reported a killed writer not alive only after 12-22 s.
-      if (due) {
+      // Only while the primary has not delivered the step the chain waits on (a chain that
+      // stands still elsewhere leaves it in charge). Without the service's mutex: changing a
+      // writer's QoS goes through the middleware's discovery, whose threads may be waiting for
+      // that mutex in the service's input callback (a Fast DDS backup hung there).
+      if (due && ctx_.standby_primary_behind()) {
         took_over_ = true;   // once: a refusal is not retried every period
         take_over(still);
       }
