@@ -14,9 +14,8 @@
 // primary until the primary's participant lease runs out (10-20 s). So once the chain has
 // stood still for control.standby.takeover_after_ms (past its first steps) while its primary
 // has not delivered the newest step (ServiceContext::standby_primary_behind), the backup takes
-// over for good: it
-// raises its writers' strength above every primary's (ServiceContext::take_over_standby),
-// which readers of both vendors follow at once. A takeover while the primary is merely slow
+// over for good: it raises its writers' strength above every primary's
+// (ServiceContext::take_over_standby), which readers of both vendors follow at once. A takeover while the primary is merely slow
 // (a loaded machine) costs nothing in lockstep, where both publish the same samples.
 #pragma once
 
@@ -88,7 +87,8 @@ class StandbyRepublisher {
         take_over(still);
       }
       std::lock_guard lock(mutex_);
-      if (!again_) continue;
+      // Again: a new step may have been published while the mutex was free.
+      if (!again_ || Clock::now() - last_ < period_) continue;
       again_();
       last_ = Clock::now();
       if (repeats_++ % 100 == 0) ctx_.log().debug("chain standing still: repeated the newest step ({} repeats)", repeats_);
