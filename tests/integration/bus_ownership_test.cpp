@@ -186,21 +186,27 @@ std::vector<Sample> collect(Peer& reader, const std::function<bool(const Sample&
   return got;
 }
 
+// A writer of `topic` with EXCLUSIVE ownership of `strength`, its samples marked with it.
+std::unique_ptr<Peer> owner_peer(const std::string& topic, const std::string& vendor, int strength) {
+  return std::make_unique<Peer>(std::vector<std::string>{
+      "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
+      std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
+}
+
+// The reader requests the writers' lease: Fast DDS tracks a writer's liveliness only for a
+// reader with a finite lease, and with the reader's own lease.
+std::vector<std::string> owned_reader_args(const std::string& topic, const std::string& vendor) {
+  return {"--dds", vendor, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
+          std::to_string(kLeaseMs), "--name", "owned-reader"};
+}
+
 TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
   const Pairing& p = GetParam();
   const std::string topic = "test/ownership/" + name_of({p, 0});
-  auto writer = [&](const std::string& vendor, int strength) {
-    return std::make_unique<Peer>(std::vector<std::string>{
-        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
-        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
-  };
-  // The reader requests the writers' lease: Fast DDS tracks a writer's liveliness only for a
-  // reader with a finite lease, and with the reader's own lease.
-  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
-               std::to_string(kLeaseMs), "--name", "owned-reader"});
-  auto strong = writer(p.strong, 30);
-  auto middle = writer(p.middle, 20);
-  auto weak = writer(p.weak, 10);
+  Peer reader(owned_reader_args(topic, p.reader));
+  auto strong = owner_peer(topic, p.strong, 30);
+  auto middle = owner_peer(topic, p.middle, 20);
+  auto weak = owner_peer(topic, p.weak, 10);
   ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
 
   // Phase 1, all three alive: once the strongest writer's samples arrive, only its samples.
@@ -263,7 +269,22 @@ TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
 // still raises its writers' strength above the primary's. Readers of both vendors follow a
 // strength change at once, a Fast DDS reader included, which keeps a killed owner until the
 // owner's participant lease (10-20 s) runs out.
-class RaisedStrength : public testing::TestWithParam<Pairing> {};
+class RaisedStrength : public testing::TestWithParam<Pairing> {
+ protected:
+  // The reader, a writer of strength 30 and one of 10 on `topic`; returns once the strong
+  // writer's samples flow.
+  void start(const std::string& topic) {
+    const Pairing& p = GetParam();
+    reader_ = std::make_unique<Peer>(owned_reader_args(topic, p.reader));
+    strong_ = owner_peer(topic, p.strong, 30);
+    weak_ = owner_peer(topic, p.weak, 10);
+    ASSERT_TRUE(reader_->wait_for_line("ready", 20s)) << "the reader never matched a writer";
+    int strong_seen = 0;
+    collect(*reader_, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
+    ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+  }
+  std::unique_ptr<Peer> reader_, strong_, weak_;
+};
 
 // strong and weak writers, reader (middle unused).
 std::string raised_name(const Pairing& p) {
@@ -274,22 +295,11 @@ std::string raised_name(const Pairing& p) {
 TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterFromALiveOwner) {
   const Pairing& p = GetParam();
   const std::string topic = "test/raised_live/" + raised_name(p);
-  auto writer = [&](const std::string& vendor, int strength) {
-    return std::make_unique<Peer>(std::vector<std::string>{
-        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
-        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
-  };
-  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
-               std::to_string(kLeaseMs), "--name", "owned-reader"});
-  auto strong = writer(p.strong, 30);
-  auto weak = writer(p.weak, 10);
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
-  int strong_seen = 0;
-  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
-  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+  ASSERT_NO_FATAL_FAILURE(start(topic));
+  Peer& reader = *reader_;
 
   const int64_t raised_ns = now_ns();
-  weak->send("strength 40");
+  weak_->send("strength 40");
   auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 5s);
   ASSERT_FALSE(after.empty());
   ASSERT_EQ(after.back().mark, 10) << "the reader kept the old owner after the other writer's strength rose above it";
@@ -313,26 +323,15 @@ TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterFromALiveOwner) {
 TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterAfterTheOwnerIsKilled) {
   const Pairing& p = GetParam();
   const std::string topic = "test/raised_kill/" + raised_name(p);
-  auto writer = [&](const std::string& vendor, int strength) {
-    return std::make_unique<Peer>(std::vector<std::string>{
-        "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
-        std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
-  };
-  Peer reader({"--dds", p.reader, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
-               std::to_string(kLeaseMs), "--name", "owned-reader"});
-  auto strong = writer(p.strong, 30);
-  auto weak = writer(p.weak, 10);
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
-  int strong_seen = 0;
-  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
-  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+  ASSERT_NO_FATAL_FAILURE(start(topic));
+  Peer& reader = *reader_;
 
   // As in the system: the backup raises its strength once the chain has stood still for a
   // while after the kill (two leases here).
   const int64_t killed_ns = now_ns();
-  strong->kill_hard();
+  strong_->kill_hard();
   std::this_thread::sleep_for(std::chrono::milliseconds(2 * kLeaseMs));
-  weak->send("strength 40");
+  weak_->send("strength 40");
   // Well under the killed participant's lease (10 s Cyclone, 20 s Fast DDS), after which a
   // Fast DDS reader would switch anyway.
   auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 3s);
