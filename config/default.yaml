@@ -101,6 +101,7 @@ control:
   standby:                         # hot standby: backup controllers, EXCLUSIVE ownership (docs/failsafe.md)
     enabled: false                 # EXCLUSIVE ownership on the standby topics; the same in every process
     liveliness_lease_ms: 20        # lease of the standby topics' writers: failover time [ms]
+    participant_lease_ms: 150      # lease the standby topics' writers' participants announce: a Fast DDS reader's failover time; 0: the vendor's [ms]
     republish_ms: 10               # lockstep: a backup repeats its newest step this often while the chain stands still [ms]
     takeover_after_ms: 0           # lockstep: a backup takes over once the chain has stood still this long; 0: never (experimental, docs/failsafe.md) [ms]
     takeover_strength: 1000        # ... raising its writers' ownership strength to this (above every primary's)

@@ -4,9 +4,9 @@
 # with a lower EXCLUSIVE ownership strength; when its primary dies the consumers switch to it
 # with no failsafe (docs/failsafe.md, "Hot standby"). Every process gets
 # control.standby.enabled=true (EXCLUSIVE ownership: DDS matches only endpoints that agree).
-# The consumers of the standby topics (attitude controllers, allocators, agents, plant) must
-# run on Cyclone DDS: a Fast DDS 2.9 reader does not leave a dead owner (the experimental
-# takeover, control.standby.takeover_after_ms, is off). Use it with
+# Any process may run on either vendor: the primaries and backups announce a short
+# participant lease (control.standby.participant_lease_ms), which is when a Fast DDS 2.9
+# reader leaves a dead owner. Use it with
 # `tandem run --compose deploy/compose.standby.yaml ...`; a vendor per service with
 # `--dds-of attitude-ctrl-backup=fastdds` as for any service.
 #

@@ -1,9 +1,10 @@
 """Hot standby (lockstep, deploy/compose.standby.yaml): SIGKILL of a primary controller during
-a push, with its backup running, on Cyclone DDS, on Fast DDS and mixed. Consumers on Fast DDS
-need the backups' takeover (a raised ownership strength, docs/failsafe.md), which the Fast DDS
-cases switch on; they run with TANDEM_STANDBY_TAKEOVER=1 only. No failsafe fires
+a push, with its backup running, on Cyclone DDS, on Fast DDS and mixed. No failsafe fires
 and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) to
-within 1 cm of position; every process mapped the vendor it claims."""
+within 1 cm of position; every process mapped the vendor it claims. Consumers on Fast DDS give
+up a killed primary with its participant, whose short lease (control.standby.participant_lease_ms)
+is what the Fast DDS cases rely on. The backups' experimental takeover (a raised ownership
+strength, docs/failsafe.md) has its own cases, run with TANDEM_STANDBY_TAKEOVER=1 only."""
 import datetime
 import os
 import unittest
@@ -21,8 +22,14 @@ forces:
 COMPOSE = t.SOURCE / "deploy" / "compose.standby.yaml"
 BACKUPS = ["position-ctrl-backup", "attitude-ctrl-backup", "allocator-backup"]
 POSITION_COLUMNS = ("x_m", "y_m", "z_m")
-# The backups' takeover (docs/failsafe.md, "Takeover"): off by default.
-TAKEOVER = ["--set", "control.standby.takeover_after_ms=40"]
+ALL_FAST = {s: "fastdds" for s in t.SERVICES + BACKUPS}
+# The consumers of the standby topics on Fast DDS; the position pair on Cyclone DDS, the
+# attitude primary on Cyclone DDS and its backup on Fast DDS.
+FAST_CONSUMERS = dict(ALL_FAST, **{"position-ctrl": "cyclonedds", "position-ctrl-backup": "cyclonedds",
+                                   "attitude-ctrl": "cyclonedds"})
+# The backups' takeover (docs/failsafe.md, "Takeover"): off by default. Without the short
+# participant lease, so that the takeover is what the Fast DDS readers follow.
+TAKEOVER = ["--set", "control.standby.takeover_after_ms=40", "--set", "control.standby.participant_lease_ms=0"]
 
 
 class HotStandby(unittest.TestCase):
@@ -88,17 +95,20 @@ class HotStandby(unittest.TestCase):
 
     def test_attitude_ctrl_fastdds(self):
         # Every process on Fast DDS: its readers keep a killed owner until the owner's
-        # participant lease runs out, so this is the backup's takeover (a raised strength).
-        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
-        self.fly_taking_over("fast", vendors, {"attitude-ctrl": 3.0})
+        # participant is gone, one short participant lease after the kill.
+        self.fly("fast", ALL_FAST, {"attitude-ctrl": 3.0})
 
     def test_every_primary_in_turn_fastdds_consumers(self):
-        # The consumers of the standby topics on Fast DDS, the pairs mixed: the position pair on
-        # Cyclone DDS, the attitude primary on Cyclone DDS and its backup on Fast DDS.
-        vendors = {s: "fastdds" for s in t.SERVICES + BACKUPS}
-        vendors.update({"position-ctrl": "cyclonedds", "position-ctrl-backup": "cyclonedds",
-                        "attitude-ctrl": "cyclonedds"})
-        self.fly_taking_over("fast-consumers", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
+        # The consumers of the standby topics on Fast DDS, the pairs mixed (FAST_CONSUMERS): a
+        # Cyclone DDS primary's participant lease is the one Cyclone announces.
+        self.fly("fast-consumers", FAST_CONSUMERS, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
+
+    def test_takeover_attitude_ctrl_fastdds(self):
+        self.fly_taking_over("takeover-fast", ALL_FAST, {"attitude-ctrl": 3.0})
+
+    def test_takeover_every_primary_in_turn_fastdds_consumers(self):
+        self.fly_taking_over("takeover-fast-consumers", FAST_CONSUMERS,
+                             {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
 
     def fly_taking_over(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
         """fly() with the takeover on, and each killed primary's backup took over after the

@@ -594,6 +594,23 @@ TEST(BusCyclone, ProfileErrorsAreBusErrors) {
   std::filesystem::remove(other_domain.profile_file);
   EXPECT_NE(e4.find("233"), std::string::npos) << e4;
 
+  // A participant lease (hot standby) and a file that sets the lease itself: which one holds
+  // is not for the backend to guess.
+  auto two_leases = config("two-leases");
+  two_leases.participant_lease_ms = 150;
+  two_leases.profile_file = temp_file("tandem-lease", "<CycloneDDS><Domain id=\"any\"><Discovery>"
+                                                      "<LeaseDuration>5s</LeaseDuration></Discovery></Domain></CycloneDDS>");
+  const auto lease_error = bus_error_of([&] { bus::Participant::create(bus::Vendor::cyclonedds, two_leases); });
+  std::filesystem::remove(two_leases.profile_file);
+  EXPECT_NE(lease_error.find("LeaseDuration"), std::string::npos) << lease_error;
+  EXPECT_NE(lease_error.find("150 ms"), std::string::npos) << lease_error;
+  EXPECT_NE(lease_error.find(two_leases.profile_file), std::string::npos) << lease_error;
+
+  auto negative_lease = config("negative-lease");
+  negative_lease.participant_lease_ms = -1;
+  const auto negative_error = bus_error_of([&] { bus::Participant::create(bus::Vendor::cyclonedds, negative_lease); });
+  EXPECT_NE(negative_error.find("participant_lease_ms -1"), std::string::npos) << negative_error;
+
   auto secure = config("secure");
   secure.security_dir = "/tmp/no-such-tandem-enclave";
   const auto e5 = bus_error_of([&] { bus::Participant::create(bus::Vendor::cyclonedds, secure); });

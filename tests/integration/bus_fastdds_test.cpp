@@ -400,6 +400,13 @@ TEST_F(FastBus, UnknownNetworkProfileIsRefused) {
   EXPECT_NE(what.find("localhost or lan"), std::string::npos) << what;
 }
 
+TEST_F(FastBus, NegativeParticipantLeaseIsRefused) {
+  auto c = config("negative-lease");
+  c.participant_lease_ms = -5;
+  const auto what = error_of(c);
+  EXPECT_NE(what.find("participant_lease_ms -5"), std::string::npos) << what;
+}
+
 TEST_F(FastBus, MissingProfileFileIsRefused) {
   auto c = config("missing-profile");
   c.profile_file = "/nonexistent/tandem-profile.xml";

@@ -187,17 +187,22 @@ std::vector<Sample> collect(Peer& reader, const std::function<bool(const Sample&
 }
 
 // A writer of `topic` with EXCLUSIVE ownership of `strength`, its samples marked with it.
-std::unique_ptr<Peer> owner_peer(const std::string& topic, const std::string& vendor, int strength) {
+// participant_lease_ms: the lease its participant announces (0: the profile's).
+std::unique_ptr<Peer> owner_peer(const std::string& topic, const std::string& vendor, int strength,
+                                 int participant_lease_ms = 0) {
   return std::make_unique<Peer>(std::vector<std::string>{
       "--dds", vendor, "--mode", "pub", "--topic", topic, "--strength", std::to_string(strength), "--lease-ms",
-      std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength)});
+      std::to_string(kLeaseMs), "--period-ms", "2", "--depth", "1", "--name", "owner-" + std::to_string(strength),
+      "--participant-lease-ms", std::to_string(participant_lease_ms)});
 }
 
 // The reader requests the writers' lease: Fast DDS tracks a writer's liveliness only for a
 // reader with a finite lease, and with the reader's own lease.
-std::vector<std::string> owned_reader_args(const std::string& topic, const std::string& vendor) {
+std::vector<std::string> owned_reader_args(const std::string& topic, const std::string& vendor,
+                                           int participant_lease_ms = 0) {
   return {"--dds", vendor, "--mode", "sub", "--topic", topic, "--exclusive", "--depth", "100", "--lease-ms",
-          std::to_string(kLeaseMs), "--name", "owned-reader"};
+          std::to_string(kLeaseMs), "--name", "owned-reader", "--participant-lease-ms",
+          std::to_string(participant_lease_ms)};
 }
 
 TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
@@ -347,6 +352,48 @@ INSTANTIATE_TEST_SUITE_P(Vendors, RaisedStrength,
                                          Pairing{"cyclonedds", "", "fastdds", "fastdds"},
                                          Pairing{"fastdds", "", "cyclonedds", "cyclonedds"},
                                          Pairing{"cyclonedds", "", "cyclonedds", "cyclonedds"}),
+                         [](const testing::TestParamInfo<Pairing>& info) { return raised_name(info.param); });
+
+// Hot standby's participant lease (control.standby.participant_lease_ms): every participant
+// announces a short lease, so that a reader removes a killed owner's participant, and with it
+// the owner, that long after its last announcement. That is how a Fast DDS 2.9 reader gives up
+// a killed owner; with the profiles' leases (10 s Cyclone, 20 s Fast DDS) it would take that
+// long, so the 3 s limit below fails without the setting.
+constexpr int kParticipantLeaseMs = 150;
+
+class ParticipantLease : public testing::TestWithParam<Pairing> {};
+
+TEST_P(ParticipantLease, ReaderGivesUpAKilledOwnerWithItsParticipant) {
+  const Pairing& p = GetParam();
+  const std::string topic = "test/participant_lease/" + raised_name(p);
+  Peer reader(owned_reader_args(topic, p.reader, kParticipantLeaseMs));
+  auto strong = owner_peer(topic, p.strong, 30, kParticipantLeaseMs);
+  auto weak = owner_peer(topic, p.weak, 10, kParticipantLeaseMs);
+  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
+  int strong_seen = 0;
+  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
+  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+
+  const int64_t killed_ns = now_ns();
+  strong->kill_hard();
+  auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 3s);
+  ASSERT_FALSE(after.empty()) << "no sample at all after the kill";
+  ASSERT_EQ(after.back().mark, 10) << "the reader did not give up the killed owner within 3 s with a participant lease of "
+                                   << kParticipantLeaseMs << " ms";
+  // The weaker writer keeps the topic: its participant stays (its announcements go on).
+  int weak_seen = 0, others = 0;
+  collect(reader, [&](const Sample& s) { s.mark == 10 ? ++weak_seen : ++others; return weak_seen >= 300; }, 10s);
+  EXPECT_GE(weak_seen, 300) << "the remaining writer's samples stopped after the failover";
+  EXPECT_EQ(others, 0);
+  std::printf("[ measured ] %s: participant lease %d ms, failover %.1f ms after the SIGKILL\n", raised_name(p).c_str(),
+              kParticipantLeaseMs, (after.back().rx_ns - killed_ns) / 1e6);
+}
+
+INSTANTIATE_TEST_SUITE_P(Vendors, ParticipantLease,
+                         testing::Values(Pairing{"fastdds", "", "fastdds", "fastdds"},
+                                         Pairing{"cyclonedds", "", "cyclonedds", "fastdds"},
+                                         Pairing{"cyclonedds", "", "fastdds", "fastdds"},
+                                         Pairing{"fastdds", "", "cyclonedds", "cyclonedds"}),
                          [](const testing::TestParamInfo<Pairing>& info) { return raised_name(info.param); });
 
 // Readers on Cyclone DDS only: a Fast DDS 2.9 reader does not give up an owner whose liveliness

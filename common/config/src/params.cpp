@@ -175,6 +175,7 @@ const Table<c::StandbyParams>& standby_table() {
   static const Table<S> table{
       field("enabled", &S::enabled, boolean()),
       field("liveliness_lease_ms", &S::liveliness_lease_ms, number(closed(1, 60000), "ms")),
+      field("participant_lease_ms", &S::participant_lease_ms, number(closed(0, 600000), "ms")),
       field("republish_ms", &S::republish_ms, number(closed(1, 60000), "ms")),
       field("takeover_after_ms", &S::takeover_after_ms, number(closed(0, 60000), "ms")),
       field("takeover_strength", &S::takeover_strength, integer(1, 1'000'000'000)),

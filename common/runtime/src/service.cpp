@@ -158,6 +158,13 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   pc.lan_interface = network.lan_interface;
   pc.lan_peers = network.lan_peers;
   pc.profile_file = o.dds_profile_file;
+  // Hot standby: a Fast DDS reader gives up a dead EXCLUSIVE owner only with its participant,
+  // so a writer of the standby topics announces a short participant lease. Only those: the
+  // announcements cost CPU in every participant, and the loss of any other participant is a
+  // failsafe anyway.
+  if (params_.control.standby.enabled && o.standby_writer) {
+    pc.participant_lease_ms = static_cast<int>(std::lround(params_.control.standby.participant_lease_ms));
+  }
   if (!o.secure_dir.empty()) {
     const std::filesystem::path enclave = std::filesystem::path(o.secure_dir) / "enclaves" / name_;
     if (!std::filesystem::is_directory(enclave)) {
@@ -376,6 +383,7 @@ bool ServiceContext::take_over_standby() {
 }
 
 void ServiceMain::enable_standby() {
+  options_.standby_writer = true;
   app_.add_option("--role", options_.role, "hot standby: primary, or backup (follows the primary, takes over when it dies)")
       ->check(CLI::IsMember({"primary", "backup"}))
       ->capture_default_str();

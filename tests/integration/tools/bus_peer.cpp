@@ -13,6 +13,7 @@
 //         reader's matched or alive writer count changes
 //
 // Options: --name NAME (participant name, default bus_peer), --lease-ms MS (liveliness lease),
+// --participant-lease-ms MS (the lease the participant announces; ParticipantConfig),
 // --deadline-ms MS, --transient-local, --best-effort, --depth N, --no-stdin,
 // --strength N (pub: EXCLUSIVE ownership with that strength; the samples carry N as their
 // mark in position_m[0]), --exclusive (sub: EXCLUSIVE ownership).
@@ -61,6 +62,7 @@ struct Options {
   long count = 0;
   long period_ms = 10;
   long lease_ms = 0;
+  long participant_lease_ms = 0;   // 0: the profile's
   long deadline_ms = 0;
   long strength = -1;   // < 0: shared ownership
   int depth = 0;
@@ -73,7 +75,7 @@ struct Options {
 [[noreturn]] void usage(const std::string& error) {
   std::cerr << "bus_peer: " << error << "\n"
             << "usage: bus_peer --dds fastdds|cyclonedds --mode echo|pub|sub [--in T] [--out T] "
-               "[--topic T] [--count N] [--period-ms MS] [--lease-ms MS] [--deadline-ms MS] "
+               "[--topic T] [--count N] [--period-ms MS] [--lease-ms MS] [--participant-lease-ms MS] [--deadline-ms MS] "
                "[--depth N] [--transient-local] [--best-effort] [--strength N] [--exclusive] "
                "[--name NAME] [--no-stdin]\n";
   std::exit(2);
@@ -93,6 +95,7 @@ Options parse(int argc, char** argv) {
   std::map<std::string, long*> numbers{{"--count", &o.count},
                                        {"--period-ms", &o.period_ms},
                                        {"--lease-ms", &o.lease_ms},
+                                       {"--participant-lease-ms", &o.participant_lease_ms},
                                        {"--deadline-ms", &o.deadline_ms},
                                        {"--strength", &o.strength}};
   for (int i = 1; i < argc; ++i) {
@@ -164,6 +167,7 @@ int run(const Options& o) {
   bus::ParticipantConfig config;
   config.domain_id = bus::resolve_domain_id();
   config.name = o.name;
+  config.participant_lease_ms = static_cast<int>(o.participant_lease_ms);
   auto participant = bus::Participant::create(bus::resolve_vendor(o.dds), config);
 
   bus::Qos qos;

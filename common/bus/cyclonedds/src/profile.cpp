@@ -84,9 +84,35 @@ void check_domain_ids(const std::string& xml, const std::string& path, int domai
   }
 }
 
-}  // namespace
+// ParticipantConfig::participant_lease_ms: Cyclone announces the lease of
+// Discovery/LeaseDuration, and sends its SPDP announcement every min(80 % of the lease,
+// Discovery/SPDPInterval); one late announcement would end a short lease, hence the interval.
+std::string with_participant_lease(std::string xml, int lease_ms, const std::string& source) {
+  if (lease_ms == 0) return xml;
+  if (lease_ms < 0) {
+    throw BusError("participant_lease_ms " + std::to_string(lease_ms) + ": expected 0 (the profile's) or a lease > 0 ms");
+  }
+  if (xml.find("<LeaseDuration") != std::string::npos || xml.find("<SPDPInterval") != std::string::npos) {
+    throw BusError(source + " sets Discovery/LeaseDuration or Discovery/SPDPInterval, and a participant lease of " +
+                   std::to_string(lease_ms) + " ms is asked for too (control.standby.participant_lease_ms): expected one of them");
+  }
+  const std::string settings = "<LeaseDuration>" + std::to_string(lease_ms) + "ms</LeaseDuration><SPDPInterval>" +
+                               std::to_string(participant_announcement_ms(lease_ms)) + "ms</SPDPInterval>";
+  static const std::regex discovery("<Discovery\\s*>");
+  static const std::regex domain("<Domain\\b[^>]*>");
+  std::smatch m;
+  if (std::regex_search(xml, m, discovery)) {
+    xml.insert(static_cast<std::size_t>(m.position(0) + m.length(0)), settings);
+  } else if (std::regex_search(xml, m, domain)) {
+    xml.insert(static_cast<std::size_t>(m.position(0) + m.length(0)), "<Discovery>" + settings + "</Discovery>");
+  } else {
+    throw BusError(source + " has no <Domain> element to set the participant lease in: expected a Cyclone DDS "
+                   "configuration (<CycloneDDS><Domain id=\"any\">...)");
+  }
+  return xml;
+}
 
-std::string build_config_xml(const ParticipantConfig& config, int domain_id, std::string* source) {
+std::string base_config_xml(const ParticipantConfig& config, int domain_id, std::string* source) {
   if (config.network_profile != "localhost" && config.network_profile != "lan") {
     throw BusError("unknown network_profile '" + config.network_profile +
                    "': expected localhost or lan");
@@ -103,6 +129,13 @@ std::string build_config_xml(const ParticipantConfig& config, int domain_id, std
   }
   *source = "the built-in localhost profile (deploy/cyclone/localhost.xml)";
   return kLocalhostProfileXml;
+}
+
+}  // namespace
+
+std::string build_config_xml(const ParticipantConfig& config, int domain_id, std::string* source) {
+  std::string xml = base_config_xml(config, domain_id, source);
+  return with_participant_lease(std::move(xml), config.participant_lease_ms, *source);
 }
 
 }  // namespace tandem::bus::cyclonedds

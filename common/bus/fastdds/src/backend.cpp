@@ -576,6 +576,16 @@ class FastBackend final : public Backend {
     }
     dds::DomainParticipantQos qos = participant_qos(config);
     qos.name(config.name.empty() ? "tandem" : config.name);
+    if (config.participant_lease_ms < 0) {
+      throw BusError("participant_lease_ms " + std::to_string(config.participant_lease_ms) +
+                     ": expected 0 (the profile's) or a lease > 0 ms");
+    }
+    if (config.participant_lease_ms > 0) {
+      auto& discovery = qos.wire_protocol().builtin.discovery_config;
+      discovery.leaseDuration = to_finite_duration(std::chrono::milliseconds(config.participant_lease_ms));
+      discovery.leaseDuration_announcementperiod =
+          to_finite_duration(std::chrono::milliseconds(participant_announcement_ms(config.participant_lease_ms)));
+    }
     // A monitor reads who is who from built-in discovery.
     const std::string data = user_data(config.name);
     qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(data.begin(), data.end()));

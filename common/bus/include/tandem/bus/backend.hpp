@@ -65,7 +65,18 @@ struct ParticipantConfig {
   /// Fast DDS only: switch on every Fast DDS statistics topic (_fastdds_statistics_*) of this
   /// participant. Cyclone has no statistics topics and ignores it.
   bool fast_statistics = false;
+  /// The lease this participant announces in its SPDP announcements, in ms: a remote
+  /// participant that hears nothing from it for that long removes it and its endpoints (which
+  /// is when a Fast DDS reader gives up an EXCLUSIVE owner that died). The participant then
+  /// announces itself every lease / 3. 0: the profile's (Fast DDS 20 s, Cyclone DDS 10 s).
+  /// Hot standby sets it (control.standby.participant_lease_ms); otherwise 0.
+  int participant_lease_ms = 0;
 };
+
+/// The announcement period for a participant lease (ParticipantConfig::participant_lease_ms):
+/// three announcements per lease, so that two lost or late ones in a row do not end it (each
+/// announcement goes to every discovery port probed, so more cost CPU in every participant).
+inline int participant_announcement_ms(int lease_ms) { return lease_ms / 3 > 0 ? lease_ms / 3 : 1; }
 
 /// What DDS built-in discovery says about the domain (the SPDP/SEDP data every vendor sends).
 enum class EndpointKind { writer, reader };

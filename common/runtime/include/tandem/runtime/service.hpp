@@ -64,6 +64,8 @@ struct ServiceOptions {
   /// strength of the writers on the standby topics (default: 100 primary, 50 backup).
   std::string role = "primary";
   std::optional<int32_t> ownership_strength;
+  /// Set by enable_standby(): this service writes standby topics, as a primary or a backup.
+  bool standby_writer = false;
 };
 
 /// The network settings a participant gets from the options and the environment; throws
