@@ -186,6 +186,27 @@ std::vector<Sample> collect(Peer& reader, const std::function<bool(const Sample&
   return got;
 }
 
+// After the reader switched to the writer marked `mark`: reads until `count` of its samples
+// have come, counting the other writers' samples taken meanwhile. With `lost_at_switch`, only
+// those before a later liveliness loss of the reader count (a 20 ms lease can expire on a
+// loaded machine, and a weaker writer may then legitimately win for a while).
+struct SinceSwitch {
+  int taken = 0;    // samples of `mark`
+  int others = 0;
+};
+SinceSwitch samples_since_switch(Peer& reader, long mark, std::optional<long> lost_at_switch, int count) {
+  SinceSwitch got;
+  collect(
+      reader,
+      [&](const Sample& s) {
+        if (s.mark == mark) ++got.taken;
+        else if (!lost_at_switch || s.lost == *lost_at_switch) ++got.others;
+        return got.taken >= count;
+      },
+      10s);
+  return got;
+}
+
 // A writer of `topic` with EXCLUSIVE ownership of `strength`, its samples marked with it.
 // participant_lease_ms: the lease its participant announces (0: the profile's).
 std::unique_ptr<Peer> owner_peer(const std::string& topic, const std::string& vendor, int strength,
@@ -246,18 +267,9 @@ TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
   ASSERT_EQ(after_kill.back().mark, 20) << "the next-strongest writer never took over after the kill";
   const double kill_failover_ms = (after_kill.back().rx_ns - killed_ns) / 1e6;
   // Only the middle one's from now on (the weakest must not win while the middle one lives).
-  int middle_seen = 0, weak_while_middle = 0;
-  const long lost_at_switch = after_kill.back().lost;
-  collect(
-      reader,
-      [&](const Sample& s) {
-        if (s.mark == 20) ++middle_seen;
-        else if (s.lost == lost_at_switch) ++weak_while_middle;
-        return middle_seen >= 100;
-      },
-      10s);
-  EXPECT_GE(middle_seen, 100);
-  EXPECT_EQ(weak_while_middle, 0) << "the weakest writer's samples were taken while a stronger one was alive";
+  const SinceSwitch middle_only = samples_since_switch(reader, 20, after_kill.back().lost, 100);
+  EXPECT_GE(middle_only.taken, 100);
+  EXPECT_EQ(middle_only.others, 0) << "the weakest writer's samples were taken while a stronger one was alive";
 
   // Phase 3: clean exit of the middle one (its writer is deleted and unmatched).
   const int64_t stopped_ns = now_ns();
@@ -274,21 +286,26 @@ TEST_P(ExclusiveOwnership, ReaderFollowsTheStrongestLiveWriter) {
 // still raises its writers' strength above the primary's. Readers of both vendors follow a
 // strength change at once, a Fast DDS reader included, which keeps a killed owner until the
 // owner's participant lease (10-20 s) runs out.
+// A reader (p.reader), a writer of strength 30 (p.strong) and one of 10 (p.weak) on `topic`,
+// every participant announcing `participant_lease_ms` (0: the profile's); returns once the
+// strong writer's samples flow.
+struct OwnedPair {
+  std::unique_ptr<Peer> reader, strong, weak;
+};
+void start_owned_pair(OwnedPair& pair, const std::string& topic, const Pairing& p, int participant_lease_ms = 0) {
+  pair.reader = std::make_unique<Peer>(owned_reader_args(topic, p.reader, participant_lease_ms));
+  pair.strong = owner_peer(topic, p.strong, 30, participant_lease_ms);
+  pair.weak = owner_peer(topic, p.weak, 10, participant_lease_ms);
+  ASSERT_TRUE(pair.reader->wait_for_line("ready", 20s)) << "the reader never matched a writer";
+  int strong_seen = 0;
+  collect(*pair.reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
+  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+}
+
 class RaisedStrength : public testing::TestWithParam<Pairing> {
  protected:
-  // The reader, a writer of strength 30 and one of 10 on `topic`; returns once the strong
-  // writer's samples flow.
-  void start(const std::string& topic) {
-    const Pairing& p = GetParam();
-    reader_ = std::make_unique<Peer>(owned_reader_args(topic, p.reader));
-    strong_ = owner_peer(topic, p.strong, 30);
-    weak_ = owner_peer(topic, p.weak, 10);
-    ASSERT_TRUE(reader_->wait_for_line("ready", 20s)) << "the reader never matched a writer";
-    int strong_seen = 0;
-    collect(*reader_, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
-    ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
-  }
-  std::unique_ptr<Peer> reader_, strong_, weak_;
+  void start(const std::string& topic) { start_owned_pair(pair_, topic, GetParam()); }
+  OwnedPair pair_;
 };
 
 // strong and weak writers, reader (middle unused).
@@ -301,26 +318,17 @@ TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterFromALiveOwner) {
   const Pairing& p = GetParam();
   const std::string topic = "test/raised_live/" + raised_name(p);
   ASSERT_NO_FATAL_FAILURE(start(topic));
-  Peer& reader = *reader_;
+  Peer& reader = *pair_.reader;
 
   const int64_t raised_ns = now_ns();
-  weak_->send("strength 40");
+  pair_.weak->send("strength 40");
   auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 5s);
   ASSERT_FALSE(after.empty());
   ASSERT_EQ(after.back().mark, 10) << "the reader kept the old owner after the other writer's strength rose above it";
-  const long lost_at_switch = after.back().lost;
   // From now on only the raised writer's samples (unless a lease expired on a loaded machine).
-  int raised_seen = 0, old_owner_after = 0;
-  collect(
-      reader,
-      [&](const Sample& s) {
-        if (s.mark == 10) ++raised_seen;
-        else if (s.lost == lost_at_switch) ++old_owner_after;
-        return raised_seen >= 100;
-      },
-      10s);
-  EXPECT_GE(raised_seen, 100);
-  EXPECT_EQ(old_owner_after, 0) << "the old owner's samples were taken after the other writer outranked it";
+  const SinceSwitch raised = samples_since_switch(reader, 10, after.back().lost, 100);
+  EXPECT_GE(raised.taken, 100);
+  EXPECT_EQ(raised.others, 0) << "the old owner's samples were taken after the other writer outranked it";
   std::printf("[ measured ] %s: switch to the raised writer after %.1f ms\n", raised_name(p).c_str(),
               (after.back().rx_ns - raised_ns) / 1e6);
 }
@@ -329,14 +337,14 @@ TEST_P(RaisedStrength, ReaderTakesTheRaisedWriterAfterTheOwnerIsKilled) {
   const Pairing& p = GetParam();
   const std::string topic = "test/raised_kill/" + raised_name(p);
   ASSERT_NO_FATAL_FAILURE(start(topic));
-  Peer& reader = *reader_;
+  Peer& reader = *pair_.reader;
 
   // As in the system: the backup raises its strength once the chain has stood still for a
   // while after the kill (two leases here).
   const int64_t killed_ns = now_ns();
-  strong_->kill_hard();
+  pair_.strong->kill_hard();
   std::this_thread::sleep_for(std::chrono::milliseconds(2 * kLeaseMs));
-  weak_->send("strength 40");
+  pair_.weak->send("strength 40");
   // Well under the killed participant's lease (10 s Cyclone, 20 s Fast DDS), after which a
   // Fast DDS reader would switch anyway.
   auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 3s);
@@ -366,25 +374,20 @@ class ParticipantLease : public testing::TestWithParam<Pairing> {};
 TEST_P(ParticipantLease, ReaderGivesUpAKilledOwnerWithItsParticipant) {
   const Pairing& p = GetParam();
   const std::string topic = "test/participant_lease/" + raised_name(p);
-  Peer reader(owned_reader_args(topic, p.reader, kParticipantLeaseMs));
-  auto strong = owner_peer(topic, p.strong, 30, kParticipantLeaseMs);
-  auto weak = owner_peer(topic, p.weak, 10, kParticipantLeaseMs);
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s)) << "the reader never matched a writer";
-  int strong_seen = 0;
-  collect(reader, [&](const Sample& s) { return s.mark == 30 && ++strong_seen >= 100; }, 20s);
-  ASSERT_GE(strong_seen, 100) << "the strongest writer's samples did not arrive";
+  OwnedPair pair;
+  ASSERT_NO_FATAL_FAILURE(start_owned_pair(pair, topic, p, kParticipantLeaseMs));
+  Peer& reader = *pair.reader;
 
   const int64_t killed_ns = now_ns();
-  strong->kill_hard();
+  pair.strong->kill_hard();
   auto after = collect(reader, [](const Sample& s) { return s.mark == 10; }, 3s);
   ASSERT_FALSE(after.empty()) << "no sample at all after the kill";
   ASSERT_EQ(after.back().mark, 10) << "the reader did not give up the killed owner within 3 s with a participant lease of "
                                    << kParticipantLeaseMs << " ms";
   // The weaker writer keeps the topic: its participant stays (its announcements go on).
-  int weak_seen = 0, others = 0;
-  collect(reader, [&](const Sample& s) { s.mark == 10 ? ++weak_seen : ++others; return weak_seen >= 300; }, 10s);
-  EXPECT_GE(weak_seen, 300) << "the remaining writer's samples stopped after the failover";
-  EXPECT_EQ(others, 0);
+  const SinceSwitch weak_only = samples_since_switch(reader, 10, std::nullopt, 300);
+  EXPECT_GE(weak_only.taken, 300) << "the remaining writer's samples stopped after the failover";
+  EXPECT_EQ(weak_only.others, 0);
   std::printf("[ measured ] %s: participant lease %d ms, failover %.1f ms after the SIGKILL\n", raised_name(p).c_str(),
               kParticipantLeaseMs, (after.back().rx_ns - killed_ns) / 1e6);
 }

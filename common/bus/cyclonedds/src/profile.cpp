@@ -88,10 +88,7 @@ void check_domain_ids(const std::string& xml, const std::string& path, int domai
 // Discovery/LeaseDuration, and sends its SPDP announcement every min(80 % of the lease,
 // Discovery/SPDPInterval); one late announcement would end a short lease, hence the interval.
 std::string with_participant_lease(std::string xml, int lease_ms, const std::string& source) {
-  if (lease_ms == 0) return xml;
-  if (lease_ms < 0) {
-    throw BusError("participant_lease_ms " + std::to_string(lease_ms) + ": expected 0 (the profile's) or a lease > 0 ms");
-  }
+  if (lease_ms <= 0) return xml;   // negative: refused by Participant::create
   if (xml.find("<LeaseDuration") != std::string::npos || xml.find("<SPDPInterval") != std::string::npos) {
     throw BusError(source + " sets Discovery/LeaseDuration or Discovery/SPDPInterval, and a participant lease of " +
                    std::to_string(lease_ms) + " ms is asked for too (control.standby.participant_lease_ms): expected one of them");

@@ -576,10 +576,6 @@ class FastBackend final : public Backend {
     }
     dds::DomainParticipantQos qos = participant_qos(config);
     qos.name(config.name.empty() ? "tandem" : config.name);
-    if (config.participant_lease_ms < 0) {
-      throw BusError("participant_lease_ms " + std::to_string(config.participant_lease_ms) +
-                     ": expected 0 (the profile's) or a lease > 0 ms");
-    }
     if (config.participant_lease_ms > 0) {
       auto& discovery = qos.wire_protocol().builtin.discovery_config;
       discovery.leaseDuration = to_finite_duration(std::chrono::milliseconds(config.participant_lease_ms));

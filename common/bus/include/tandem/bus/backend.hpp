@@ -69,7 +69,8 @@ struct ParticipantConfig {
   /// participant that hears nothing from it for that long removes it and its endpoints (which
   /// is when a Fast DDS reader gives up an EXCLUSIVE owner that died). The participant then
   /// announces itself every lease / 3. 0: the profile's (Fast DDS 20 s, Cyclone DDS 10 s).
-  /// Hot standby sets it (control.standby.participant_lease_ms); otherwise 0.
+  /// Hot standby sets it (control.standby.participant_lease_ms); otherwise 0. Participant::create
+  /// refuses a negative one.
   int participant_lease_ms = 0;
 };
 

@@ -162,7 +162,8 @@ struct StandbyParams {
   /// backup this long after the primary's last liveliness assertion. Shorter than the
   /// consumers' stale threshold (3 periods, lockstep_input_timeout_ms), so that no failsafe fires.
   double liveliness_lease_ms = 20.0;
-  /// The lease every participant of the standby system announces (its SPDP lease): a Fast
+  /// The lease the participant of every standby-topic writer (primaries and backups)
+  /// announces (its SPDP lease): a Fast
   /// DDS 2.9 reader keeps a killed EXCLUSIVE owner until the owner's participant lease runs
   /// out (20 s on Fast DDS, 10 s on Cyclone DDS by default), whatever the writer's liveliness
   /// lease; with this lease it gives it up in time. Below the consumers' stale threshold in

@@ -146,7 +146,6 @@ class ServiceContext {
     }
     if (standby_ownership() && is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
     auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
-
     endpoints_.push_back({topic, expected_readers + extra_readers_, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_, watch_standby_topic<T>(topic));
   }
