@@ -54,14 +54,17 @@ control:
     kv_initial: [2, 2, 2]          # K_v hat(0) > 0 (ERRATA E2, E3)
     beta: [0.4, 0.4, 0.4]          # B = diag(beta_1, beta_2, beta_3) > 0
     adaptation_enabled: true       # integrate K_v hat' = B E_v^2
-    kv_max: null                   # null, or the projection bound on K_v hat, each >= kv_initial (E3)
+    adaptation_law: robust         # robust: projection onto [kv_initial, kv_max], frozen while saturated or not in control; paper: the pure law (E3)
+    kv_max: [3, 3, 3]              # null, or the projection bound on K_v hat, each >= kv_initial (E3)
     ep_sign: -1                    # -1: the paper's -E_p; +1: textbook backstepping (E2)
     min_vertical_accel_g: 0.2      # guard u_vz + g >= this x g, in (0, 1] [g] (E5)
-    max_tilt_deg: 45               # clamp |phi_d|, |theta_d|, in (0, 90) [deg] (E5)
+    max_tilt_deg: 20               # clamp |phi_d|, |theta_d|, in (0, 90) [deg] (E5: 45; 20 stays below the watchdog's 25, docs/control.md "Saturation")
     yaw_des_deg: 0                 # psi_d, in [-180, 180] [deg]
   command_filter:                  # 2nd-order filter giving Phi_c and its derivatives (E13)
     natural_freq_radps: 60         # omega_n [rad/s]
     damping_ratio: 1.0             # 1: critically damped
+    max_rate_radps: 1.0            # rate limit of the filtered command, every axis; 0: unlimited (the paper's) [rad/s]
+    accel_authority_fraction: 0.5  # its acceleration limit: this share of each axis's moment authority at hover / inertia; 0: unlimited
   attitude:                        # FNTSMC, eqs. sliding_surface, control_final
     zeta: [22, 30, 22]             # zeta_phi, zeta_theta, zeta_psi > 0
     epsilon: 2                     # varepsilon >= 1
@@ -69,6 +72,7 @@ control:
     kappa1: 85                     # kappa_1 > 0
     kappa2: 55                     # kappa_2 > 0
     boundary_layer_radps: 0.5      # Phi_b of sat(S/Phi_b) [rad/s]; 0 gives the paper's sgn (E12)
+    saturation_aware: true         # ask only for moments the allocation delivers at the commanded thrust; false: the paper's
   admittance:                      # M a + C v + K x = F_h (eq. equ4 as corrected by E14)
     virtual_mass_kg: [0.95, 0.95, 0.95]        # M [kg]
     virtual_damping_nspm: [1.54, 1.54, 1.54]   # C [N s/m]

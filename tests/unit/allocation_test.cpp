@@ -303,3 +303,27 @@ TEST(Allocator, RejectsInvalidParameters) {
   bad_arm.arm_length_m = -0.1;
   EXPECT_NE(message_of(bad_arm, {}).find("arm_length_m"), std::string::npos);
 }
+
+// The achievable set per axis (docs/control.md, "Saturation"): a moment at the authority is
+// allocated unscaled, 1 % more is scaled; roll (the beam's axis) has far more than yaw.
+TEST(Allocator, MomentAuthorityIsTheEdgeOfTheUnscaledAllocation) {
+  const tc::VehicleParams v{};
+  const tc::Allocator a(v, tc::AllocationParams{});
+  const double hover = v.total_mass_kg() * v.gravity_mps2;
+  const tc::Vec3 authority = a.moment_authority(hover);
+  for (int axis = 0; axis < 3; ++axis) {
+    ASSERT_GT(authority[axis], 0.0) << axis;
+    for (const double sign : {1.0, -1.0}) {
+      tc::Vec4 w(hover, 0.0, 0.0, 0.0);
+      w(1 + axis) = sign * authority[axis];
+      const tc::AllocationResult at = a.allocate(w);
+      EXPECT_NEAR(at.allocated(1 + axis), w(1 + axis), 1e-9 * authority[axis]) << axis;
+      w(1 + axis) *= 1.01;
+      const tc::AllocationResult beyond = a.allocate(w);
+      EXPECT_LT(std::abs(beyond.allocated(1 + axis)), std::abs(w(1 + axis)) * 0.999) << axis;
+    }
+  }
+  EXPECT_GT(authority.x(), 10.0 * authority.z());
+  // More thrust leaves less room for differential thrust at the top of the rotor range.
+  EXPECT_LT(a.moment_authority(a.max_thrust_n()).x(), authority.x());
+}

@@ -265,3 +265,20 @@ TEST(AttitudeController, RejectsInvalidParameters) {
   expect_rejected(p, "boundary_layer_radps");
   EXPECT_NO_THROW(tc::AttitudeController(with_layer(0.0), tc::VehicleParams{}));
 }
+
+// Saturation-aware: the moments stay within the given limit (the allocation's achievable set),
+// and without the option the paper's unbounded moment is returned.
+TEST(AttitudeController, SaturationAwareMomentsStayWithinTheLimit) {
+  tandem::control::AttitudeControlParams p;
+  const tandem::control::VehicleParams model{};
+  tandem::control::FilteredCommand cmd;
+  cmd.value = tandem::control::Vec3(0.3, -0.3, 0.0);
+  const tandem::control::Vec3 limit(5.0, 1.0, 0.2);
+  const auto aware = tandem::control::AttitudeController(p, model).compute(cmd, tandem::control::Vec3::Zero(), tandem::control::Vec3::Zero(), limit);
+  EXPECT_TRUE(aware.saturated);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(std::abs(aware.moment_nm[i]), limit[i]);
+  p.saturation_aware = false;
+  const auto paper = tandem::control::AttitudeController(p, model).compute(cmd, tandem::control::Vec3::Zero(), tandem::control::Vec3::Zero(), limit);
+  EXPECT_FALSE(paper.saturated);
+  EXPECT_GT(std::abs(paper.moment_nm.x()), limit.x());
+}

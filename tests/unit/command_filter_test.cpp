@@ -131,3 +131,49 @@ TEST(CommandFilter, RejectsInvalidParameters) {
   expect_rejected(params(60.0, -1.0), 1e-3, "damping_ratio");
   expect_rejected(params(60.0, 1.0), 0.0, "dt_s");
 }
+
+// Saturation (docs/control.md): with limits the command's rate and acceleration stay within
+// them, and the approach is shaped so that a large step does not overshoot.
+TEST(CommandFilter, LimitsHoldRateAndAccelerationAndDoNotOvershoot) {
+  const double dt = 1e-3;
+  tc::CommandLimits limits;
+  limits.max_rate_radps = Vec3::Constant(1.0);
+  limits.max_accel_radps2 = Vec3(4.0, 30.0, 0.1);
+  const tc::CommandFilter filter(params(60.0, 1.0), dt, limits);
+  const Vec3 u(0.35, -0.35, 0.05);
+  tc::CommandFilterState s;
+  Vec3 peak_rate = Vec3::Zero(), peak_accel = Vec3::Zero(), overshoot = Vec3::Zero();
+  for (int k = 0; k < 4000; ++k) {
+    const tc::FilteredCommand c = filter.output(s, u);
+    peak_rate = peak_rate.cwiseMax(c.rate.cwiseAbs());
+    peak_accel = peak_accel.cwiseMax(c.accel.cwiseAbs());
+    overshoot = overshoot.cwiseMax((c.value.cwiseProduct(u.cwiseSign()) - u.cwiseAbs()));
+    filter.advance(s, u);
+  }
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LE(peak_rate[a], 1.0 + 1e-9) << a;
+    EXPECT_LE(peak_accel[a], limits.max_accel_radps2[a] + 1e-9) << a;
+    EXPECT_LT(overshoot[a], 0.01 * std::abs(u[a])) << a;   // the unshaped limited filter overshoots by v^2 / 2a
+  }
+  EXPECT_NEAR(s.value.x(), u.x(), 1e-3);
+  EXPECT_TRUE(filter.limiting(tc::CommandFilterState{}, u));
+}
+
+// Without limits (the default CommandLimits) the filter is the exact linear one.
+TEST(CommandFilter, InfiniteLimitsAreTheLinearFilter) {
+  const double dt = 1e-3;
+  const tc::CommandFilter linear(params(60.0, 1.0), dt);
+  tc::CommandLimits wide;
+  wide.max_rate_radps = Vec3::Constant(1e6);
+  wide.max_accel_radps2 = Vec3::Constant(1e9);
+  const tc::CommandFilter limited(params(60.0, 1.0), dt, wide);
+  tc::CommandFilterState a, b;
+  const Vec3 u(0.2, -0.1, 0.05);
+  for (int k = 0; k < 500; ++k) {
+    EXPECT_FALSE(limited.limiting(b, u));
+    linear.advance(a, u);
+    limited.advance(b, u);
+  }
+  EXPECT_EQ(a.value, b.value);
+  EXPECT_EQ(a.rate, b.rate);
+}

@@ -648,9 +648,14 @@ TEST(ConfigParams, DumpWritesTheModelOutAndUnitsInKeys) {
   const YAML::Node tree = YAML::Load(dumped);
   EXPECT_EQ(tree["plant"]["payload_mass_kg"].as<double>(), 0.9);
   EXPECT_EQ(tree["controller_model"]["payload_mass_kg"].as<double>(), 0.45);
-  EXPECT_EQ(tree["control"]["position"]["max_tilt_deg"].as<double>(), 45.0);
+  EXPECT_EQ(tree["control"]["position"]["max_tilt_deg"].as<double>(), 20.0);
   EXPECT_EQ(tree["plant"]["sensors"]["mounting_yaw_deg"][1].as<double>(), 180.0);
-  EXPECT_TRUE(tree["control"]["position"]["kv_max"].IsNull());
+  EXPECT_EQ(tree["control"]["position"]["kv_max"][2].as<double>(), 3.0);
+  EXPECT_EQ(tree["control"]["position"]["adaptation_law"].as<std::string>(), "robust");
+  // The paper's laws: null is still a valid projection bound.
+  const YAML::Node paper = YAML::Load(params_to_yaml(load_params(std::string(TANDEM_SOURCE_DIR) + "/config/paper-laws.yaml", {})));
+  EXPECT_TRUE(paper["control"]["position"]["kv_max"].IsNull());
+  EXPECT_EQ(paper["control"]["position"]["max_tilt_deg"].as<double>(), 45.0);
   EXPECT_EQ(tree["control"]["allocation"]["sigma"].as<std::string>(), "default");
 }
 

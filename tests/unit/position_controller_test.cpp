@@ -255,15 +255,22 @@ TEST(PositionController, TiltIsClamped) {
   EXPECT_DOUBLE_EQ(out.attitude_des_rad.x(), -0.5);
   out = ctrl.compute(hold_at(x - Vec3(0, 100.0, 0)), x, Vec3::Zero(), ctrl.initial_state());
   EXPECT_DOUBLE_EQ(out.attitude_des_rad.x(), 0.5);
-  // Default clamp is 45 degrees.
+  // Default clamp is 20 degrees (below the watchdog's 25; E5 says 45).
   const tc::PositionController dflt(fixed_gain_params(), tc::VehicleParams{}, 1e-3);
   out = dflt.compute(hold_at(x + Vec3(100.0, 0, 0)), x, Vec3::Zero(), dflt.initial_state());
-  EXPECT_DOUBLE_EQ(out.attitude_des_rad.y(), tc::kPi / 4.0);
+  EXPECT_DOUBLE_EQ(out.attitude_des_rad.y(), 20.0 * tc::kPi / 180.0);
+  EXPECT_TRUE(out.saturated);
+  // The clamped tilt's thrust keeps the asked vertical acceleration: m (u_z + g) / (cos phi cos theta).
+  const tc::VehicleParams v{};
+  EXPECT_NEAR(out.thrust_n * std::cos(out.attitude_des_rad.x()) * std::cos(out.attitude_des_rad.y()),
+              v.total_mass_kg() * (out.virtual_control_mps2.z() + v.gravity_mps2), 1e-9);
 }
 
 TEST(PositionController, AdaptationLawAndBound) {
   tc::PositionControlParams p;
   p.kv_initial = Vec3(2.0, 3.0, 4.0);
+  p.kv_max.reset();
+  p.adaptation_law = tc::AdaptationLaw::paper;   // the law itself, also on a saturated output
   const double dt = 1e-3;
   const tc::PositionController ctrl(p, tc::VehicleParams{}, dt);
   auto state = ctrl.initial_state();
@@ -363,4 +370,50 @@ TEST(PositionController, AccelForAttitudeInvertsTheDesiredAttitude) {
   EXPECT_NEAR(a.y(), 0.0, 1e-15);
   // A pitch forward accelerates forward (+x for theta > 0, as the plant's sign convention).
   EXPECT_GT(ctrl.accel_for_attitude(Vec3(0.0, 0.1, 0.0), Vec3::Zero(), 0.0).x(), 0.0);
+}
+
+// The robust law (E3 revised): no adaptation on a saturated output or while the command filter
+// limits; projection onto kv_max by default; the thrust stays within the given range.
+TEST(PositionController, RobustAdaptationFreezesWhenSaturatedAndIsBounded) {
+  tc::PositionControlParams p;
+  ASSERT_EQ(p.adaptation_law, tc::AdaptationLaw::robust);
+  ASSERT_TRUE(p.kv_max.has_value());
+  const double dt = 1e-3;
+  const tc::ThrustRange range{1.6, 64.0};
+  const tc::PositionController ctrl(p, tc::VehicleParams{}, dt, range);
+  const Vec3 x(0.0, 0.0, 1.5);
+  auto state = ctrl.initial_state();
+  const auto far = ctrl.compute(hold_at(x + Vec3(100.0, 0.0, 50.0)), x, Vec3::Zero(), state);
+  EXPECT_TRUE(far.saturated);
+  EXPECT_LE(far.thrust_n, 64.0);
+  ctrl.adapt(state, far);
+  EXPECT_EQ(state.kv_hat, p.kv_initial);
+  const auto near = ctrl.compute(hold_at(x + Vec3(0.1, 0.0, 0.0)), x, Vec3::Zero(), state);
+  ASSERT_FALSE(near.saturated);
+  ctrl.adapt(state, near, /*limited=*/true);
+  EXPECT_EQ(state.kv_hat, p.kv_initial);
+  for (int i = 0; i < 200000; ++i) ctrl.adapt(state, near);
+  EXPECT_DOUBLE_EQ(state.kv_hat.x(), (*p.kv_max).x());
+  // The paper's law integrates the saturated output too.
+  p.adaptation_law = tc::AdaptationLaw::paper;
+  p.kv_max.reset();
+  const tc::PositionController paper(p, tc::VehicleParams{}, dt, range);
+  auto pstate = paper.initial_state();
+  paper.adapt(pstate, far);
+  EXPECT_GT(pstate.kv_hat.x(), p.kv_initial.x());
+}
+
+// Command-filter compensation: zero stays zero without an unachieved command; a persistent
+// unachieved acceleration settles at xi = -delta / K1 (the static error it causes).
+TEST(PositionController, CompensationIsTheErrorTheLimitsCause) {
+  const tc::PositionControlParams p;
+  const double dt = 1e-3;
+  const tc::PositionController ctrl(p, tc::VehicleParams{}, dt);
+  auto state = ctrl.initial_state();
+  ctrl.compensate(state, Vec3::Zero());
+  EXPECT_TRUE(state.compensation_position_m.isZero());
+  const Vec3 delta(1.0, -2.0, 0.0);
+  for (int i = 0; i < 20000; ++i) ctrl.compensate(state, delta);
+  const Vec3 k1 = state.kv_hat.cwiseProduct(p.kp) + Vec3::Constant(p.ep_sign);
+  for (int a = 0; a < 2; ++a) EXPECT_NEAR(state.compensation_position_m[a], -delta[a] / k1[a], 1e-6) << a;
 }

@@ -1,5 +1,7 @@
 #include "tandem/chain/stages.hpp"
 
+#include <limits>
+
 #include <algorithm>
 #include <stdexcept>
 #include <string>
@@ -266,9 +268,35 @@ msg::Reference ReferenceCoast::blend(const msg::Reference& fresh, long long step
   return r;
 }
 
+control::CommandLimits command_limits(const control::Params& params) {
+  const control::CommandFilterParams& f = params.control.command_filter;
+  control::CommandLimits limits;
+  if (f.max_rate_radps > 0.0) limits.max_rate_radps = Vec3::Constant(f.max_rate_radps);
+  if (f.accel_authority_fraction > 0.0) {
+    const control::VehicleParams& model = params.controller_model;
+    const control::Allocator allocator(model, params.control.allocation);
+    const Vec3 authority = allocator.moment_authority(model.total_mass_kg() * model.gravity_mps2);
+    limits.max_accel_radps2 = f.accel_authority_fraction * authority.cwiseQuotient(model.total_inertia_kgm2());
+    // An axis without authority at hover (a degenerate geometry) keeps an unlimited command
+    // rather than none: the attitude loop's own limits then act alone.
+    for (int i = 0; i < 3; ++i) {
+      if (!(limits.max_accel_radps2[i] > 0.0)) limits.max_accel_radps2[i] = std::numeric_limits<double>::infinity();
+    }
+  }
+  return limits;
+}
+
+namespace {
+control::ThrustRange thrust_range(const control::Params& params) {
+  const control::Allocator allocator(params.controller_model, params.control.allocation);
+  return {allocator.min_thrust_n(), allocator.max_thrust_n()};
+}
+}  // namespace
+
 PositionStage::PositionStage(const control::Params& params)
-    : controller_(params.control.position, params.controller_model, params.control.dt_s()),
-      filter_(params.control.command_filter, params.control.dt_s()),
+    : controller_(params.control.position, params.controller_model, params.control.dt_s(), thrust_range(params)),
+      filter_(params.control.command_filter, params.control.dt_s(), command_limits(params)),
+      freeze_when_not_in_control_(params.control.position.adaptation_law == control::AdaptationLaw::robust),
       controller_state_(controller_.initial_state()) {}
 
 void PositionStage::restore(const msg::PositionCtrlState& published) {
@@ -292,9 +320,27 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
   const bool idle = phase == control::MissionPhase::landed && state.on_ground;
   if (!idle) {
     pc = controller_.compute(ref, vec(state.position_m), vec(state.velocity_mps), controller_state_);
-    controller_.adapt(controller_state_, pc);
+    // No wind-up while the agents fly on their own (state.control_mode != 0): this step's
+    // output does not reach the rotors, so its error is not the law's to integrate.
+    const bool in_control = state.control_mode == 0;
+    if (in_control || !freeze_when_not_in_control_) {
+      controller_.adapt(controller_state_, pc, filter_.limiting(filter_state_, pc.attitude_des_rad));
+    }
   }
   const control::FilteredCommand cmd = filter_.output(filter_state_, pc.attitude_des_rad);
+  // Command-filter compensation (robust law): what the clamp and the limited filter did not
+  // deliver of U_v this step, in x and y.
+  if (!idle && freeze_when_not_in_control_) {
+    const bool limited = pc.saturated || filter_.limiting(filter_state_, pc.attitude_des_rad);
+    control::Vec3 unachieved = control::Vec3::Zero();
+    if (limited) {
+      unachieved = controller_.virtual_control_of(cmd.value, pc.virtual_control_mps2.z()) - pc.virtual_control_mps2;
+      unachieved.z() = 0.0;
+    }
+    if (limited || !controller_state_.compensation_position_m.isZero() || !controller_state_.compensation_velocity_mps.isZero()) {
+      controller_.compensate(controller_state_, unachieved);
+    }
+  }
   filter_.advance(filter_state_, pc.attitude_des_rad);
 
   out.thrust_n = pc.thrust_n;
@@ -310,15 +356,18 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
 // ---------------------------------------------------------------- attitude
 
 AttitudeStage::AttitudeStage(const control::Params& params)
-    : controller_(params.control.attitude, params.controller_model) {}
+    : controller_(params.control.attitude, params.controller_model),
+      allocation_(params.controller_model, params.control.allocation) {}
 
 msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const msg::PlantState& state) const {
   control::FilteredCommand cmd;
   cmd.value = vec(setpoint.attitude_cmd_rad);
   cmd.rate = vec(setpoint.attitude_rate_cmd_radps);
   cmd.accel = vec(setpoint.attitude_accel_cmd_radps2);
+  const Vec3 limit = controller_.params().saturation_aware ? allocation_.moment_authority(setpoint.thrust_n)
+                                                            : Vec3::Constant(std::numeric_limits<double>::infinity());
   const control::AttitudeControlOutput a =
-      controller_.compute(cmd, vec(state.attitude_rad), vec(state.euler_rate_radps));
+      controller_.compute(cmd, vec(state.attitude_rad), vec(state.euler_rate_radps), limit);
   msg::WrenchCmd out;
   out.header.step = setpoint.header.step;
   out.thrust_n = setpoint.thrust_n;

@@ -87,6 +87,8 @@ const Table<c::PositionControlParams>& position_table() {
       field("kv_initial", &P::kv_initial, vec3(gt(0))),
       field("beta", &P::beta, vec3(gt(0))),
       field("adaptation_enabled", &P::adaptation_enabled, boolean()),
+      field("adaptation_law", &P::adaptation_law,
+            enumeration<c::AdaptationLaw>({{"robust", c::AdaptationLaw::robust}, {"paper", c::AdaptationLaw::paper}})),
       field("kv_max", &P::kv_max, optional_or("", vec3(gt(0)))),
       field("ep_sign", &P::ep_sign, sign()),
       field("min_vertical_accel_g", &P::min_vertical_accel_g, number(left_open(0, 1), "g")),
@@ -101,6 +103,8 @@ const Table<c::CommandFilterParams>& command_filter_table() {
   static const Table<F> table{
       field("natural_freq_radps", &F::natural_freq_radps, number(gt(0), "rad/s")),
       field("damping_ratio", &F::damping_ratio, number(gt(0))),
+      field("max_rate_radps", &F::max_rate_radps, number(ge(0), "rad/s")),
+      field("accel_authority_fraction", &F::accel_authority_fraction, number(closed(0, 1))),
   };
   return table;
 }
@@ -114,6 +118,7 @@ const Table<c::AttitudeControlParams>& attitude_table() {
       field("kappa1", &A::kappa1, number(gt(0))),
       field("kappa2", &A::kappa2, number(gt(0))),
       field("boundary_layer_radps", &A::boundary_layer_radps, number(ge(0), "rad/s")),
+      field("saturation_aware", &A::saturation_aware, boolean()),
   };
   return table;
 }

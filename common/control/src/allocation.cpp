@@ -57,6 +57,7 @@ Allocator::Allocator(const VehicleParams& model, const AllocationParams& params)
   const double max_total = n * 4.0 * k_f * rotor.speed_max_radps * rotor.speed_max_radps;
   const double min_total = n * 4.0 * k_f * rotor.speed_min_radps * rotor.speed_min_radps;
   thrust_cap_n_ = params.thrust_cap_fraction * max_total;
+  min_thrust_n_ = min_total;
   if (thrust_cap_n_ < min_total) {
     fail("allocation.thrust_cap_fraction", params.thrust_cap_fraction,
          "a cap not below the minimum total rotor thrust N*4*k_f*w_min^2");
@@ -110,6 +111,36 @@ Allocator::Allocator(const VehicleParams& model, const AllocationParams& params)
           mixer_.rotor_thrusts(pinv_(4 * i, c), pinv_.block<3, 1>(4 * i + 1, c));
     }
   }
+}
+
+Vec3 Allocator::moment_authority(double thrust_n) const {
+  const RotorParams& rotor = mixer_.rotor();
+  const double k_f = rotor.thrust_coeff_n_per_radps2;
+  const double f_min = k_f * rotor.speed_min_radps * rotor.speed_min_radps;
+  const double f_max = k_f * rotor.speed_max_radps * rotor.speed_max_radps;
+  const double thrust = std::clamp(thrust_n, min_thrust_n_, thrust_cap_n_);
+  const PerUavMatrix& t = wrench_to_rotor_thrusts_;
+  const PerUavVector f_thrust = t.col(0) * thrust;
+  Vec3 authority = Vec3::Zero();
+  if ((f_thrust.array() < f_min).any() || (f_thrust.array() > f_max).any()) return authority;
+  // A unit moment along one axis moves the rotor thrusts along t.col(1 + axis); the rotor box
+  // bounds how far, in each direction.
+  constexpr double kLarge = 1e9;
+  for (int axis = 0; axis < 3; ++axis) {
+    const PerUavVector slope = t.col(1 + axis);
+    double up = kLarge, down = kLarge;
+    for (Eigen::Index k = 0; k < slope.size(); ++k) {
+      if (slope(k) > 0.0) {
+        up = std::min(up, (f_max - f_thrust(k)) / slope(k));
+        down = std::min(down, (f_thrust(k) - f_min) / slope(k));
+      } else if (slope(k) < 0.0) {
+        up = std::min(up, (f_min - f_thrust(k)) / slope(k));
+        down = std::min(down, (f_thrust(k) - f_max) / slope(k));
+      }
+    }
+    authority[axis] = std::max(0.0, std::min(up, down));
+  }
+  return authority;
 }
 
 PerUavVector Allocator::pseudo_inverse(const Vec4& wrench) const { return pinv_ * wrench; }

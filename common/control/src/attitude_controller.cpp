@@ -47,7 +47,8 @@ AttitudeController::AttitudeController(const AttitudeControlParams& params,
 
 AttitudeControlOutput AttitudeController::compute(const FilteredCommand& command,
                                                   const Vec3& attitude_rad,
-                                                  const Vec3& euler_rate_radps) const {
+                                                  const Vec3& euler_rate_radps,
+                                                  const Vec3& moment_limit_nm) const {
   const AttitudeControlParams& p = params_;
   const Vec3& w = euler_rate_radps;
   const Vec3 e = command.value - attitude_rad;          // eq. att_error
@@ -76,6 +77,10 @@ AttitudeControlOutput AttitudeController::compute(const FilteredCommand& command
     out.moment_nm[i] = inertia_[i] * (command.accel[i] - q_phi[i] + slope * ed[i] +
                                       p.kappa1 * s + p.kappa2 * reaching);
     out.sliding_surface[i] = s;
+    if (p.saturation_aware && std::abs(out.moment_nm[i]) > moment_limit_nm[i]) {
+      out.moment_nm[i] = std::clamp(out.moment_nm[i], -moment_limit_nm[i], moment_limit_nm[i]);
+      out.saturated = true;
+    }
   }
   return out;
 }

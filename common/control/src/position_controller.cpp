@@ -43,13 +43,15 @@ void validate(const PositionControlParams& p, const VehicleParams& model, double
 }  // namespace
 
 PositionController::PositionController(const PositionControlParams& params,
-                                       const VehicleParams& model, double dt_s)
+                                       const VehicleParams& model, double dt_s, const ThrustRange& thrust)
     : params_(params),
       mass_kg_(model.total_mass_kg()),
       gravity_(model.gravity_mps2),
       linear_drag_(model.linear_drag_nspm),
-      dt_(dt_s) {
+      dt_(dt_s),
+      thrust_(thrust) {
   validate(params_, model, dt_);
+  if (!(thrust.min_n >= 0.0) || !(thrust.max_n > thrust.min_n)) reject("thrust range max (N)", thrust.max_n, "> min >= 0");
 }
 
 PositionControllerState PositionController::initial_state() const {
@@ -62,9 +64,10 @@ PositionControlOutput PositionController::compute(const PositionReference& ref,
                                                   const Vec3& position_m, const Vec3& velocity_mps,
                                                   const PositionControllerState& state) const {
   PositionControlOutput out;
-  const Vec3 e_p = ref.position_m - position_m;                              // eq. pos_error
-  const Vec3 ed_p = ref.velocity_mps - velocity_mps;                         // eq. pos_error_dot
-  const Vec3 e_v = params_.kp.cwiseProduct(e_p) + ref.velocity_mps - velocity_mps;  // eq. vel_error
+  // The compensated errors (zero compensation: the paper's errors).
+  const Vec3 e_p = ref.position_m - position_m - state.compensation_position_m;              // eq. pos_error
+  const Vec3 ed_p = ref.velocity_mps - velocity_mps - state.compensation_velocity_mps;       // eq. pos_error_dot
+  const Vec3 e_v = params_.kp.cwiseProduct(e_p) + ed_p;                                     // eq. vel_error
   const Vec3 q_p = -linear_drag_ * velocity_mps / mass_kg_;                  // drag of eq. state_space_equ
 
   // eq. designed_virtual_cont_equ; E2: the printed -E_p by default (ep_sign = -1).
@@ -73,7 +76,10 @@ PositionControlOutput PositionController::compute(const PositionReference& ref,
 
   // E5: keep the thrust pointing up so the arctangents below cannot flip sign.
   const double min_lift = params_.min_vertical_accel_g * gravity_;
-  if (u_v.z() + gravity_ < min_lift) u_v.z() = min_lift - gravity_;
+  if (u_v.z() + gravity_ < min_lift) {
+    u_v.z() = min_lift - gravity_;
+    out.saturated = true;
+  }
 
   // eq. equ_des_orient with E1 (u_vz + g under the root).
   const double lift = u_v.z() + gravity_;
@@ -81,11 +87,27 @@ PositionControlOutput PositionController::compute(const PositionReference& ref,
   const double c_psi = std::cos(psi_d);
   const double s_psi = std::sin(psi_d);
   out.thrust_n = mass_kg_ * std::sqrt(u_v.x() * u_v.x() + u_v.y() * u_v.y() + lift * lift);
+  // Only what the rotors can give (the allocator would cap it anyway): no setpoint beyond
+  // physics, and the adaptation sees the saturation.
+  if (out.thrust_n > thrust_.max_n || out.thrust_n < thrust_.min_n) {
+    out.thrust_n = std::clamp(out.thrust_n, thrust_.min_n, thrust_.max_n);
+    out.saturated = true;
+  }
   double theta_d = std::atan((u_v.x() * c_psi + u_v.y() * s_psi) / lift);
   // phi_d uses the unclamped theta_d: together they invert the thrust direction exactly.
   double phi_d = std::atan(std::cos(theta_d) * (u_v.x() * s_psi - u_v.y() * c_psi) / lift);
-  theta_d = std::clamp(theta_d, -params_.max_tilt_rad, params_.max_tilt_rad);   // E5
-  phi_d = std::clamp(phi_d, -params_.max_tilt_rad, params_.max_tilt_rad);
+  if (std::abs(theta_d) > params_.max_tilt_rad || std::abs(phi_d) > params_.max_tilt_rad) {
+    out.saturated = true;
+    theta_d = std::clamp(theta_d, -params_.max_tilt_rad, params_.max_tilt_rad);   // E5
+    phi_d = std::clamp(phi_d, -params_.max_tilt_rad, params_.max_tilt_rad);
+    // The thrust of the clamped tilt with the asked vertical acceleration: m lift /
+    // (cos phi cos theta) equals the root above for the unclamped angles, and keeps the
+    // horizontal demand that the clamp refused from lifting the vehicle (the thrust magnitude
+    // of the unclamped demand, tilted only by the clamp, climbed at the thrust cap).
+    if (params_.adaptation_law == AdaptationLaw::robust) {
+      out.thrust_n = std::clamp(mass_kg_ * lift / (std::cos(phi_d) * std::cos(theta_d)), thrust_.min_n, thrust_.max_n);
+    }
+  }
 
   out.attitude_des_rad = Vec3(phi_d, theta_d, psi_d);
   out.position_error_m = e_p;
@@ -115,12 +137,36 @@ Vec3 PositionController::accel_for_attitude(const Vec3& attitude_rad, const Vec3
   return u_v + q_p;
 }
 
-void PositionController::adapt(PositionControllerState& state,
-                               const PositionControlOutput& out) const {
+Vec3 PositionController::virtual_control_of(const Vec3& attitude_rad, double u_z) const {
+  const double lift = u_z + gravity_;
+  const double theta = attitude_rad.y();
+  const double phi = attitude_rad.x();
+  const double along = lift * std::tan(theta);
+  const double across = lift * std::tan(phi) / std::cos(theta);
+  const double c_psi = std::cos(params_.yaw_des_rad);
+  const double s_psi = std::sin(params_.yaw_des_rad);
+  return Vec3(c_psi * along + s_psi * across, s_psi * along - c_psi * across, u_z);
+}
+
+void PositionController::compensate(PositionControllerState& state, const Vec3& unachieved_mps2) const {
+  const Vec3 k1 = state.kv_hat.cwiseProduct(params_.kp) + Vec3::Constant(params_.ep_sign);
+  const Vec3 k2 = state.kv_hat + params_.kp;
+  // Semi-implicit Euler: velocity first, then position with the new velocity.
+  state.compensation_velocity_mps +=
+      dt_ * (-k1.cwiseProduct(state.compensation_position_m) - k2.cwiseProduct(state.compensation_velocity_mps) - unachieved_mps2);
+  state.compensation_position_m += dt_ * state.compensation_velocity_mps;
+}
+
+void PositionController::adapt(PositionControllerState& state, const PositionControlOutput& out,
+                               bool limited) const {
   if (!params_.adaptation_enabled) return;
+  // Robust law: anti-windup. A saturated output is not the law's: integrating its error would
+  // wind K_v hat up against a disturbance the vehicle cannot answer faster.
+  if (params_.adaptation_law == AdaptationLaw::robust && (out.saturated || limited)) return;
   // eq. adaptation_law, explicit Euler over one period.
   state.kv_hat += dt_ * params_.beta.cwiseProduct(out.velocity_error_mps.cwiseAbs2());
-  // E3: the law only grows K_v hat; the optional projection bound caps it.
+  // E3: the law only grows K_v hat; the projection bound caps it (projection onto
+  // [K_v hat(0), kv_max]: the lower end holds by itself, the law never decreases).
   if (params_.kv_max) state.kv_hat = state.kv_hat.cwiseMin(*params_.kv_max);
 }
 

@@ -139,6 +139,10 @@ class ReferenceCoast {
   Vec3 offset_position_m_ = Vec3::Zero(), offset_velocity_mps_ = Vec3::Zero(), offset_accel_mps2_ = Vec3::Zero();
 };
 
+/// What the vehicle can follow: the command filter's rate and acceleration limits from the
+/// controllers' model (control.command_filter, docs/control.md "Saturation").
+control::CommandLimits command_limits(const control::Params& params);
+
 /// Adaptive backstepping position controller plus the attitude command filter.
 class PositionStage {
  public:
@@ -162,6 +166,7 @@ class PositionStage {
  private:
   control::PositionController controller_;
   control::CommandFilter filter_;
+  bool freeze_when_not_in_control_;
   control::PositionControllerState controller_state_;
   control::CommandFilterState filter_state_;
 };
@@ -174,6 +179,7 @@ class AttitudeStage {
 
  private:
   control::AttitudeController controller_;
+  control::Allocator allocation_;   // its achievable set bounds the moments asked for
 };
 
 /// Weighted pseudo-inverse allocation: one Allocation sample per UAV.

@@ -44,11 +44,19 @@ class Allocator {
   /// Pseudo-inverse plus thrust-priority desaturation: cap U_th, then scale the yaw moment,
   /// then roll and pitch, by the largest factors that keep every rotor feasible.
   AllocationResult allocate(const Vec4& wrench) const;
+  /// The achievable set of allocate(), per axis: the largest |U_m,i| (in either direction, the
+  /// smaller of the two) that allocate() delivers unscaled at total thrust `thrust_n` with the
+  /// other two moments zero. What a saturation-aware attitude controller may ask for.
+  Vec3 moment_authority(double thrust_n) const;
+  /// The total thrust allocate() delivers: [N 4 k_f w_min^2, thrust cap].
+  double min_thrust_n() const { return min_thrust_n_; }
+  double max_thrust_n() const { return thrust_cap_n_; }
 
  private:
   int uav_count_;
   Mixer mixer_;
   double thrust_cap_n_;
+  double min_thrust_n_;
   Eigen::MatrixXd lambda_;
   Eigen::VectorXd sigma_;
   using PerUavMatrix = Eigen::Matrix<double, Eigen::Dynamic, 4, 0, 4 * kMaxUavs, 4>;

@@ -86,21 +86,45 @@ struct PlantParams {
   SensorParams sensors{};
 };
 
+/// K_v hat's adaptation law (ERRATA E3).
+enum class AdaptationLaw {
+  /// The paper's K_v hat' = B E_v^2 (eq. adaptation_law), clipped to kv_max when one is given.
+  paper,
+  /// The paper's law with projection onto [K_v hat(0), kv_max] and frozen while the output
+  /// saturates (tilt or thrust limit, command filter limited) or the chain does not fly the
+  /// vehicle: a disturbance the reference does not follow cannot wind it up (docs/control.md).
+  robust,
+};
+
 struct PositionControlParams {
   Vec3 kp{18.0, 9.0, 18.0};                       // K_p
   Vec3 kv_initial{2.0, 2.0, 2.0};                 // K_v hat(0) (ERRATA E3)
   Vec3 beta{0.4, 0.4, 0.4};                       // B of eq. adaptation_law
   bool adaptation_enabled = true;
-  std::optional<Vec3> kv_max{};                   // projection bound, off by default (E3)
+  AdaptationLaw adaptation_law = AdaptationLaw::robust;
+  /// Projection bound (E3 revised). 3 = 1.5 K_v hat(0): K_v hat scales the loop's stiffness
+  /// k_p k_v - 1 and damping k_v + k_p; above it the lateral (roll) loop asks for tilt faster
+  /// than the beam's roll inertia follows (docs/control.md, "Saturation").
+  std::optional<Vec3> kv_max = Vec3(3.0, 3.0, 3.0);
   double ep_sign = -1.0;                          // -1: the paper's -E_p; +1: textbook (E2)
   double min_vertical_accel_g = 0.2;              // guard u_vz + g >= 0.2 g (E5)
-  double max_tilt_rad = 45.0 * kPi / 180.0;       // clamp |phi_d|, |theta_d| (E5)
+  /// Clamp of |phi_d|, |theta_d| (E5 says 45 deg): 20 deg, below the agents' loss-of-control
+  /// tilt (25 deg) with room for the command to settle, so the chain never asks for a tilt
+  /// that the watchdog lands (docs/control.md, "Saturation").
+  double max_tilt_rad = 20.0 * kPi / 180.0;
   double yaw_des_rad = 0.0;                       // psi_d
 };
 
 struct CommandFilterParams {
   double natural_freq_radps = 60.0;               // ERRATA E13
   double damping_ratio = 1.0;                     // critically damped
+  /// Rate limit of Phi_c, every axis; 0: unlimited (the paper's filter). Half the agents'
+  /// loss-of-control rate (2 rad/s): a command never asks for a rate that trips it.
+  double max_rate_radps = 1.0;
+  /// Acceleration limit of Phi_c per axis, as this share of what the rotors can give that axis
+  /// at hover (Allocator::moment_authority / inertia); the rest is left to the feedback.
+  /// 0: unlimited (the paper's filter).
+  double accel_authority_fraction = 0.5;
 };
 
 struct AttitudeControlParams {
@@ -110,6 +134,9 @@ struct AttitudeControlParams {
   double kappa1 = 85.0;
   double kappa2 = 55.0;
   double boundary_layer_radps = 0.5;              // Phi_b (E12); 0 gives the paper's sgn
+  /// Ask only for moments the allocation can deliver at the commanded thrust
+  /// (Allocator::moment_authority); false: the paper's unbounded U_m.
+  bool saturation_aware = true;
 };
 
 struct AdmittanceParams {
