@@ -5,9 +5,8 @@
 // from it after a restart. Wiring only; the controller is chain::PositionStage.
 #include <mutex>
 
-#include "tandem/chain/stages.hpp"
+#include "tandem/chain/failsafe.hpp"
 #include "tandem/runtime/hot_path.hpp"
-#include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/standby.hpp"
 #include "tandem/runtime/step_deadline.hpp"
@@ -22,7 +21,7 @@ struct Position {
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
         // Tolerance 1 in both modes: during the failsafe a step is decided without waiting, so
         // the returning input of that step arrives just after it (as for the agents).
-        stage(ctx.params()), coast(ctx.params()), ref_live(ctx.params().control.stale_after_periods(!lockstep), fs.handback_fresh_inputs, 1),
+        stage(ctx.params()), reference_fs(ctx.params(), !lockstep),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
         deadline(fs.lockstep_input_timeout_ms) {}
@@ -30,7 +29,7 @@ struct Position {
   void on_reference(const msg::Reference& r) {
     std::lock_guard lock(mutex);
     if (!references.put(r)) return ctx.reject(topics::reference, "stale or repeated step " + std::to_string(r.header.step));
-    ref_live.saw(r.header.step);
+    reference_fs.saw_reference(r.header.step);
     latest_reference = r;
     if (lockstep) try_step(false);
   }
@@ -57,7 +56,7 @@ struct Position {
     std::unique_lock lock(mutex);
     deadline.run(
         lock, [this] { return ctx.stop_requested(); },
-        [this] { return lockstep && latest_state && latest_state->header.step > done_step && ref_live.established(); },
+        [this] { return lockstep && latest_state && latest_state->header.step > done_step && reference_fs.established(); },
         [this] { try_step(true); });
   }
 
@@ -66,36 +65,15 @@ struct Position {
   void try_step(bool timed_out) {
     if (!latest_state || latest_state->header.step <= done_step) return;
     const long long k = latest_state->header.step;
-    const bool have = lockstep ? references.complete(k) : latest_reference.has_value();
-    if (lockstep && !have && ref_live.live() && !timed_out) return;
-    if (const auto t = ref_live.evaluate(k)) {
-      ctx.report_transition(k, topics::reference, t->now_live ? "hold-reference" : "normal",
-                            t->now_live ? "normal" : "hold-reference", t->reason);
-    }
-    msg::Reference r;
-    bool from_admittance = true;
-    if (lockstep && have) {
-      r = references.take(k).front();
-    } else if (latest_reference) {
-      references.drop_before(k);
-      // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
-      if (!ref_live.live()) {
-        if (!coasting) coast.start(*latest_reference);
-        coasting = true;
-        from_admittance = false;
-        r = coast.next(k);
-      } else {
-        r = *latest_reference;
-      }
-    } else {
-      return;   // nothing to track yet
-    }
-    // The admittance is back after a coast: blend its reference in (chain::ReferenceCoast).
-    if (from_admittance && coasting) {
-      coasting = false;
-      coast.hand_back();
-    }
-    if (from_admittance) r = coast.blend(r, k);
+    const bool have = lockstep && references.complete(k);
+    if (lockstep && !have && reference_fs.live() && !timed_out) return;
+    std::optional<msg::Reference> of_step;
+    if (have) of_step = references.take(k).front();
+    references.drop_before(k);
+    const auto selected = reference_fs.select(k, of_step ? &*of_step : nullptr, latest_reference ? &*latest_reference : nullptr);
+    for (const chain::Transition& t : reference_fs.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+    if (!selected) return;   // nothing to track yet
+    const msg::Reference& r = *selected;
     // Hot standby: a backup continues from the primary's state after the previous step.
     if (ctx.backup()) if (const auto primary = primary_state.of_step(k - 1)) stage.restore(*primary);
     msg::AttitudeSetpoint sp = stage.step(r, *latest_state);
@@ -123,9 +101,7 @@ struct Position {
   const bool lockstep;
   std::mutex mutex;
   chain::PositionStage stage;
-  chain::ReferenceCoast coast;
-  bool coasting = false;
-  runtime::InputLiveness ref_live;
+  chain::ReferenceFailsafe reference_fs;   // coast while the admittance is lost, blend it back
   runtime::StepInbox<msg::Reference> references;
   std::optional<msg::Reference> latest_reference;
   std::optional<msg::PlantState> latest_state;

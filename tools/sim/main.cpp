@@ -7,6 +7,7 @@
 #include <iostream>
 #include <unistd.h>
 
+#include "faults.hpp"
 #include "tandem/chain/simulate.hpp"
 #include "tandem/config/config.hpp"
 #include "tandem/runtime/outputs.hpp"
@@ -16,13 +17,31 @@ int main(int argc, char** argv) {
   std::string scenario_file, out_dir, params_file;
   std::vector<std::string> sets;
   bool quiet = false;
+  std::string mode = "lockstep";
+  std::vector<std::string> fault_specs;
+  double restart_gap_s = 0.5;
+  std::uint64_t fault_seed = 0;
   app.add_option("--scenario", scenario_file, "scenario YAML file")->required();
   app.add_option("--out", out_dir, "output directory (trajectory.csv, summary.json)")->required();
   app.add_option("--params", params_file, "parameter YAML file (default: built-in defaults = config/default.yaml)");
   app.add_option("--set", sets, "override a parameter by its dotted path, e.g. plant.payload_mass_kg=0.9")
       ->take_all();
   app.add_flag("--quiet", quiet, "no progress output");
-  CLI11_PARSE(app, argc, argv);
+  app.add_option("--mode", mode, "lockstep (default) or realtime: which failsafe thresholds and input semantics the "
+                                 "consumers use (docs/failsafe.md, \"In process\")")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
+  app.add_option("--fault", fault_specs, "inject a fault in process (repeatable), the grammar of docs/fault-injection.md: "
+                                         "kill:SERVICE@T, stop:SERVICE@T+D, restart:SERVICE@T, delay:TOPIC@T=MS, "
+                                         "drop:TOPIC@T+D=P, corrupt:TOPIC@T+D");
+  app.add_option("--restart-gap-s", restart_gap_s, "sim time a restarted service is down (default 0.5)")
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--fault-seed", fault_seed, "seed of the drop decisions (as TANDEM_FAULTS_SEED)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // Usage errors exit 2 like every Tandem command (CLI11's own codes are 100+).
+    return e.get_exit_code() == 0 ? app.exit(e) : (app.exit(e), 2);
+  }
 
   tandem::control::Params params;
   tandem::control::Scenario scenario;
@@ -30,6 +49,13 @@ int main(int argc, char** argv) {
     params = tandem::config::load_params(params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(params_file), sets);
     scenario = tandem::config::load_scenario(scenario_file);
   } catch (const tandem::config::ConfigError& e) {
+    std::cerr << "tandem-sim: " << e.what() << '\n';
+    return 2;
+  }
+  tandem::sim::InProcessFaults faults;
+  try {
+    faults = tandem::sim::build_faults(fault_specs, params, restart_gap_s, fault_seed);
+  } catch (const tandem::bus::FaultSpecError& e) {
     std::cerr << "tandem-sim: " << e.what() << '\n';
     return 2;
   }
@@ -44,7 +70,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "\r  sim %7.2f / %.2f s   %8.0f steps/s ", k * params.control.dt_s(),
                    total * params.control.dt_s(), wall > 0 ? k / wall : 0.0);
     };
-    const tandem::chain::FlightLog log = tandem::chain::simulate(params, scenario, progress);
+    tandem::chain::SimulationOptions options;
+    options.realtime = mode == "realtime";
+    options.faults = &faults.schedule;
+    options.progress = progress;
+    const tandem::chain::SimulationRun run = tandem::chain::simulate(params, scenario, options);
+    const tandem::chain::FlightLog& log = run.log;
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (show_progress) std::fprintf(stderr, "\r%60s\r", "");
 
@@ -55,6 +86,18 @@ int main(int argc, char** argv) {
     summary["sim_wall_s"] = wall_s;
     summary["sim_speed_x_realtime"] = wall_s > 0 ? scenario.duration_s / wall_s : 0.0;
     summary["mode"] = "in-process";
+    summary["timing"] = mode;
+    summary["failsafe_events"] = nlohmann::json::array();
+    const double dt = params.control.dt_s();
+    for (const auto& e : run.events) {
+      summary["failsafe_events"].push_back({{"t_s", e.transition.step * dt}, {"service", e.service}, {"input", e.transition.input},
+                                            {"from", e.transition.from}, {"to", e.transition.to}, {"reason", e.transition.reason}});
+    }
+    summary["samples_rejected"] = run.rejected;
+    summary["faults"] = tandem::sim::fault_records(faults, run, dt);
+    summary["end"] = {{"reason", log.summary().diverged ? "diverged" : "completed"},
+                      {"exit_code", log.summary().diverged ? 1 : 0},
+                      {"steps_flown", log.summary().steps}};
     tandem::runtime::write_json(out / "summary.json", summary);
     std::ofstream(out / "params_used.yaml") << tandem::config::params_to_yaml(params);
     if (!quiet) {

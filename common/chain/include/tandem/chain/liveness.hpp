@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-namespace tandem::runtime {
+namespace tandem::chain {
 
 struct LivenessTransition {
   bool now_live = false;
@@ -79,4 +79,4 @@ class InputLiveness {
   int fresh_run_ = 0;
 };
 
-}  // namespace tandem::runtime
+}  // namespace tandem::chain

@@ -1,0 +1,182 @@
+// The failsafes of the chain (docs/failsafe.md) as pure, step-driven state machines: what a
+// consumer does at step k when its input of that step is there, late or lost. The distributed
+// services and the in-process simulator (chain::simulate with faults) run exactly these, so a
+// deterministic fault gives the same flight in both. No DDS, no clocks: the caller says which
+// step it is and which samples it has; wall-clock timing (realtime state loss) stays with the
+// service, which calls in here with the elapsed time.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tandem/chain/emergency.hpp"
+#include "tandem/chain/liveness.hpp"
+#include "tandem/chain/stages.hpp"
+#include "tandem/control/watchdog.hpp"
+
+namespace tandem::chain {
+
+/// One failsafe transition, as the consumer that made it reports it (msg::FailsafeStatus).
+struct Transition {
+  long long step = 0;
+  std::string input;   // the topic whose loss or return caused it
+  std::string from, to, reason;
+};
+
+/// Collects a consumer's transitions until its caller reports them.
+class TransitionLog {
+ public:
+  void add(Transition t) { pending_.push_back(std::move(t)); }
+  /// The transitions since the last call, oldest first.
+  std::vector<Transition> take() {
+    std::vector<Transition> out;
+    out.swap(pending_);
+    return out;
+  }
+
+ private:
+  std::vector<Transition> pending_;
+};
+
+/// Freshness of one input as the failsafe rules count it: lost after `stale_after_periods`
+/// (realtime: at least `realtime_min_stale_ms`), handed back after `handback_fresh_inputs`
+/// fresh steps. Tolerance 1: during a failsafe a step is decided without waiting, so the
+/// returning input of that step arrives just after it.
+InputLiveness failsafe_liveness(const control::Params& params, bool realtime);
+
+/// Rotor command modes (RotorCmd.mode) of an agent and the plant's state's control_mode.
+enum class AgentMode { normal, emergency, handback, state_lost };
+const char* to_string(AgentMode mode);
+
+/// An actuator agent's failsafe (docs/failsafe.md): its slice of the allocation through the
+/// mixer; a stale allocation (position controller, attitude controller or allocator lost) or a
+/// tripped loss-of-control watchdog engages the local emergency controller, handed back with a
+/// blend after enough fresh allocations (never after a loss of control); a lost plant state
+/// (realtime) holds the last command, then ramps the thrust down.
+class AgentFailsafe {
+ public:
+  AgentFailsafe(const control::Params& params, int uav_id, bool realtime);
+
+  int uav_id() const { return stage_.uav_id(); }
+  AgentMode mode() const { return mode_; }
+  /// An allocation sample arrived (its step counts for freshness).
+  void saw_allocation(long long step) { allocation_live_.saw(step); }
+  bool allocation_live() const { return allocation_live_.live(); }
+  bool allocation_established() const { return allocation_live_.established(); }
+
+  /// Step k's plant state: runs the watchdog and the allocation's freshness. In emergency the
+  /// local controller's command for this state is returned; otherwise nothing, and the caller
+  /// applies command() (the allocation is there) or hold() (not yet).
+  std::optional<msg::RotorCmd> decide(const msg::PlantState& state);
+  /// The chain's allocation for the latest state's step: normal, or blended in the hand-back.
+  msg::RotorCmd command(const msg::Allocation& allocation, long long step);
+  /// The allocation of step k is missing but not yet lost: the last command, held.
+  msg::RotorCmd hold(long long step);
+
+  /// Realtime: no plant state for a while (the service times it). Holds the last command,
+  /// then ramps its thrust down (control::state_loss_speed_scale).
+  void state_lost(long long step, const std::string& reason);
+  msg::RotorCmd state_loss_command(double since_loss_s);
+  /// True once the ramp has stopped the rotors (the service logs it once).
+  bool rotors_stopped() const { return rotors_stopped_; }
+  void state_returned(long long step);
+
+  const std::optional<msg::RotorCmd>& last_command() const { return last_cmd_; }
+  TransitionLog& transitions() { return transitions_; }
+
+ private:
+  void transition(long long step, AgentMode to, const std::string& input, const std::string& reason);
+  msg::RotorCmd publishable(msg::RotorCmd c, long long step, RotorMode m);
+
+  control::FailsafeParams fs_;
+  AgentStage stage_;
+  EmergencyController local_;
+  control::LossOfControlWatchdog watchdog_;
+  InputLiveness allocation_live_;
+  std::optional<msg::PlantState> state_;
+  std::optional<msg::RotorCmd> last_cmd_;
+  msg::RotorCmd state_lost_cmd_{};
+  AgentMode mode_ = AgentMode::normal, before_state_loss_ = AgentMode::normal;
+  int blend_step_ = 0;
+  bool lost_control_ = false, rotors_stopped_ = false;
+  TransitionLog transitions_;
+};
+
+/// The position controller's reference failsafe: while the admittance's reference is lost it
+/// coasts the last one to rest (ReferenceCoast), and blends the returning one back in.
+class ReferenceFailsafe {
+ public:
+  ReferenceFailsafe(const control::Params& params, bool realtime);
+  void saw_reference(long long step) { live_.saw(step); }
+  bool live() const { return live_.live(); }
+  bool established() const { return live_.established(); }
+  /// The reference to fly at step k: `this_step` is the admittance's reference of step k
+  /// (lockstep; nullptr when it is not in), `newest` the newest one received (nullptr before
+  /// the first). Nothing before the first reference.
+  std::optional<msg::Reference> select(long long step, const msg::Reference* this_step, const msg::Reference* newest);
+  bool coasting() const { return coasting_; }
+  TransitionLog& transitions() { return transitions_; }
+
+ private:
+  InputLiveness live_;
+  ReferenceCoast coast_;
+  std::optional<msg::Reference> latest_;
+  bool coasting_ = false;
+  TransitionLog transitions_;
+};
+
+/// The admittance's force failsafe: the bridge's wrench lost -> zero force (the reference comes
+/// to rest and holds); while the chain does not fly the vehicle (state.control_mode != 0) or
+/// after a restart the generator re-anchors to the measured motion (bumpless hand-back).
+class AdmittanceFailsafe {
+ public:
+  AdmittanceFailsafe(const control::Params& params, const control::Scenario& scenario, bool realtime);
+  void saw_wrench(long long step) { live_.saw(step); }
+  bool live() const { return live_.live(); }
+  bool established() const { return live_.established(); }
+  /// Evaluates the wrench's freshness at step k (once per step, before produce()).
+  void evaluate(long long step);
+  /// The reference of `state`'s step from `wrench` (nullptr: none for this step -> zero force).
+  /// Realtime: steps the generator over a gap since the last produced step with the same force
+  /// (a lost sample would lose its period of the push's integral), at most 100 steps.
+  msg::Reference produce(const msg::HumanWrench* wrench, const msg::PlantState& state, bool realtime_catch_up);
+  /// Restart with state: resume where the predecessor left, at rest, re-anchoring at once.
+  void resume(msg::AdmittanceState state);
+  AdmittanceStage& stage() { return stage_; }
+  long long done_step() const { return done_step_; }
+  TransitionLog& transitions() { return transitions_; }
+
+ private:
+  AdmittanceStage stage_;
+  InputLiveness live_;
+  long long done_step_ = -1;
+  bool resumed_ = false;
+  TransitionLog transitions_;
+};
+
+/// The plant's hold-command: a UAV whose rotor command is missing keeps its last one (the ESC
+/// keeps its setpoint); the applied mode is the highest of the commands (the state's
+/// control_mode of the next step).
+class CommandHold {
+ public:
+  CommandHold(const control::Params& params, int uav_count, bool realtime);
+  /// The commands to apply at step k: `this_step[i]` is UAV i+1's command of this step,
+  /// `newest[i]` its newest one received (late or not; nullptr: none at all).
+  std::vector<msg::RotorCmd> apply(long long step, const std::vector<const msg::RotorCmd*>& this_step,
+                                   const std::vector<const msg::RotorCmd*>& newest);
+  bool live(int uav_index) const { return live_[static_cast<std::size_t>(uav_index)].live(); }
+  bool established(int uav_index) const { return live_[static_cast<std::size_t>(uav_index)].established(); }
+  std::uint8_t applied_mode() const { return applied_mode_; }
+  long long missing_commands() const { return missing_; }
+  TransitionLog& transitions() { return transitions_; }
+
+ private:
+  std::vector<InputLiveness> live_;
+  std::vector<std::optional<msg::RotorCmd>> last_;
+  std::uint8_t applied_mode_ = 0;
+  long long missing_ = 0;
+  TransitionLog transitions_;
+};
+
+}  // namespace tandem::chain

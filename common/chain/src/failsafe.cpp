@@ -1,0 +1,230 @@
+#include "tandem/chain/failsafe.hpp"
+
+#include <algorithm>
+
+namespace tandem::chain {
+
+namespace {
+const std::string kAllocation = "tandem/allocation";
+const std::string kState = "tandem/state";
+const std::string kReference = "tandem/reference";
+const std::string kHumanWrench = "tandem/human_wrench";
+const std::string kRotorCmd = "tandem/rotor_cmd";
+// Realtime: a gap longer than this is a loss, handled as such, not caught up.
+constexpr long long kMaxCatchUpSteps = 100;
+}  // namespace
+
+InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
+  return InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1);
+}
+
+const char* to_string(AgentMode mode) {
+  switch (mode) {
+    case AgentMode::normal: return "normal";
+    case AgentMode::emergency: return "emergency";
+    case AgentMode::handback: return "handback";
+    case AgentMode::state_lost: return "state-lost";
+  }
+  return "?";
+}
+
+// ---------------------------------------------------------------- agent
+
+AgentFailsafe::AgentFailsafe(const control::Params& params, int uav_id, bool realtime)
+    : fs_(params.control.failsafe),
+      stage_(params, uav_id),
+      local_(params, uav_id),
+      watchdog_(fs_),
+      allocation_live_(failsafe_liveness(params, realtime)) {}
+
+void AgentFailsafe::transition(long long step, AgentMode to, const std::string& input, const std::string& reason) {
+  if (to == mode_) return;
+  transitions_.add({step, input, to_string(mode_), to_string(to), reason});
+  mode_ = to;
+}
+
+std::optional<msg::RotorCmd> AgentFailsafe::decide(const msg::PlantState& state) {
+  state_ = state;
+  const long long k = state.header.step;
+  const auto local_command = [&]() -> std::optional<msg::RotorCmd> {
+    if (mode_ != AgentMode::emergency) return std::nullopt;
+    return publishable(stage_.step(local_.step(state)), k, RotorMode::emergency);
+  };
+  if (mode_ != AgentMode::emergency) {
+    if (const auto why = watchdog_.check(to_vec3(state.attitude_rad), to_vec3(state.body_rate_radps))) {
+      lost_control_ = true;   // latched: the chain cannot fly this vehicle, land instead
+      local_.engage(state);
+      transition(k, AgentMode::emergency, kAllocation, *why);
+      return local_command();
+    }
+  }
+  if (const auto t = allocation_live_.evaluate(k)) {
+    if (!t->now_live && mode_ != AgentMode::emergency) {
+      local_.engage(state);
+      transition(k, AgentMode::emergency, kAllocation, t->reason);
+    } else if (t->now_live && mode_ == AgentMode::emergency && !lost_control_) {
+      blend_step_ = 0;
+      transition(k, AgentMode::handback, kAllocation, t->reason);
+    }
+  }
+  return local_command();
+}
+
+msg::RotorCmd AgentFailsafe::command(const msg::Allocation& allocation, long long step) {
+  msg::Allocation applied = allocation;
+  const bool handing_back = mode_ == AgentMode::handback;
+  if (handing_back && state_) {
+    // Bumpless: blend from the local controller's command to the chain's.
+    const double alpha = static_cast<double>(++blend_step_) / fs_.handback_blend_steps;
+    applied = blend(local_.step(*state_), allocation, alpha);
+    if (blend_step_ >= fs_.handback_blend_steps) {
+      transition(step, AgentMode::normal, kAllocation, "blend complete");
+      local_.disengage();
+    }
+  }
+  return publishable(stage_.step(applied), step, handing_back ? RotorMode::handback : RotorMode::normal);
+}
+
+msg::RotorCmd AgentFailsafe::hold(long long step) {
+  const msg::RotorCmd c = last_cmd_.value_or(stage_.step(msg::Allocation{}));
+  return publishable(c, step, static_cast<RotorMode>(c.mode));
+}
+
+void AgentFailsafe::state_lost(long long step, const std::string& reason) {
+  if (mode_ == AgentMode::state_lost) return;
+  before_state_loss_ = mode_ == AgentMode::handback ? AgentMode::normal : mode_;
+  transition(step, AgentMode::state_lost, kState, reason);
+  state_lost_cmd_ = last_cmd_.value_or(stage_.step(msg::Allocation{}));
+}
+
+msg::RotorCmd AgentFailsafe::state_loss_command(double since_loss_s) {
+  const double scale = control::state_loss_speed_scale(fs_, since_loss_s);
+  msg::RotorCmd c = state_lost_cmd_;
+  for (double& w : c.rotor_speed_radps) w *= scale;
+  if (scale == 0.0) rotors_stopped_ = true;
+  return publishable(c, c.header.step, scale == 1.0 ? RotorMode::hold : RotorMode::ramp_down);
+}
+
+void AgentFailsafe::state_returned(long long step) {
+  if (mode_ != AgentMode::state_lost) return;
+  transition(step, before_state_loss_, kState, "the plant state returned");
+}
+
+msg::RotorCmd AgentFailsafe::publishable(msg::RotorCmd c, long long step, RotorMode m) {
+  c.header.step = step;
+  c.mode = static_cast<std::uint8_t>(m);
+  if (mode_ != AgentMode::state_lost) last_cmd_ = c;
+  return c;
+}
+
+// ---------------------------------------------------------------- position's reference
+
+ReferenceFailsafe::ReferenceFailsafe(const control::Params& params, bool realtime)
+    : live_(failsafe_liveness(params, realtime)), coast_(params) {}
+
+std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const msg::Reference* this_step,
+                                                        const msg::Reference* newest) {
+  if (const auto t = live_.evaluate(step)) {
+    transitions_.add({step, kReference, t->now_live ? "hold-reference" : "normal", t->now_live ? "normal" : "hold-reference", t->reason});
+  }
+  msg::Reference r;
+  bool from_admittance = true;
+  if (this_step) {
+    r = *this_step;
+  } else if (newest) {
+    // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
+    if (!live_.live()) {
+      if (!coasting_) coast_.start(*newest);
+      coasting_ = true;
+      from_admittance = false;
+      r = coast_.next(step);
+    } else {
+      r = *newest;
+    }
+  } else {
+    return std::nullopt;   // nothing to track yet
+  }
+  // The admittance is back after a coast: blend its reference in (chain::ReferenceCoast).
+  if (from_admittance && coasting_) {
+    coasting_ = false;
+    coast_.hand_back();
+  }
+  if (from_admittance) r = coast_.blend(r, step);
+  return r;
+}
+
+// ---------------------------------------------------------------- admittance's force
+
+AdmittanceFailsafe::AdmittanceFailsafe(const control::Params& params, const control::Scenario& scenario, bool realtime)
+    : stage_(params, scenario), live_(failsafe_liveness(params, realtime)) {}
+
+void AdmittanceFailsafe::evaluate(long long step) {
+  if (const auto t = live_.evaluate(step)) {
+    transitions_.add({step, kHumanWrench, t->now_live ? "zero-force" : "normal", t->now_live ? "normal" : "zero-force", t->reason});
+  }
+}
+
+msg::Reference AdmittanceFailsafe::produce(const msg::HumanWrench* wrench, const msg::PlantState& state, bool realtime_catch_up) {
+  msg::HumanWrench w;
+  if (wrench) {
+    w = *wrench;
+  } else {
+    w.header.step = state.header.step;
+  }
+  // The agents fly on their own, or this instance resumes after a restart (the position
+  // controller coasted to rest meanwhile, where the vehicle is now): follow the vehicle.
+  if (state.control_mode != 0 || resumed_) stage_.reanchor(state);
+  resumed_ = false;
+  if (!live_.live()) w.force_n = w.torque_nm = {0.0, 0.0, 0.0};
+  if (realtime_catch_up && done_step_ >= 0) {
+    // Realtime: a wrench lost on the way (best effort, newest sample only) would lose its
+    // period of integration, and the push's displacement (the integral of F / C) with it.
+    // Hold this force over the gap.
+    for (long long k = done_step_ + 1; k < w.header.step && k <= done_step_ + kMaxCatchUpSteps; ++k) {
+      msg::HumanWrench held = w;
+      held.header.step = k;
+      stage_.step(held);
+    }
+  }
+  done_step_ = w.header.step;
+  return stage_.step(w);
+}
+
+void AdmittanceFailsafe::resume(msg::AdmittanceState state) {
+  state.velocity_mps = state.filtered_force_n = {0.0, 0.0, 0.0};
+  stage_.restore(state);
+  resumed_ = true;
+}
+
+// ---------------------------------------------------------------- plant's hold-command
+
+CommandHold::CommandHold(const control::Params& params, int uav_count, bool realtime)
+    : live_(static_cast<std::size_t>(uav_count), failsafe_liveness(params, realtime)),
+      last_(static_cast<std::size_t>(uav_count)) {}
+
+std::vector<msg::RotorCmd> CommandHold::apply(long long step, const std::vector<const msg::RotorCmd*>& this_step,
+                                              const std::vector<const msg::RotorCmd*>& newest) {
+  const std::size_t n = live_.size();
+  std::vector<msg::RotorCmd> cmds(n);
+  applied_mode_ = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (this_step[i]) {
+      last_[i] = *this_step[i];
+    } else {
+      ++missing_;
+      if (newest[i]) last_[i] = *newest[i];   // a late command is better than an older one
+    }
+    if (last_[i]) live_[i].saw(std::min<long long>(step, last_[i]->header.step));
+    if (const auto t = live_[i].evaluate(step)) {
+      transitions_.add({step, kRotorCmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
+                        t->now_live ? "normal" : "hold-command", t->reason});
+    }
+    // A missing rotor command holds that UAV's last command.
+    cmds[i] = last_[i].value_or(msg::RotorCmd{});
+    cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
+    applied_mode_ = std::max(applied_mode_, cmds[i].mode);
+  }
+  return cmds;
+}
+
+}  // namespace tandem::chain
