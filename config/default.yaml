@@ -57,6 +57,7 @@ control:
     adaptation_law: robust         # robust: projection onto [kv_initial, kv_max], frozen while saturated or not in control; paper: the pure law (E3)
     kv_max: [3, 3, 3]              # null, or the projection bound on K_v hat, each >= kv_initial (E3)
     ep_sign: -1                    # -1: the paper's -E_p; +1: textbook backstepping (E2)
+    compensation_natural_freq_radps: 1.0   # robust law: decay of the command-filter compensation, below the tilt's large-signal bandwidth [rad/s]
     min_vertical_accel_g: 0.2      # guard u_vz + g >= this x g, in (0, 1] [g] (E5)
     max_tilt_deg: 20               # clamp |phi_d|, |theta_d|, in (0, 90) [deg] (E5: 45; 20 stays below the watchdog's 25, docs/control.md "Saturation")
     yaw_des_deg: 0                 # psi_d, in [-180, 180] [deg]

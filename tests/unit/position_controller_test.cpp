@@ -404,7 +404,7 @@ TEST(PositionController, RobustAdaptationFreezesWhenSaturatedAndIsBounded) {
 }
 
 // Command-filter compensation: zero stays zero without an unachieved command; a persistent
-// unachieved acceleration settles at xi = -delta / K1 (the static error it causes).
+// unachieved acceleration settles at xi = -delta / w^2.
 TEST(PositionController, CompensationIsTheErrorTheLimitsCause) {
   const tc::PositionControlParams p;
   const double dt = 1e-3;
@@ -414,6 +414,7 @@ TEST(PositionController, CompensationIsTheErrorTheLimitsCause) {
   EXPECT_TRUE(state.compensation_position_m.isZero());
   const Vec3 delta(1.0, -2.0, 0.0);
   for (int i = 0; i < 20000; ++i) ctrl.compensate(state, delta);
-  const Vec3 k1 = state.kv_hat.cwiseProduct(p.kp) + Vec3::Constant(p.ep_sign);
-  for (int a = 0; a < 2; ++a) EXPECT_NEAR(state.compensation_position_m[a], -delta[a] / k1[a], 1e-6) << a;
+  const double w2 = p.compensation_natural_freq_radps * p.compensation_natural_freq_radps;
+  for (int i = 0; i < 80000; ++i) ctrl.compensate(state, delta);
+  for (int a = 0; a < 2; ++a) EXPECT_NEAR(state.compensation_position_m[a], -delta[a] / w2, 1e-3) << a;
 }

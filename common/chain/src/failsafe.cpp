@@ -12,6 +12,9 @@ const std::string kHumanWrench = "tandem/human_wrench";
 const std::string kRotorCmd = "tandem/rotor_cmd";
 // Realtime: a gap longer than this is a loss, handled as such, not caught up.
 constexpr long long kMaxCatchUpSteps = 100;
+// A failsafe descent ends this far below the ground, so that the system really touches down
+// (as the mission's landing and the agents' local controller do).
+constexpr double kBelowGroundM = 0.05;
 }  // namespace
 
 InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
@@ -120,7 +123,11 @@ msg::RotorCmd AgentFailsafe::publishable(msg::RotorCmd c, long long step, RotorM
 // ---------------------------------------------------------------- position's reference
 
 ReferenceFailsafe::ReferenceFailsafe(const control::Params& params, bool realtime)
-    : live_(failsafe_liveness(params, realtime)), coast_(params) {}
+    : live_(failsafe_liveness(params, realtime)),
+      coast_(params),
+      dt_(params.control.dt_s()),
+      hold_s_(params.control.failsafe.emergency_hold_s),
+      descent_mps_(params.control.failsafe.emergency_descent_speed_mps) {}
 
 std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const msg::Reference* this_step,
                                                         const msg::Reference* newest) {
@@ -134,10 +141,28 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
   } else if (newest) {
     // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
     if (!live_.live()) {
-      if (!coasting_) coast_.start(*newest);
+      if (!coasting_) {
+        coast_.start(*newest);
+        coast_start_ = step;
+      }
       coasting_ = true;
       from_admittance = false;
       r = coast_.next(step);
+      // Held long enough: descend at the bounded speed to slightly below the ground, and land.
+      const double descending_s = static_cast<double>(step - coast_start_) * dt_ - hold_s_;
+      const auto phase = static_cast<control::MissionPhase>(r.phase);
+      if (descending_s > 0.0 && phase != control::MissionPhase::landed) {
+        const double z = r.position_m[2] - descent_mps_ * descending_s;
+        if (z <= -kBelowGroundM) {
+          r.position_m[2] = -kBelowGroundM;
+          r.velocity_mps[2] = r.accel_mps2[2] = 0.0;
+          r.phase = static_cast<std::uint8_t>(control::MissionPhase::landed);
+        } else {
+          r.position_m[2] = z;
+          r.velocity_mps[2] -= descent_mps_;
+          r.phase = static_cast<std::uint8_t>(control::MissionPhase::landing);
+        }
+      }
     } else {
       r = *newest;
     }

@@ -91,6 +91,7 @@ const Table<c::PositionControlParams>& position_table() {
             enumeration<c::AdaptationLaw>({{"robust", c::AdaptationLaw::robust}, {"paper", c::AdaptationLaw::paper}})),
       field("kv_max", &P::kv_max, optional_or("", vec3(gt(0)))),
       field("ep_sign", &P::ep_sign, sign()),
+      field("compensation_natural_freq_radps", &P::compensation_natural_freq_radps, number(gt(0), "rad/s")),
       field("min_vertical_accel_g", &P::min_vertical_accel_g, number(left_open(0, 1), "g")),
       field("max_tilt_deg", &P::max_tilt_rad, degrees(open(0, 90))),
       field("yaw_des_deg", &P::yaw_des_rad, degrees(closed(-180, 180))),

@@ -29,6 +29,8 @@ void validate(const PositionControlParams& p, const VehicleParams& model, double
   if (p.ep_sign != -1.0 && p.ep_sign != 1.0) reject("ep_sign", p.ep_sign, "-1 or +1");
   if (!(p.min_vertical_accel_g > 0.0 && p.min_vertical_accel_g <= 1.0))
     reject("min_vertical_accel_g", p.min_vertical_accel_g, "in (0, 1]");
+  if (!(p.compensation_natural_freq_radps > 0.0) || !std::isfinite(p.compensation_natural_freq_radps))
+    reject("compensation_natural_freq_radps", p.compensation_natural_freq_radps, "> 0 and finite");
   if (!(p.max_tilt_rad > 0.0 && p.max_tilt_rad < kPi / 2.0))
     reject("max_tilt_rad", p.max_tilt_rad, "in (0, pi/2)");
   if (!std::isfinite(p.yaw_des_rad)) reject("yaw_des_rad", p.yaw_des_rad, "finite");
@@ -149,8 +151,14 @@ Vec3 PositionController::virtual_control_of(const Vec3& attitude_rad, double u_z
 }
 
 void PositionController::compensate(PositionControllerState& state, const Vec3& unachieved_mps2) const {
-  const Vec3 k1 = state.kv_hat.cwiseProduct(params_.kp) + Vec3::Constant(params_.ep_sign);
-  const Vec3 k2 = state.kv_hat + params_.kp;
+  // The compensation decays as a critically damped system of its own natural frequency, below
+  // the large-signal bandwidth of the rate-limited tilt (about max_rate / max_tilt = 2.9 rad/s):
+  // the law answers what the limits did not deliver only that slowly, so it cannot ring against
+  // them (with Farrell's choice, the loop's own gains, a perturbed roll loop kept a +-20 deg
+  // limit cycle at 0.5 Hz).
+  const double w = params_.compensation_natural_freq_radps;
+  const Vec3 k1 = Vec3::Constant(w * w);
+  const Vec3 k2 = Vec3::Constant(2.0 * w);
   // Semi-implicit Euler: velocity first, then position with the new velocity.
   state.compensation_velocity_mps +=
       dt_ * (-k1.cwiseProduct(state.compensation_position_m) - k2.cwiseProduct(state.compensation_velocity_mps) - unachieved_mps2);

@@ -104,7 +104,10 @@ class AgentFailsafe {
 };
 
 /// The position controller's reference failsafe: while the admittance's reference is lost it
-/// coasts the last one to rest (ReferenceCoast), and blends the returning one back in.
+/// coasts the last one to rest (ReferenceCoast) and holds there; after `emergency_hold_s` it
+/// descends at `emergency_descent_speed_mps` and lands, as the agents' local controller does
+/// (the admittance generates the mission's landing: without it nobody else would). The
+/// returning reference is blended back in.
 class ReferenceFailsafe {
  public:
   ReferenceFailsafe(const control::Params& params, bool realtime);
@@ -121,7 +124,8 @@ class ReferenceFailsafe {
  private:
   InputLiveness live_;
   ReferenceCoast coast_;
-  std::optional<msg::Reference> latest_;
+  double dt_, hold_s_, descent_mps_;
+  long long coast_start_ = 0;
   bool coasting_ = false;
   TransitionLog transitions_;
 };

@@ -107,6 +107,9 @@ struct PositionControlParams {
   /// than the beam's roll inertia follows (docs/control.md, "Saturation").
   std::optional<Vec3> kv_max = Vec3(3.0, 3.0, 3.0);
   double ep_sign = -1.0;                          // -1: the paper's -E_p; +1: textbook (E2)
+  /// Robust law: natural frequency of the command-filter compensation's decay (critically
+  /// damped), below the rate-limited tilt's large-signal bandwidth (docs/control.md).
+  double compensation_natural_freq_radps = 1.0;
   double min_vertical_accel_g = 0.2;              // guard u_vz + g >= 0.2 g (E5)
   /// Clamp of |phi_d|, |theta_d| (E5 says 45 deg): 20 deg, below the agents' loss-of-control
   /// tilt (25 deg) with room for the command to settle, so the chain never asks for a tilt

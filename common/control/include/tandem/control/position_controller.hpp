@@ -61,8 +61,8 @@ class PositionController {
   /// U_v (x, y) that asks for `attitude_rad` (roll, pitch) at the vertical virtual control
   /// `u_z` (the inverse of equ_des_orient; z is u_z).
   Vec3 virtual_control_of(const Vec3& attitude_rad, double u_z) const;
-  /// Advances the compensation one period: xi'' = -K1 xi - K2 xi' - delta, with the loop's own
-  /// gains (K1 = k_v k_p + ep_sign, K2 = k_v + k_p) and delta = achieved - asked U_v.
+  /// Advances the compensation one period: xi'' = -w^2 xi - 2 w xi' - delta, with w =
+  /// compensation_natural_freq_radps and delta = achieved - asked U_v.
   void compensate(PositionControllerState& state, const Vec3& unachieved_mps2) const;
   /// eq. adaptation_law, one period (explicit Euler), with the optional projection bound; the
   /// robust law (the default) skips a saturated output (`out.saturated` or `limited`: the
