@@ -109,7 +109,46 @@ TEST(FirstOutOfBounds, MessageNamesFieldValueAndBound) {
 
   sp = {};
   sp.attitude_des_rad[2] = -std::numeric_limits<double>::infinity();
-  EXPECT_EQ(first_out_of_bounds(sp).value_or(""), "attitude_des_rad[2] = -inf is out of bounds: expected |v| <= 4 pi (rad)");
+  EXPECT_EQ(first_out_of_bounds(sp).value_or(""),
+            "attitude_des_rad[2] = -inf is out of bounds: expected |v| <= 1e+11 (rad: 1e4 rad/s for 1e7 s)");
+}
+
+// Angles are not wrapped: a vehicle that yaws or tumbles accumulates its angle, and such a state
+// is physical however many turns it made (issue 13: with |v| <= 4 pi every consumer rejected
+// every state once a spinning vehicle's yaw passed two turns).
+TEST(FirstOutOfBounds, UnwrappedAnglesOfASpinningVehicleAreValid) {
+  auto s = hovering();
+  for (double turns : {2.0, 2.001, 10.0, 1e3, 1e6}) {
+    s.attitude_rad = {0.1, -0.2, 2 * std::numbers::pi * turns};
+    EXPECT_FALSE(first_out_of_bounds(s)) << "yaw after " << turns << " turns";
+    s.attitude_rad = {-2 * std::numbers::pi * turns, 0.0, -2 * std::numbers::pi * turns};
+    EXPECT_FALSE(first_out_of_bounds(s)) << "roll and yaw after " << -turns << " turns";
+  }
+  msg::AttitudeSetpoint sp;
+  sp.attitude_cmd_rad = {0.0, 0.0, 5 * std::numbers::pi};
+  sp.attitude_des_rad = {0.0, 0.0, -5 * std::numbers::pi};
+  EXPECT_FALSE(first_out_of_bounds(sp));
+}
+
+// The angle bound is what the fastest rotation the rate bound allows accumulates over the longest
+// time the time bound allows, so no state within the other bounds can reach it.
+TEST(FirstOutOfBounds, AngleBoundIsTheLargestRateOverTheLongestTime) {
+  const auto* rate = unit_bound("body_rate_radps");
+  const auto* time = unit_bound("time_s");
+  const auto* angle = unit_bound("attitude_rad");
+  ASSERT_TRUE(rate && time && angle);
+  EXPECT_EQ(angle->max, rate->max * time->max);
+  EXPECT_EQ(angle->min, -angle->max);
+  auto s = hovering();
+  s.time_s = time->max;
+  s.body_rate_radps = {0.0, 0.0, rate->max};
+  s.euler_rate_radps = {0.0, 0.0, rate->max};
+  s.attitude_rad = {0.0, 0.0, rate->max * s.time_s};
+  EXPECT_FALSE(first_out_of_bounds(s));
+  // Garbage is still caught: a corrupted angle far beyond any rotation.
+  s.attitude_rad[2] = 1e12;
+  EXPECT_EQ(first_out_of_bounds(s).value_or(""),
+            "attitude_rad[2] = 1e+12 is out of bounds: expected |v| <= 1e+11 (rad: 1e4 rad/s for 1e7 s)");
 }
 
 // Each suffix's bound, just inside and just outside, in a real field with that suffix.
@@ -120,11 +159,11 @@ TEST(FirstOutOfBounds, EachUnitBound) {
     set(sample, outside);
     EXPECT_TRUE(first_out_of_bounds(sample)) << what << " = " << outside;
   };
-  const double four_pi = 4 * std::numbers::pi;
+  const double max_angle = 1e4 * 1e7;
   check(msg::PlantState{}, [](auto& s, double v) { s.position_m[1] = v; }, -1e4, -1.0001e4, "_m");
   check(msg::PlantState{}, [](auto& s, double v) { s.velocity_mps[1] = v; }, 1e3, 1.001e3, "_mps");
   check(msg::PlantState{}, [](auto& s, double v) { s.accel_mps2[1] = v; }, -1e4, -1.001e4, "_mps2");
-  check(msg::PlantState{}, [](auto& s, double v) { s.attitude_rad[2] = v; }, four_pi, four_pi + 1e-9, "_rad");
+  check(msg::PlantState{}, [](auto& s, double v) { s.attitude_rad[2] = v; }, max_angle, std::nextafter(max_angle, 2 * max_angle), "_rad");
   check(msg::PlantState{}, [](auto& s, double v) { s.body_rate_radps[0] = v; }, 1e4, 1.001e4, "_radps");
   check(msg::PlantState{}, [](auto& s, double v) { s.angular_accel_radps2[0] = v; }, -1e6, -1.001e6, "_radps2");
   check(msg::FtRaw{}, [](auto& s, double v) { s.force_n[0] = v; }, 1e5, 1.001e5, "_n");

@@ -46,19 +46,27 @@ struct UnitBound {
   double min, max;
   const char* expected;
 };
-inline constexpr double kFourPi = 4 * std::numbers::pi;
+// Angles are not wrapped anywhere (the plant integrates the Euler angles, the command filter
+// follows them): an unwrapped angle of a tumbling or yawing vehicle grows without a periodic
+// bound, and wrapping it where it is consumed would change what the controllers compute. Its
+// physical bound is what the fastest rotation allowed (the _radps bound) accumulates over the
+// longest time allowed (the _s bound): 1e4 rad/s * 1e7 s = 1e11 rad, where a double still
+// resolves 1.5e-5 rad.
+inline constexpr double kMaxRateRadps = 1e4;
+inline constexpr double kMaxTimeS = 1e7;
+inline constexpr double kMaxAngleRad = kMaxRateRadps * kMaxTimeS;
 // Longest suffixes first; the leading '_' already keeps "_ns" from matching "_s" and so on.
 inline constexpr UnitBound kUnitBounds[] = {
     {"_radps2", -1e6, 1e6, "|v| <= 1e+06 (rad/s^2)"},
-    {"_radps", -1e4, 1e4, "|v| <= 10000 (rad/s)"},   // rotor speeds too
+    {"_radps", -kMaxRateRadps, kMaxRateRadps, "|v| <= 10000 (rad/s)"},   // rotor speeds too
     {"_mps2", -1e4, 1e4, "|v| <= 10000 (m/s^2)"},
-    {"_rad", -kFourPi, kFourPi, "|v| <= 4 pi (rad)"},  // wrapped yaw and unwrapped angles
+    {"_rad", -kMaxAngleRad, kMaxAngleRad, "|v| <= 1e+11 (rad: 1e4 rad/s for 1e7 s)"},  // unwrapped
     {"_mps", -1e3, 1e3, "|v| <= 1000 (m/s)"},
     {"_nm", -1e5, 1e5, "|v| <= 100000 (N m)"},
     {"_ns", -1e7, 1e7, "|v| <= 1e+07 (N s)"},         // impulses
     {"_m", -1e4, 1e4, "|v| <= 10000 (m)"},
     {"_n", -1e5, 1e5, "|v| <= 100000 (N)"},
-    {"_s", 0.0, 1e7, "0 <= v <= 1e+07 (s)"},           // times: never negative
+    {"_s", 0.0, kMaxTimeS, "0 <= v <= 1e+07 (s)"},           // times: never negative
 };
 
 inline const UnitBound* unit_bound(const char* field) {
