@@ -1,7 +1,7 @@
 """Hot standby (lockstep, deploy/compose.standby.yaml): SIGKILL of a primary controller during
 a push, with its backup running, on Cyclone DDS, on Fast DDS and mixed. No failsafe fires
-and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) to
-within 1 cm of position; every process mapped the vendor it claims. Consumers on Fast DDS give
+and the flight equals the fault-free one (tandem-sim, which a lockstep run reproduces) bit for
+bit: trajectory.csv is the same bytes; every process mapped the vendor it claims. Consumers on Fast DDS give
 up a killed primary with its participant, whose short lease (control.standby.participant_lease_ms)
 is what the Fast DDS cases rely on. The backups' experimental takeover (a raised ownership
 strength, docs/failsafe.md) has its own cases, run with TANDEM_STANDBY_TAKEOVER=1 only."""
@@ -21,7 +21,6 @@ forces:
 """
 COMPOSE = t.SOURCE / "deploy" / "compose.standby.yaml"
 BACKUPS = ["position-ctrl-backup", "attitude-ctrl-backup", "allocator-backup"]
-POSITION_COLUMNS = ("x_m", "y_m", "z_m")
 ALL_FAST = {s: "fastdds" for s in t.SERVICES + BACKUPS}
 # The consumers of the standby topics on Fast DDS; the position pair on Cyclone DDS, the
 # attitude primary on Cyclone DDS and its backup on Fast DDS.
@@ -70,17 +69,13 @@ class HotStandby(unittest.TestCase):
         for killed in kills:
             self.assertEqual(procs[killed]["signal"], "SIGKILL", procs[killed])
             self.assertIsNone(procs[killed + "-backup"]["signal"], procs[killed + "-backup"])
-        header, rows = t.read_csv(self.reference)
-        got_header, got = t.read_csv(out / "trajectory.csv")
-        self.assertEqual(header, got_header)
-        self.assertEqual(len(rows), len(got), "the flight was cut short")
-        columns = [header.index(c) for c in POSITION_COLUMNS]
-        position_error = max(abs(a[i] - b[i]) for a, b in zip(rows, got) for i in columns)
-        worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
-        self.assertLess(position_error, 0.01, f"extra position error {position_error} m")
-        print(f"{name}: kills {kills}: no failsafe, extra position error {position_error:.3g} m, "
-              f"largest difference from the fault-free flight {worst:.3g} ({where or 'none'})")
-        return worst
+        # Bit for bit with the fault-free flight; if not, the largest difference for the message.
+        where = t.first_text_difference(self.reference, out / "trajectory.csv")
+        if where is not None:
+            worst, at = t.max_abs_difference(self.reference, out / "trajectory.csv")
+            self.fail(f"{name}: kills {kills}: differs from the fault-free flight, first at {where}; "
+                      f"largest difference {worst:.3g} at {at}")
+        print(f"{name}: kills {kills}: no failsafe, the same bytes as the fault-free flight")
 
     def test_attitude_ctrl_cyclonedds(self):
         self.fly("cyclone", {}, {"attitude-ctrl": 3.0})
@@ -112,33 +107,29 @@ class HotStandby(unittest.TestCase):
 
     def fly_taking_over(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
         """fly() with the takeover on, and each killed primary's backup took over after the
-        kill: the Fast DDS readers switched because the backup raised its strength. A backup
-        may take over before (its primary lagged a step by the takeover time on a loaded
-        machine); then the flight did not exercise the takeover, and it is flown once more."""
+        kill: the Fast DDS readers switched because the backup raised its strength. One flight:
+        a backup that takes over before the kill (its primary lagged a step by the takeover
+        time on a loaded machine) did not exercise the takeover, and the case fails: that is
+        the open limit that keeps the takeover off (docs/failsafe.md)."""
         if os.environ.get("TANDEM_STANDBY_TAKEOVER") != "1":
             self.skipTest("the takeover is experimental and off by default: under load a backup took over "
                           "before the kill, and once a rotor command was held (docs/failsafe.md); "
                           "TANDEM_STANDBY_TAKEOVER=1 runs it")
-        for attempt in (1, 2):
-            run = f"{name}-{attempt}"
-            self.fly(run, vendors, kills, TAKEOVER)
-            summary = t.load_json(self.root / run / "summary.json")
-            killed_at = {f["target"]: f["wall_time"] for f in summary["faults"]}
-            took_over = {}
-            for primary in kills:
-                backup = primary + "-backup"
-                log = (self.root / run / "logs" / f"{backup}.log").read_text(errors="replace")
-                line = next((l for l in log.splitlines() if "took over" in l), None)
-                self.assertIsNotNone(line, f"{backup} never took over: {log[-2000:]}")
-                took_over[primary] = log_wall_time(line, killed_at[primary])
-            early = [p for p in kills if took_over[p] < killed_at[p]]
-            if not early:
-                for p in kills:
-                    print(f"{run}: {p}-backup took over {1000 * (took_over[p] - killed_at[p]):.0f} ms after the kill")
-                return
-            print(f"{run}: the backups of {early} took over before their primary was killed (it lagged "
-                  f"under load); the takeover was not exercised, flying again")
-        self.fail(f"in both flights a backup took over before its primary was killed: {early}")
+        self.fly(name, vendors, kills, TAKEOVER)
+        summary = t.load_json(self.root / name / "summary.json")
+        killed_at = {f["target"]: f["wall_time"] for f in summary["faults"]}
+        took_over = {}
+        for primary in kills:
+            backup = primary + "-backup"
+            log = (self.root / name / "logs" / f"{backup}.log").read_text(errors="replace")
+            line = next((l for l in log.splitlines() if "took over" in l), None)
+            self.assertIsNotNone(line, f"{backup} never took over: {log[-2000:]}")
+            took_over[primary] = log_wall_time(line, killed_at[primary])
+        early = [p for p in kills if took_over[p] < killed_at[p]]
+        self.assertEqual(early, [], f"the backups of {early} took over before their primary was killed "
+                                    f"(it lagged under load): the takeover was not exercised")
+        for p in kills:
+            print(f"{name}: {p}-backup took over {1000 * (took_over[p] - killed_at[p]):.0f} ms after the kill")
 
     def test_every_primary_in_turn_mixed(self):
         # Position controller, attitude controller and allocator primaries killed one after the

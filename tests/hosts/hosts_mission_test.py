@@ -3,8 +3,8 @@ default layout of deploy/hosts.yaml (ground station, flight computer, one host p
 simulator), the services on the lan profile bound to their host's address.
 
 - lockstep on Fast DDS with unicast peers (no multicast), on Cyclone DDS with multicast
-  discovery, and mixed (alternating vendors) with unicast peers: each equals tandem-sim to
-  <= 1e-9 in every column;
+  discovery, and mixed (alternating vendors) with unicast peers: each equals tandem-sim bit
+  for bit (the same trajectory.csv bytes);
 - realtime on Cyclone DDS: completes, final position within 2 cm of tandem-sim's;
 - every process maps its vendor's library and runs on its host's address; after each run
   nothing of it is left (namespaces, links, qdiscs, processes).
@@ -96,12 +96,11 @@ class PaperMissionAcrossHosts(unittest.TestCase):
             discovery, vendors = runs[name]
             with self.subTest(run=name):
                 self.check_run(out, res, vendors, discovery)
-                worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
                 summary = t.load_json(out / "summary.json")
-                self.assertLessEqual(worst, 1e-9, f"{name}: differs from tandem-sim by {worst} "
-                                                  f"at {where}; failsafe events "
-                                                  f"{summary.get('failsafe_events')}")
-                print(f"{name}: max |lockstep - sim| = {worst:.3g}; "
+                t.assert_same_trajectory(self, self.reference, out / "trajectory.csv",
+                                         f"{name}: differs from tandem-sim (failsafe events "
+                                         f"{summary.get('failsafe_events')})")
+                print(f"{name}: the same bytes as tandem-sim; "
                       f"{summary['timing']['steps_per_s']:.0f} steps/s "
                       f"(three runs in parallel, shared machine)")
         self.assertEqual(set(h.namespaces()) - self.before, set())

@@ -1,4 +1,4 @@
-"""Lockstep on the distributed system equals tandem-sim to <= 1e-9 in every column, on Fast DDS
+"""Lockstep on the distributed system equals tandem-sim bit for bit (the same trajectory.csv bytes), on Fast DDS
 only, Cyclone DDS only and two mixed assignments; each process maps its vendor's library; two
 identical runs give byte-identical trajectories."""
 import unittest
@@ -30,8 +30,7 @@ class LockstepEqualsSimulator(unittest.TestCase):
         return out
 
     def check(self, out: Path, expected_vendor: dict[str, str]):
-        worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
-        self.assertLessEqual(worst, 1e-9, f"differs from tandem-sim by {worst} at {where}")
+        t.assert_same_trajectory(self, self.reference, out / "trajectory.csv")
         procs = t.load_json(out / "processes.json")
         self.assertEqual(sorted(p["name"] for p in procs), sorted(t.SERVICES))
         self.assertEqual(len({p["pid"] for p in procs}), len(t.SERVICES), "pids are not distinct")

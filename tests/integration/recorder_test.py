@@ -65,8 +65,7 @@ class RecorderCapturesEverySample(unittest.TestCase):
         self.assertEqual(procs["recorder"]["exit_code"], 0, procs["recorder"])
 
         # Recording does not change the flight: lockstep still equals the simulator.
-        worst, where = t.max_abs_difference(self.reference, out / "trajectory.csv")
-        self.assertLessEqual(worst, 1e-9, f"differs from tandem-sim by {worst} at {where}")
+        t.assert_same_trajectory(self, self.reference, out / "trajectory.csv")
         steps = t.load_json(out / "summary.json")["steps"]
         self.assertGreater(steps, 2000)
         rec = recording.Recording(str(bag))

@@ -1,6 +1,6 @@
 """DDS Security on each vendor, with real processes on loopback-only DDS:
 
-- a secure lockstep run equals the insecure one to <= 1e-9, and every service reports
+- a secure lockstep run equals the insecure one bit for bit (the same trajectory.csv bytes), and every service reports
   security active on its participant;
 - three intruders try to publish human forces, force-torque readings and rotor commands
   during a secure run: one without a certificate, one with a certificate (and permissions)
@@ -148,9 +148,9 @@ class Security(unittest.TestCase):
         self.assertFalse(listened["security_active"])
 
         secure = self.fly(vendor, "secure", "--secure", str(self.ks))
-        worst, where = t.max_abs_difference(insecure / "trajectory.csv", secure / "trajectory.csv")
-        self.assertLessEqual(worst, 1e-9, f"secure differs from insecure by {worst} at {where}; failsafe "
-                             f"events: {self.failsafe_events(insecure) + self.failsafe_events(secure)}")
+        t.assert_same_trajectory(self, insecure / "trajectory.csv", secure / "trajectory.csv",
+                                 f"secure differs from insecure (failsafe events: "
+                                 f"{self.failsafe_events(insecure) + self.failsafe_events(secure)})")
         for name in t.SERVICES:
             self.assertIn("DDS Security active", self.log(secure, name), name)
             self.assertNotIn("DDS Security active", self.log(insecure, name), name)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import tempfile
@@ -64,7 +65,9 @@ def read_csv(path: Path) -> tuple[list[str], list[list[float]]]:
 
 
 def max_abs_difference(a: Path, b: Path) -> tuple[float, str]:
-    """Largest |a - b| over every column and row, and where it is."""
+    """Largest |a - b| over every column and row, and where it is. Differing headers, row
+    counts or row lengths, and a value that is not finite (NaN, inf) in either file, raise
+    AssertionError: no comparison passes on NaN (NaN - x is NaN, and NaN > worst is false)."""
     ha, ra = read_csv(a)
     hb, rb = read_csv(b)
     if ha != hb:
@@ -73,11 +76,46 @@ def max_abs_difference(a: Path, b: Path) -> tuple[float, str]:
         raise AssertionError(f"row counts differ: {len(ra)} vs {len(rb)}")
     worst, where = 0.0, ""
     for i, (x, y) in enumerate(zip(ra, rb)):
+        if len(x) != len(ha) or len(y) != len(ha):
+            raise AssertionError(f"row {i}: {len(x)} and {len(y)} values for {len(ha)} columns")
         for name, u, v in zip(ha, x, y):
+            if not (math.isfinite(u) and math.isfinite(v)):
+                raise AssertionError(f"row {i} column {name}: {u} vs {v} (not finite)")
             d = abs(u - v)
             if d > worst:
                 worst, where = d, f"row {i} column {name}"
     return worst, where
+
+
+def first_text_difference(a: Path, b: Path) -> str | None:
+    """Where two trajectory files first differ as text (line, column, both values), or None
+    when they are the same bytes. Both are written with %.17g, which round-trips every double:
+    the same text is the same bits (and -0 differs from 0)."""
+    da, db = Path(a).read_bytes(), Path(b).read_bytes()
+    if da == db:
+        return None
+    la, lb = da.decode().split("\n"), db.decode().split("\n")
+    header = la[0].split(",")
+    if la[0] != lb[0]:
+        return f"column headers differ: {la[0]!r} vs {lb[0]!r}"
+    if len(la) != len(lb):
+        return f"row counts differ: {len(la) - 2} vs {len(lb) - 2} ({a} vs {b})"
+    for i, (x, y) in enumerate(zip(la[1:], lb[1:])):
+        if x == y:
+            continue
+        xs, ys = x.split(","), y.split(",")
+        if len(xs) != len(ys):
+            return f"row {i}: {len(xs)} vs {len(ys)} values"
+        for name, u, v in zip(header, xs, ys):
+            if u != v:
+                return f"row {i} column {name}: {u} vs {v}"
+    return "the files differ in bytes outside the values"
+
+
+def assert_same_trajectory(test, expected: Path, got: Path, what: str = "differs from tandem-sim"):
+    """Bit for bit: the trajectory files are the same bytes."""
+    where = first_text_difference(expected, got)
+    test.assertIsNone(where, f"{what}: first difference at {where}")
 
 
 def load_json(path: Path):
