@@ -248,18 +248,18 @@ class ActuatorDelay(FailsafeCase):
     (ERRATA "Delay tolerance": clean to about 5 ms, diverging beyond about 16 ms)."""
 
     def test_5_ms_keeps_the_error_under_5_cm(self):
+        # One flight. The bound is the tracking criterion of every push case (the fault-free
+        # push stays under 5 cm, docs/failsafe.md): 5 ms on the actuator path must not take the
+        # vehicle past it. Realtime: missed deadlines add to the 5 ms (docs/failsafe.md, "Known
+        # limits"), so they are in the message.
         summary, _, _ = self.fly("cyclonedds", "delay:tandem/allocation@3.5=5", mode="realtime")
-        if summary["max_position_error_m"] >= 0.05 and not summary["failsafe_events"]:
-            # Realtime on a shared machine: its load delays the loop too (missed deadlines add
-            # to the 5 ms). Once seen in CI at 5.9 cm; a second flight decides.
-            misses = (summary.get("timing") or {}).get("deadline_misses")
-            print(f"{self.vendor} delay 5 ms: first flight {summary['max_position_error_m'] * 100:.2f} cm "
-                  f"({misses} missed deadlines), flying again")
-            summary, _, _ = self.fly("cyclonedds", "delay:tandem/allocation@3.5=5", mode="realtime")
-        self.assertEqual(summary["failsafe_events"], [])
-        self.assertLess(summary["max_position_error_m"], 0.05)
+        timing = summary.get("timing") or {}
+        load = (f"{timing.get('deadline_misses')} missed deadlines, "
+                f"{timing.get('overruns')} overruns in {timing.get('steps')} steps")
+        self.assertEqual(summary["failsafe_events"], [], load)
+        self.assertLess(summary["max_position_error_m"], 0.05, load)
         self.assert_no_crash(summary)
-        print(f"{self.vendor} delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm")
+        print(f"{self.vendor} delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm ({load})")
 
     def test_20_ms_is_detected_and_the_agents_land(self):
         summary, _, logs = self.fly("cyclonedds", "delay:tandem/allocation@3.5=20", mode="realtime",
