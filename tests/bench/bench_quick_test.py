@@ -138,4 +138,4 @@ class BenchQuick(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main()
+    t.main()

@@ -5,6 +5,6 @@
 option(TANDEM_COMPOSE_TESTS "register the podman compose test (label compose; slow, needs root and podman)" OFF)
 if(TANDEM_COMPOSE_TESTS)
   add_test(NAME compose_podman_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/compose_podman_test.py)
-  set_tests_properties(compose_podman_test PROPERTIES LABELS compose TIMEOUT 1800 RUN_SERIAL TRUE
+  set_tests_properties(compose_podman_test PROPERTIES LABELS compose TIMEOUT 1800 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
                        ENVIRONMENT "TANDEM_DOMAIN_ID=0;TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR};PYTHONPATH=${CMAKE_SOURCE_DIR}/tests/integration")
 endif()

@@ -56,4 +56,4 @@ class ControllerLoss(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

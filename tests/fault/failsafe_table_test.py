@@ -331,4 +331,4 @@ class CorruptEveryTopic(FailsafeCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

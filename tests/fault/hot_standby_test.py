@@ -4,9 +4,7 @@ and the flight equals the fault-free one (tandem-sim, which a lockstep run repro
 bit: trajectory.csv is the same bytes; every process mapped the vendor it claims. Consumers on Fast DDS give
 up a killed primary with its participant, whose short lease (control.standby.participant_lease_ms)
 is what the Fast DDS cases rely on. The backups' experimental takeover (a raised ownership
-strength, docs/failsafe.md) has its own cases, run with TANDEM_STANDBY_TAKEOVER=1 only."""
-import datetime
-import os
+strength, docs/failsafe.md) has its own cases: hot_standby_takeover_test.py."""
 import unittest
 from pathlib import Path
 
@@ -26,12 +24,11 @@ ALL_FAST = {s: "fastdds" for s in t.SERVICES + BACKUPS}
 # attitude primary on Cyclone DDS and its backup on Fast DDS.
 FAST_CONSUMERS = dict(ALL_FAST, **{"position-ctrl": "cyclonedds", "position-ctrl-backup": "cyclonedds",
                                    "attitude-ctrl": "cyclonedds"})
-# The backups' takeover (docs/failsafe.md, "Takeover"): off by default. Without the short
-# participant lease, so that the takeover is what the Fast DDS readers follow.
-TAKEOVER = ["--set", "control.standby.takeover_after_ms=40", "--set", "control.standby.participant_lease_ms=0"]
 
 
-class HotStandby(unittest.TestCase):
+class StandbyFlights(unittest.TestCase):
+    """The fault-free reference (tandem-sim) and fly(); the cases are in the subclasses."""
+
     @classmethod
     def setUpClass(cls):
         cls.tmp = t.tempdir()
@@ -77,6 +74,8 @@ class HotStandby(unittest.TestCase):
                       f"largest difference {worst:.3g} at {at}")
         print(f"{name}: kills {kills}: no failsafe, the same bytes as the fault-free flight")
 
+
+class HotStandby(StandbyFlights):
     def test_attitude_ctrl_cyclonedds(self):
         self.fly("cyclone", {}, {"attitude-ctrl": 3.0})
 
@@ -98,39 +97,6 @@ class HotStandby(unittest.TestCase):
         # Cyclone DDS primary's participant lease is the one Cyclone announces.
         self.fly("fast-consumers", FAST_CONSUMERS, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
 
-    def test_takeover_attitude_ctrl_fastdds(self):
-        self.fly_taking_over("takeover-fast", ALL_FAST, {"attitude-ctrl": 3.0})
-
-    def test_takeover_every_primary_in_turn_fastdds_consumers(self):
-        self.fly_taking_over("takeover-fast-consumers", FAST_CONSUMERS,
-                             {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
-
-    def fly_taking_over(self, name: str, vendors: dict[str, str], kills: dict[str, float]):
-        """fly() with the takeover on, and each killed primary's backup took over after the
-        kill: the Fast DDS readers switched because the backup raised its strength. One flight:
-        a backup that takes over before the kill (its primary lagged a step by the takeover
-        time on a loaded machine) did not exercise the takeover, and the case fails: that is
-        the open limit that keeps the takeover off (docs/failsafe.md)."""
-        if os.environ.get("TANDEM_STANDBY_TAKEOVER") != "1":
-            self.skipTest("the takeover is experimental and off by default: under load a backup took over "
-                          "before the kill, and once a rotor command was held (docs/failsafe.md); "
-                          "TANDEM_STANDBY_TAKEOVER=1 runs it")
-        self.fly(name, vendors, kills, TAKEOVER)
-        summary = t.load_json(self.root / name / "summary.json")
-        killed_at = {f["target"]: f["wall_time"] for f in summary["faults"]}
-        took_over = {}
-        for primary in kills:
-            backup = primary + "-backup"
-            log = (self.root / name / "logs" / f"{backup}.log").read_text(errors="replace")
-            line = next((l for l in log.splitlines() if "took over" in l), None)
-            self.assertIsNotNone(line, f"{backup} never took over: {log[-2000:]}")
-            took_over[primary] = log_wall_time(line, killed_at[primary])
-        early = [p for p in kills if took_over[p] < killed_at[p]]
-        self.assertEqual(early, [], f"the backups of {early} took over before their primary was killed "
-                                    f"(it lagged under load): the takeover was not exercised")
-        for p in kills:
-            print(f"{name}: {p}-backup took over {1000 * (took_over[p] - killed_at[p]):.0f} ms after the kill")
-
     def test_every_primary_in_turn_mixed(self):
         # Position controller, attitude controller and allocator primaries killed one after the
         # other during the push; the position controller pair on Fast DDS.
@@ -139,14 +105,5 @@ class HotStandby(unittest.TestCase):
         self.fly("mixed-all", vendors, {"position-ctrl": 2.8, "attitude-ctrl": 3.1, "allocator": 3.4})
 
 
-def log_wall_time(line: str, near: float) -> float:
-    """The wall time of a service log line ("[HH:MM:SS.mmm] ..." local time) on the day of
-    the wall time `near`."""
-    clock = datetime.datetime.strptime(line[1:13], "%H:%M:%S.%f").time()
-    day = datetime.datetime.fromtimestamp(near)
-    stamp = datetime.datetime.combine(day.date(), clock).timestamp()
-    return stamp + 86400 if stamp < near - 43200 else stamp   # a line just past midnight
-
-
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

@@ -6,9 +6,7 @@ Cyclone DDS, and the runner's cleanup:
   return; agent-1, cut off from allocation and state, finds its allocation stale when the
   link returns, flies its local controller and hands back, blended (normal -> emergency ->
   handback -> normal); no crash, the hover holds;
-- 5 ms of delay on both actuator links (uav-1, uav-2), each direction, during a 4 N push: the
-  tracking error stays under 25 cm, no crash, and the delay really acted on the packets
-  (skipped: not reliable with the user-space delay, see the test);
+- (5 ms of delay on both actuator links during a push: hosts_netem_test.py, skipped)
 - SIGINT to the runner mid-run: exit 130, every namespace, link and process of the run gone;
 - bad hosts files and link faults without hosts: exit 2 naming the input."""
 import math
@@ -33,22 +31,7 @@ forces: []
 """
 
 
-class LinkFaults(unittest.TestCase):
-    def setUp(self):
-        self.tmp = t.tempdir()
-        self.root = Path(self.tmp.name)
-
-    def tearDown(self):
-        self.tmp.cleanup()
-
-    def run_hosts(self, scenario: Path, name: str, *extra: str):
-        out = self.root / name
-        res = t.tandem_run(scenario, out, "--mode", "realtime", "--dds", "cyclonedds",
-                           "--hosts", str(h.DEFAULT_HOSTS), *extra, timeout=300)
-        self.assertEqual(res.returncode, 0, f"{res.stdout}\n{res.stderr}")
-        self.assertEqual(h.leftovers(h.run_prefix(out)), {}, "the run left something behind")
-        return out, t.load_json(out / "summary.json")
-
+class LinkFaults(h.HostsCase):
     def test_partition_of_a_uav_host_during_hover(self):
         scenario = t.write_scenario(self.root, HOVER)
         out, summary = self.run_hosts(scenario, "partition", "--fault", "partition:uav-1@5+0.5")
@@ -87,55 +70,6 @@ class LinkFaults(unittest.TestCase):
         self.assertFalse(summary["diverged"])
         final = summary["final_position_m"]
         self.assertLess(math.dist(final, [0.0, 0.0, 1.5]), 0.05, final)
-
-    @unittest.skip("open: without tc netem in this kernel the 5 ms link delay (each way) is "
-                   "tandem-netdelay's, in user space on the 2 cores of the 1 kHz loop; with 10 ms on "
-                   "the actuator loop and its bursts the flight ended within 3.5 to 17.7 cm in four "
-                   "runs and crashed in one (docs/deployment.md). Run it by hand with "
-                   "python3 tests/hosts/hosts_faults_test.py LinkFaults.test_netem_on_the_actuator_links_during_a_push "
-                   "after removing this line.")
-    def test_netem_on_the_actuator_links_during_a_push(self):
-        # The push of tests/fault (4 N along x for 2 s): without a fault its tracking error is
-        # under 5 cm, so the delay's effect is what the bound measures.
-        scenario = t.write_scenario(self.root, t.X_PUSH_SCENARIO)
-        sim = t.tandem_sim(scenario, self.root / "sim")
-        self.assertEqual(sim.returncode, 0, sim.stderr)
-        sim_error = t.load_json(self.root / "sim" / "summary.json")["max_position_error_m"]
-        out, summary = self.run_hosts(scenario, "netem", "--fault", "netem:uav-1@3=5",
-                                      "--fault", "netem:uav-2@3=5")
-        for fault in summary["faults"]:
-            self.assertIsNotNone(fault["fired_t_s"], fault)
-            self.assertIn("delay 5", fault["detail"])
-        # The delay acted: either tc netem was installed, or tandem-netdelay held packets.
-        for host in ("uav-1", "uav-2"):
-            detail = next(f["detail"] for f in summary["faults"] if f["target"] == host)
-            if "tandem-netdelay" in detail:
-                log = (out / "logs" / f"netdelay-{host}.log").read_text()
-                delayed = int(log.split("stopped: ")[1].split()[0])
-                self.assertGreater(delayed, 1000, log)
-        header, rows = t.read_csv(out / "trajectory.csv")
-        sim_header, sim_rows = t.read_csv(self.root / "sim" / "trajectory.csv")
-        self.assertEqual(header, sim_header)
-        cols = [header.index(name) for name in ("x_m", "y_m", "z_m")]
-        apart = max(math.dist([r[c] for c in cols], [s[c] for c in cols]) for r, s in zip(rows, sim_rows))
-        print(f"netem 5 ms on uav-1 and uav-2 from t=3 s: max tracking error "
-              f"{100 * summary['max_position_error_m']:.2f} cm (sim {100 * sim_error:.2f} cm); "
-              f"max |realtime - sim| position {100 * apart:.2f} cm")
-        self.assertLess(sim_error, 0.05)
-        # A link fault acts on both directions: 5 ms on the allocation into the UAV host and 5 ms
-        # on its rotor commands out, 10 ms on the actuator loop, where ERRATA "Delay tolerance"
-        # puts the start of the degradation. Without tc netem in this kernel the delay is
-        # tandem-netdelay's, in user space on the same 2 cores as the 1 kHz loop: measured 5.6 and
-        # 17.7 cm in two runs (5 ms on the allocation alone, tests/fault: 3.5 cm). The 5 cm goal
-        # is not met; bounded here at 25 cm (no loss of control, no failsafe, no crash).
-        self.assertLess(summary["max_position_error_m"], 0.25)
-        # The user-space delayer sometimes holds a burst for longer than realtime_min_stale_ms,
-        # or the loop oscillates enough to trip the watchdog (seen in two of five runs): the
-        # agents then fly their local controller (and, latched, land). Never a crash.
-        agents = [(e["t_s"], e["service"], e["to"], e["reason"]) for e in summary["failsafe_events"]
-                  if e["service"].startswith("agent")]
-        print(f"agent failsafe transitions: {agents}")
-        self.assertFalse(summary["crashed"])
 
     def test_sigint_removes_everything(self):
         out = self.root / "interrupted"
@@ -205,4 +139,4 @@ class LinkFaults(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

@@ -122,4 +122,4 @@ class PaperMissionAcrossHosts(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import re
 import subprocess
+import unittest
 from pathlib import Path
 
 import tandem_testlib as t
@@ -69,3 +70,23 @@ def service_network_lines(out: Path) -> dict[str, str]:
         match = re.search(r"network (lan on [^)]*|localhost)\)", text)
         lines[name] = match.group(1) if match else ""
     return lines
+
+
+class HostsCase(unittest.TestCase):
+    """A temporary directory per case and run_hosts(): a realtime run on Cyclone DDS across
+    the default hosts layout that must succeed and leave nothing behind."""
+
+    def setUp(self):
+        self.tmp = t.tempdir()
+        self.root = Path(self.tmp.name)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def run_hosts(self, scenario: Path, name: str, *extra: str):
+        out = self.root / name
+        res = t.tandem_run(scenario, out, "--mode", "realtime", "--dds", "cyclonedds",
+                           "--hosts", str(DEFAULT_HOSTS), *extra, timeout=300)
+        self.assertEqual(res.returncode, 0, f"{res.stdout}\n{res.stderr}")
+        self.assertEqual(leftovers(run_prefix(out)), {}, "the run left something behind")
+        return out, t.load_json(out / "summary.json")

@@ -30,12 +30,16 @@ foreach(src ${bus_tests})
                        ENVIRONMENT "TANDEM_DOMAIN_ID=${_domain}")
 endforeach()
 
-# System tests driven by Python (the tandem runner): integration/*_test.py
+# System tests driven by Python (the tandem runner): integration/*_test.py. A script whose
+# every case was skipped exits 77 (tandem_testlib.main), which CTest reports as skipped; so
+# does every tests/*/ directory that registers such scripts. A case that may be skipped lives
+# in a script of its own (e.g. tests/fault/hot_standby_takeover_test.py): a partly skipped
+# script would pass.
 file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
 foreach(src ${py_tests})
   get_filename_component(name ${src} NAME_WE)
   math(EXPR _domain "${_domain} + 1")
   add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} ${src})
-  set_tests_properties(${name} PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE
+  set_tests_properties(${name} PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
                        ENVIRONMENT "TANDEM_DOMAIN_ID=${_domain};TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()

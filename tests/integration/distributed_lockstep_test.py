@@ -66,4 +66,4 @@ class LockstepEqualsSimulator(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

@@ -48,4 +48,4 @@ class RealtimeOneKilohertz(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main(verbosity=2)
+    t.main()

@@ -8,7 +8,9 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tempfile
+import unittest
 from pathlib import Path
 
 SOURCE = Path(os.environ.get("TANDEM_SOURCE_DIR", Path(__file__).resolve().parents[2]))
@@ -124,3 +126,24 @@ def load_json(path: Path):
 
 def tempdir() -> tempfile.TemporaryDirectory:
     return tempfile.TemporaryDirectory(prefix="tandem-test-")
+
+
+# CTest reports a test that exits with this code as skipped (SKIP_RETURN_CODE in every
+# tests/*/CMakeLists.txt that registers these scripts).
+SKIP_RETURN_CODE = 77
+
+
+def main():
+    """unittest.main for a test script CTest runs: exit 0 if every case passed, 1 if any
+    failed, SKIP_RETURN_CODE if every case was skipped (nothing ran), so that CTest shows a
+    skipped test as skipped rather than as passed. A script whose cases may be skipped on
+    their own holds only those cases: a partly skipped script would pass in CTest."""
+    program = unittest.main(verbosity=2, exit=False)
+    result = program.result
+    if not result.wasSuccessful():
+        sys.exit(1)
+    if result.skipped and result.testsRun <= len(result.skipped):
+        reasons = sorted({reason for _, reason in result.skipped})
+        print(f"every case skipped: {'; '.join(reasons)}", file=sys.stderr)
+        sys.exit(SKIP_RETURN_CODE)
+    sys.exit(0)

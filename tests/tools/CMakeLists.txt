@@ -1,4 +1,5 @@
-# Tests of the Python tools (runner, plot): tests/tools/*_test.py, label unit.
+# Tests of the Python tools (runner, plot): tests/tools/*_test.py, label unit. None of their
+# cases skips when CTest runs them (what they need is the build's: a missing piece fails).
 file(GLOB tool_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
 foreach(src ${tool_tests})
   get_filename_component(name ${src} NAME_WE)

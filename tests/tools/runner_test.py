@@ -384,8 +384,8 @@ class RunTest(RunnerCase):
         candidates = found.get("z", []) + ["/lib/x86_64-linux-gnu/libz.so.1",
                                            "/usr/lib/x86_64-linux-gnu/libz.so.1"]
         source = next((path for path in candidates if os.path.isfile(path)), None)
-        if source is None:
-            self.skipTest("no libz to stand in for the DDS libraries")
+        # zlib1g is part of every Debian system (Priority: required): not finding it is a failure.
+        self.assertIsNotNone(source, f"no libz to stand in for the DDS libraries (looked at {candidates})")
         os.makedirs(lib_dir)
         for name in ("libfastrtps.so.2.9", "libddsc.so.0"):
             shutil.copy(source, os.path.join(lib_dir, name))
@@ -549,10 +549,13 @@ class UpDownTest(RunnerCase):
 
 class BuildTreeTest(unittest.TestCase):
     def test_build_bin_tandem_points_at_the_source_script(self):
+        # CTest sets TANDEM_BUILD_DIR to the build that registered this test, where bin/tandem
+        # exists (CMake makes it); by hand, without a build directory, there is nothing to check.
         build = os.environ.get("TANDEM_BUILD_DIR")
-        link = os.path.join(build or "", "bin", "tandem")
-        if not build or not os.path.exists(link):
-            self.skipTest("no <build>/bin/tandem (not built)")
+        if not build:
+            self.skipTest("TANDEM_BUILD_DIR is not set (not run by CTest)")
+        link = os.path.join(build, "bin", "tandem")
+        self.assertTrue(os.path.islink(link) or os.path.exists(link), f"{link} is missing")
         self.assertEqual(os.path.realpath(link), os.path.realpath(ENTRY))
 
 
