@@ -7,9 +7,11 @@
 #include <iterator>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <mutex>
 #include <thread>
 #include <time.h>
@@ -152,7 +154,8 @@ struct Plant {
   // Lockstep: step k -> k+1 once every input of step k is in. A lost service costs at most the
   // input timeout per step: a missing rotor command holds that UAV's last command, missing
   // telemetry repeats the last known (docs/failsafe.md).
-  void run_lockstep(long long steps, double timeout_s) {
+  /// True if every step was flown (false: stopped).
+  bool run_lockstep(long long steps, double timeout_s) {
     const auto& fs = ctx.params().control.failsafe;
     const auto input_timeout = std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms);
     auto last_command_seen = std::chrono::steady_clock::now();
@@ -165,7 +168,8 @@ struct Plant {
     msg::AttitudeSetpoint sp;
     msg::WrenchCmd w;
     const auto started = std::chrono::steady_clock::now();
-    for (long long k = 0; k < steps && !ctx.stop_requested(); ++k) {
+    long long k = 0;
+    for (; k < steps && !ctx.stop_requested(); ++k) {
       // Paced (e.g. 1x for restart tests): a restart then costs sim time as it would in flight.
       if (pace > 0.0) std::this_thread::sleep_until(started + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                                                   std::chrono::duration<double>(k * ctx.params().control.dt_s() / pace)));
@@ -191,7 +195,7 @@ struct Plant {
                             (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(2 * input_timeout)
                                          : std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s)));
       while (!in_or_lost() && !ctx.stop_requested() && cv.wait_until(lock, deadline) != std::cv_status::timeout) {}
-      if (ctx.stop_requested()) return;
+      if (ctx.stop_requested()) return false;
       const auto got = rotors.take_available(k);
       const auto telemetry = [&](auto& inbox, const auto& latest, auto& value, runtime::InputLiveness& live) {
         if (inbox.complete(k)) {
@@ -235,11 +239,19 @@ struct Plant {
                                    std::to_string(timeout_s) + " s");
       }
       if (all_in_once(got)) record_hops(s, r, sp, w, cmds);
-      log.record({s, r, sp, w, cmds, stage.human_force()});
+      record_step({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
       publish_sim_clock(k + 1);
       keep_states(k);
     }
+    return k == steps;
+  }
+
+  /// The flight record of step k: the log, and trajectory.csv as it goes (a plant killed
+  /// mid-flight leaves every row logged before).
+  void record_step(const chain::StepRecord& record) {
+    log.record(record);
+    if (trajectory && log.rows().size() > trajectory->rows()) trajectory->append(log.rows().back());
   }
 
   /// Applies the step's commands; the next state says who flew it (the chain or the agents'
@@ -275,7 +287,8 @@ struct Plant {
     for (std::size_t h = 0; h + 1 < std::size(marks); ++h) hop_ns[h].push_back(marks[h + 1] - marks[h]);
   }
 
-  void run_realtime(long long steps) {
+  /// True if every step was flown (false: stopped).
+  bool run_realtime(long long steps) {
     const int64_t period_ns = static_cast<int64_t>(1e9 / ctx.params().control.rate_hz);
     // An agent that stops answering (killed, or its host cut off) is lost after the realtime
     // stale periods and handed back once its commands return (docs/failsafe.md).
@@ -285,7 +298,8 @@ struct Plant {
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     msg::PlantState s = publish_step();
-    for (long long k = 1; k < steps && !ctx.stop_requested(); ++k) {
+    long long k = 1;
+    for (; k < steps && !ctx.stop_requested(); ++k) {
       next.tv_nsec += period_ns;
       while (next.tv_nsec >= 1'000'000'000) { next.tv_nsec -= 1'000'000'000; ++next.tv_sec; }
       // Far behind (the process was stopped or starved): the world does not catch up in a burst
@@ -328,18 +342,20 @@ struct Plant {
                                 t->now_live ? "normal" : "hold-command", t->reason);
         }
       }
-      log.record({s, r, sp, w, cmds, stage.human_force()});
+      record_step({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
       publish_sim_clock(k);
       keep_states(k);
       s = publish_step();
     }
+    return k >= steps;
   }
 
   runtime::ServiceContext& ctx;
   int n;
   chain::PlantStage stage;
   chain::FlightLog log;
+  std::unique_ptr<runtime::TrajectoryStream> trajectory;
   std::mutex mutex;
   std::condition_variable cv;
   runtime::StepInbox<msg::RotorCmd> rotors;
@@ -419,30 +435,59 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { p->kept_admittance.saw(m); });
     ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { p->kept_bridge.saw(m); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
-    if (!ctx.wait_ready()) return;
-
-    // Start only when every service is matched and ready, so that no sample of step 0 is lost.
-    const auto names = expected_services(expect, n);
-    const double timeout_s = ctx.peer_timeout_s();
-    if (!p->wait_for([&] { return std::all_of(names.begin(), names.end(), [&](const std::string& s) {
-                             auto it = p->service_state.find(s);
-                             return it != p->service_state.end() && it->second >= uint8_t(runtime::ServiceState::ready); }); },
-                     timeout_s, [&] {
-                       std::string missing;
-                       for (const auto& s : names) if (!p->service_state.count(s)) missing += (missing.empty() ? "" : ", ") + s;
-                       return "services not ready after " + std::to_string(timeout_s) + " s: " + missing;
-                     })) return;
-    ctx.set_state(runtime::ServiceState::running);
-
+    // The flight record is written however the flight ends (docs/runner.md, "How a run ends"):
+    // with every step flown and why it ended; the failure is then passed on as the exit code.
     const long long steps = chain::scenario_steps(ctx.params(), ctx.scenario());
-    const auto start = std::chrono::steady_clock::now();
-    if (ctx.mode() == runtime::Mode::lockstep) p->run_lockstep(steps, timeout_s); else p->run_realtime(steps);
+    const std::filesystem::path out(out_dir);
+    std::filesystem::create_directories(out);
+    p->trajectory = std::make_unique<runtime::TrajectoryStream>(out / "trajectory.csv", p->log.columns());
+    nlohmann::json end{{"reason", "completed"}, {"detail", ""}, {"exit_code", 0}};
+    std::exception_ptr failure;
+    bool completed = false;
+    auto start = std::chrono::steady_clock::now();
+    try {
+      // Start only when every service is matched and ready, so that no sample of step 0 is lost.
+      const auto names = expected_services(expect, n);
+      const double timeout_s = ctx.peer_timeout_s();
+      if (ctx.wait_ready() && p->wait_for([&] { return std::all_of(names.begin(), names.end(), [&](const std::string& s) {
+                                   auto it = p->service_state.find(s);
+                                   return it != p->service_state.end() && it->second >= uint8_t(runtime::ServiceState::ready); }); },
+                                   timeout_s, [&] {
+                                     std::string missing;
+                                     for (const auto& s : names) if (!p->service_state.count(s)) missing += (missing.empty() ? "" : ", ") + s;
+                                     return "services not ready after " + std::to_string(timeout_s) + " s: " + missing;
+                                   })) {
+        ctx.set_state(runtime::ServiceState::running);
+        start = std::chrono::steady_clock::now();
+        completed = ctx.mode() == runtime::Mode::lockstep ? p->run_lockstep(steps, timeout_s) : p->run_realtime(steps);
+      }
+      if (!completed) {
+        // Stopped before the end: by a signal (the runner stops the system when another
+        // service failed, or it was interrupted), or by a stop request.
+        const int sig = runtime::stop_signal();
+        const std::string name = sig ? std::string("SIG") + sigabbrev_np(sig) : std::string();
+        end = {{"reason", sig ? "signal" : "stopped"},
+               {"detail", (sig ? "stopped by " + name : std::string("stop requested")) + " after " +
+                              std::to_string(p->log.summary().steps) + " of " + std::to_string(steps) + " steps"},
+               {"exit_code", 0}};
+        if (sig) end["signal"] = name;
+      }
+    } catch (const std::exception& e) {
+      const int code = runtime::exit_code_of(e);
+      end = {{"reason", code == 3 ? "peer-timeout" : "error"}, {"detail", e.what()}, {"exit_code", code}};
+      failure = std::current_exception();
+    }
+    end["steps_flown"] = p->log.summary().steps;
+    end["steps_planned"] = steps;
+    end["trajectory_rows"] = p->log.rows().size();   // one every log_every_steps steps, from step 0
+    end["log_every_steps"] = p->log.log_every_steps();
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     nlohmann::json summary = runtime::summary_to_json(p->log.summary());
     summary["scenario"] = ctx.scenario().name;
     summary["mode"] = runtime::to_string(ctx.mode());
     summary["sim_wall_s"] = wall_s;
+    summary["end"] = end;
     nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},
                           {"steps_per_s", wall_s > 0 ? double(p->log.summary().steps) / wall_s : 0.0}};
     if (ctx.mode() == runtime::Mode::lockstep) {
@@ -481,10 +526,13 @@ int main(int argc, char** argv) {
       rejected[ctx.name()] = ctx.samples_rejected();
       summary["samples_rejected"] = rejected;
     }
-    const std::filesystem::path out(out_dir);
-    std::filesystem::create_directories(out);
-    runtime::write_trajectory_csv(out / "trajectory.csv", p->log);
+    p->trajectory->close();
     runtime::write_json(out / "summary.json", summary);
-    ctx.log().info("flight complete: {} steps in {:.2f} s", p->log.summary().steps, wall_s);
+    if (failure) {
+      ctx.log().error("flight ended early ({}): {} of {} steps recorded in {}", end["reason"].get<std::string>(),
+                      p->log.summary().steps, steps, out.string());
+      std::rethrow_exception(failure);
+    }
+    ctx.log().info("flight {}: {} steps in {:.2f} s", end["reason"].get<std::string>(), p->log.summary().steps, wall_s);
   });
 }

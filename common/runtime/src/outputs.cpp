@@ -6,17 +6,52 @@
 
 namespace tandem::runtime {
 
+namespace {
+void write_line(std::FILE* f, const std::vector<std::string>& columns) {
+  for (size_t i = 0; i < columns.size(); ++i) std::fprintf(f, "%s%s", i ? "," : "", columns[i].c_str());
+  std::fputc('\n', f);
+}
+void write_line(std::FILE* f, const std::vector<double>& row) {
+  for (size_t i = 0; i < row.size(); ++i) std::fprintf(f, "%s%.17g", i ? "," : "", row[i]);
+  std::fputc('\n', f);
+}
+}  // namespace
+
 void write_trajectory_csv(const std::filesystem::path& path, const chain::FlightLog& log) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw std::runtime_error("cannot write " + path.string());
-  const auto& cols = log.columns();
-  for (size_t i = 0; i < cols.size(); ++i) std::fprintf(f, "%s%s", i ? "," : "", cols[i].c_str());
-  std::fputc('\n', f);
-  for (const auto& row : log.rows()) {
-    for (size_t i = 0; i < row.size(); ++i) std::fprintf(f, "%s%.17g", i ? "," : "", row[i]);
-    std::fputc('\n', f);
-  }
+  write_line(f, log.columns());
+  for (const auto& row : log.rows()) write_line(f, row);
   if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + path.string());
+}
+
+TrajectoryStream::TrajectoryStream(const std::filesystem::path& path, const std::vector<std::string>& columns)
+    : path_(path), file_(std::fopen(path.c_str(), "w")) {
+  if (!file_) throw std::runtime_error("cannot write " + path.string());
+  write_line(file_, columns);
+  flush();
+}
+
+TrajectoryStream::~TrajectoryStream() {
+  if (file_) std::fclose(file_);
+}
+
+void TrajectoryStream::append(const std::vector<double>& row) {
+  if (!file_) throw std::runtime_error("cannot write " + path_.string() + ": already closed");
+  write_line(file_, row);
+  flush();
+  ++rows_;
+}
+
+void TrajectoryStream::flush() {
+  if (std::fflush(file_) != 0) throw std::runtime_error("cannot write " + path_.string());
+}
+
+void TrajectoryStream::close() {
+  if (!file_) return;
+  std::FILE* f = file_;
+  file_ = nullptr;
+  if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + path_.string());
 }
 
 nlohmann::json summary_to_json(const chain::FlightSummary& s) {

@@ -331,6 +331,7 @@ void ServiceContext::heartbeat_loop() {
 namespace {
 std::atomic<ServiceContext*> g_context{nullptr};
 std::atomic<bool> g_signalled{false};
+std::atomic<int> g_stop_signal{0};
 
 void block_stop_signals(sigset_t& set) {
   sigemptyset(&set);
@@ -425,6 +426,8 @@ int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceCont
     int sig = 0;
     while (sigwait(&stop_signals, &sig) == 0) {
       if (sig == 0) continue;
+      int none = 0;
+      g_stop_signal.compare_exchange_strong(none, sig);   // the first one
       g_signalled.store(true);
       if (ServiceContext* ctx = g_context.load()) ctx->request_stop();
     }
@@ -439,22 +442,22 @@ int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceCont
     body(ctx);
     g_context.store(nullptr);
     return 0;
-  } catch (const config::ConfigError& e) {
-    std::cerr << who << ": " << e.what() << '\n';
-    return 2;
-  } catch (const bus::BusError& e) {
-    std::cerr << who << ": " << e.what() << '\n';
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << who << ": " << e.what() << '\n';
-    return 2;
-  } catch (const PeerTimeout& e) {
-    std::cerr << who << ": " << e.what() << '\n';
-    return 3;
   } catch (const std::exception& e) {
-    std::cerr << who << ": error: " << e.what() << '\n';
-    return 1;
+    const int code = exit_code_of(e);
+    std::cerr << who << ": " << (code == 1 ? "error: " : "") << e.what() << '\n';
+    return code;
   }
 }
+
+int exit_code_of(const std::exception& e) {
+  if (dynamic_cast<const config::ConfigError*>(&e) || dynamic_cast<const bus::BusError*>(&e) ||
+      dynamic_cast<const std::invalid_argument*>(&e)) {
+    return 2;
+  }
+  if (dynamic_cast<const PeerTimeout*>(&e)) return 3;
+  return 1;
+}
+
+int stop_signal() { return g_stop_signal.load(); }
 
 }  // namespace tandem::runtime

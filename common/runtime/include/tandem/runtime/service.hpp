@@ -338,6 +338,12 @@ std::optional<T> read_last(ServiceContext& ctx, const std::string& topic,
 /// The entry point of a service: parses the command line (with the options every service
 /// shares), builds the context and runs `body`. Exit codes: 0 clean stop, 1 runtime error,
 /// 2 bad command line, parameters, scenario or vendor, 3 peers missing for too long.
+/// The exit code ServiceMain::run returns when `body` throws `e`: 2 for a bad configuration,
+/// vendor or argument, 3 for a PeerTimeout, 1 otherwise.
+int exit_code_of(const std::exception& e);
+/// The first stop signal (SIGINT, SIGTERM, SIGHUP) the process received, 0 if none.
+int stop_signal();
+
 class ServiceMain {
  public:
   ServiceMain(std::string kind, std::string description);
