@@ -23,7 +23,7 @@ TOOLS_DIR = os.path.join(SOURCE_DIR, "tools")
 ENTRY = os.path.join(TOOLS_DIR, "tandem")
 sys.path.insert(0, TOOLS_DIR)
 
-from tandem_cli import compose, procinfo  # noqa: E402
+from tandem_cli import compose, procinfo, run_end  # noqa: E402
 from tandem_cli.errors import UsageError  # noqa: E402
 from tandem_cli.interpolate import interpolate  # noqa: E402
 
@@ -72,6 +72,12 @@ if opt("--after"):  # NAME=COUNT: wait until NAME has started COUNT times
             entry.startswith(other + "-") and entry.endswith(".json")
             for entry in os.listdir(record_dir)) < int(count):
         time.sleep(0.05)
+if opt("--record-rows"):  # a plant's flight record: trajectory.csv with N rows, summary.json
+    out = os.environ["TANDEM_OUT"]
+    with open(os.path.join(out, "trajectory.csv"), "w") as handle:
+        handle.write("t_s,x_m\\n" + "".join(f"{{k * 0.001:.3f}},0\\n" for k in range(int(opt("--record-rows")))))
+    with open(os.path.join(out, "summary.json"), "w") as handle:
+        json.dump({{"scenario": "fake", "end": json.loads(opt("--plant-end", "{{}}"))}}, handle)
 time.sleep(float(opt("--exit-after", "3600")))
 if opt("--message"):
     print(opt("--message"), flush=True)
@@ -147,6 +153,11 @@ class RunnerCase(unittest.TestCase):
     def processes(self):
         with open(os.path.join(self.out, "processes.json")) as handle:
             return {entry["name"]: entry for entry in json.load(handle)}
+
+    def end(self):
+        """summary.json `end`: how the run ended."""
+        with open(os.path.join(self.out, "summary.json")) as handle:
+            return json.load(handle)["end"]
 
     def assert_all_gone(self):
         pids = [r["pid"] for runs in self.recorded().values() for r in runs]
@@ -404,7 +415,71 @@ class RunTest(RunnerCase):
         table = self.processes()
         self.assertEqual(table["allocator"]["exit_code"], 3)
         self.assertEqual(table["agent-1"]["stopped_with"], "SIGINT")
+        end = self.end()
+        self.assertEqual(end["reason"], "service-failed")
+        self.assertEqual(end["exit_code"], 1)
+        self.assertEqual(end["service"], {"name": "allocator", "exit_code": 3, "signal": None,
+                                          "restarts": 0})
+        self.assertIn("service 'allocator' failed (exit code 3)", end["detail"])
+        # This fake plant writes no flight record: the runner says so, and counts no rows.
+        self.assertIn("the plant wrote no flight record", end["detail"])
+        self.assertIsNone(end["steps_flown"])
+        self.assertIsNone(end["trajectory_rows"])
         self.assert_all_gone()
+
+    def test_plant_record_is_kept_and_the_end_says_why(self):
+        plant_end = {"reason": "signal", "detail": "stopped by SIGINT", "exit_code": 0,
+                     "steps_flown": 61}
+        services = {
+            "agent-1": fake("agent-1", "--exit-after", 0.3, "--exit-code", 9),
+            "plant": fake("plant", "--record-rows", 7, "--plant-end", json.dumps(plant_end),
+                          "--exit-after", 1.0, "--exit-code", 3, "--message",
+                          "plant: no rotor command from any agent", depends_on=["agent-1"]),
+        }
+        # agent-1 fails first: the run ends as service-failed, the plant stopped by SIGINT.
+        result = self.run_system(services)
+        self.assertEqual(result.returncode, 1, result.stderr)
+        end = self.end()
+        self.assertEqual(end["reason"], "service-failed")
+        self.assertEqual(end["service"]["name"], "agent-1")
+        self.assertEqual(end["service"]["exit_code"], 9)
+        self.assertEqual(end["steps_flown"], 61)
+        self.assertEqual(end["trajectory_rows"], 7)
+        self.assertEqual(end["plant"], plant_end)
+        with open(os.path.join(self.out, "summary.json")) as handle:
+            self.assertEqual(json.load(handle)["scenario"], "fake")
+
+    def test_plant_exit_code_3_is_a_peer_timeout(self):
+        plant_end = {"reason": "peer-timeout", "detail": "no rotor command", "exit_code": 3,
+                     "steps_flown": 40}
+        services = {
+            "agent-1": fake("agent-1"),
+            "plant": fake("plant", "--record-rows", 4, "--plant-end", json.dumps(plant_end),
+                          "--exit-after", 0.3, "--exit-code", 3, "--message",
+                          "plant: no rotor command from any agent", depends_on=["agent-1"]),
+        }
+        result = self.run_system(services)
+        self.assertEqual(result.returncode, 1, result.stderr)
+        end = self.end()
+        self.assertEqual(end["reason"], "peer-timeout")
+        self.assertEqual(end["exit_code"], 1)
+        self.assertEqual(end["service"]["name"], "plant")
+        self.assertEqual(end["service"]["exit_code"], 3)
+        self.assertIn("plant: no rotor command from any agent", end["detail"])
+        self.assertEqual((end["steps_flown"], end["trajectory_rows"]), (40, 4))
+        self.assertEqual(end["plant"], plant_end)
+
+    def test_completed_run_says_so(self):
+        plant_end = {"reason": "completed", "detail": "", "exit_code": 0, "steps_flown": 30}
+        services = {"plant": fake("plant", "--record-rows", 3, "--plant-end",
+                                  json.dumps(plant_end), "--exit-after", 0.2)}
+        result = self.run_system(services)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        end = self.end()
+        self.assertEqual((end["reason"], end["exit_code"], end["steps_flown"], end["trajectory_rows"]),
+                         ("completed", 0, 30, 3))
+        self.assertNotIn("service", end)
+        self.assertEqual(end["plant"], plant_end)
 
     def test_stop_escalates_to_sigterm_and_sigkill(self):
         services = {
@@ -471,6 +546,9 @@ class RunTest(RunnerCase):
         result = self.run_system(services, "--timeout-s", "1.5")
         self.assertEqual(result.returncode, 1)
         self.assertIn("timed out after 1.5 s; still running: agent-1, plant", result.stderr)
+        end = self.end()
+        self.assertEqual((end["reason"], end["exit_code"]), ("timeout", 1))
+        self.assertIn("timed out after 1.5 s", end["detail"])
         self.assert_all_gone()
 
     def test_sigterm_to_the_runner_stops_every_service(self):
@@ -488,6 +566,10 @@ class RunTest(RunnerCase):
         self.assertEqual(runner.returncode, 128 + signal.SIGTERM, stderr)
         self.assertIn("interrupted by SIGTERM", stderr)
         self.assertEqual(self.processes()["agent-1"]["stopped_with"], "SIGTERM")
+        end = self.end()
+        self.assertEqual((end["reason"], end["exit_code"]), ("signal", 128 + signal.SIGTERM))
+        self.assertEqual(end["detail"], "interrupted by SIGTERM; the plant wrote no flight record "
+                                        "(trajectory.csv, summary.json missing)")
         self.assert_all_gone()
 
 
@@ -545,6 +627,32 @@ class UpDownTest(RunnerCase):
         self.assertEqual(result.returncode, 2)
         self.assertFalse(os.path.exists(self.env["TANDEM_STATE_DIR"]))
         self.assertEqual(self.recorded(), {})
+
+
+class RunEndTest(unittest.TestCase):
+    def test_a_row_cut_off_by_a_kill_is_not_counted(self):
+        with tempfile.TemporaryDirectory() as out:
+            self.assertIsNone(run_end.trajectory_rows(out))
+            path = os.path.join(out, "trajectory.csv")
+            with open(path, "w") as handle:
+                handle.write("t_s,x_m\n")
+            self.assertEqual(run_end.trajectory_rows(out), 0)
+            with open(path, "a") as handle:
+                handle.write("0,1\n0.01,2\n0.02,")
+            self.assertEqual(run_end.trajectory_rows(out), 2)
+
+    def test_a_summary_that_is_not_an_object_is_left_alone(self):
+        with tempfile.TemporaryDirectory() as out:
+            with open(os.path.join(out, "summary.json"), "w") as handle:
+                handle.write("[1]")
+            path, end = run_end.record(out, "timeout", "timed out", 1)
+            self.assertEqual(os.path.basename(path), "end.json")
+            with open(os.path.join(out, "summary.json")) as handle:
+                self.assertEqual(handle.read(), "[1]")
+            with open(path) as handle:
+                self.assertEqual(json.load(handle), {"end": end})
+            self.assertEqual(end, {"reason": "timeout", "detail": "timed out", "exit_code": 1,
+                                   "steps_flown": None, "trajectory_rows": None})
 
 
 class BuildTreeTest(unittest.TestCase):

@@ -4,7 +4,7 @@ import os
 import sys
 import time
 
-from . import fault, fault_table, hosts, netns, options, paths, progress, report
+from . import fault, fault_table, hosts, netns, options, paths, progress, report, run_end
 from .command import Subcommand
 from .errors import RunFailure
 from .plan import build_plan, prepare_out_dir
@@ -82,7 +82,7 @@ def run(args):
             supervisor.start_all(should_abort=lambda: signals.received is not None)
             failure = _watch(supervisor, plan, args, signals, started, injector)
         except RunFailure as error:
-            failure = str(error)
+            failure = run_end.Failure("start-failed", str(error))
         finally:
             args.progress.close()
             injector.release()
@@ -91,6 +91,8 @@ def run(args):
                 network.remove()
             report.write_processes(out_dir, supervisor.records())
     _report_sigkills(killed)
+    exit_code = signals.exit_code if signals.received else 1 if failure else 0
+    _record_end(out_dir, failure, signals, exit_code)
     summary = _save_faults(out_dir, injector) if faults else None
     if not args.quiet:
         status = "failed" if failure or signals.received else "finished"
@@ -106,8 +108,23 @@ def run(args):
         return signals.exit_code
     if failure:
         print(f"tandem run: {failure}", file=sys.stderr)
-        return 1
-    return 0
+    return exit_code
+
+
+def _record_end(out_dir, failure, signals, exit_code):
+    """summary.json `end`: how and why the run ended (run_end)."""
+    if signals.received:
+        reason, detail, service = "signal", f"interrupted by {signals.name}", None
+        if failure:
+            detail += f" (after: {failure})"
+    elif failure:
+        reason, detail, service = failure.reason, failure.detail, failure.service
+    else:
+        reason, detail, service = "completed", "the plant finished the scenario", None
+    path, _ = run_end.record(out_dir, reason, detail, exit_code, service)
+    if os.path.basename(path) != fault_table.SUMMARY_FILE:
+        print(f"tandem run: {os.path.join(out_dir, fault_table.SUMMARY_FILE)} is not a JSON "
+              f"object; how the run ended is in {path}", file=sys.stderr)
 
 
 def _place_on_hosts(plan, layout, out_dir, bin_dir):
@@ -138,7 +155,7 @@ def _place_on_hosts(plan, layout, out_dir, bin_dir):
 
 
 def _watch(supervisor, plan, args, signals, started, injector):
-    """Poll until the plant finishes (None), or a failure (its message), or a signal."""
+    """Poll until the plant finishes (None), or a failure (run_end.Failure), or a signal."""
     deadline = started + args.timeout_s
     clean_exit = None  # (Exit, when) of a non-plant service that exited with code 0
     sampled = False
@@ -164,17 +181,22 @@ def _watch(supervisor, plan, args, signals, started, injector):
                             f"{event.service.spec.restart.describe()})")
             elif not event.clean or event.name == plan.plant:
                 injected = " (after an injected fault)" if event.injected else ""
-                return _failure_message(event.service) + injected
+                peer_timeout = (event.name == plan.plant and
+                                event.service.exit_code == run_end.PLANT_PEER_TIMEOUT_EXIT)
+                return run_end.Failure("peer-timeout" if peer_timeout else "service-failed",
+                                       _failure_message(event.service) + injected, event.service)
             elif clean_exit is None:
                 clean_exit = (event, now)
         if clean_exit and now - clean_exit[1] > CLEAN_EXIT_GRACE_S:
-            return _failure_message(clean_exit[0].service) + " (before the plant finished)"
+            return run_end.Failure("service-failed", _failure_message(clean_exit[0].service)
+                                   + " (before the plant finished)", clean_exit[0].service)
         if not sampled and supervisor.sample_dds(now):
             report.write_processes(plan.out_dir, supervisor.records())
             sampled = True
         if now >= deadline:
             running = ", ".join(supervisor.running()) or "nothing"
-            return f"timed out after {args.timeout_s:g} s; still running: {running}"
+            return run_end.Failure("timeout", f"timed out after {args.timeout_s:g} s; "
+                                              f"still running: {running}")
         injector.wait(POLL_S)
     return None
 
