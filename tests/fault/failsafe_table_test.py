@@ -248,9 +248,9 @@ class ActuatorDelay(FailsafeCase):
     (ERRATA "Delay tolerance": clean to about 5 ms, diverging beyond about 16 ms)."""
 
     def test_5_ms_keeps_the_error_under_5_cm(self):
-        # One flight. The bound is the tracking criterion of every push case (the fault-free
-        # push stays under 5 cm, docs/failsafe.md): 5 ms on the actuator path must not take the
-        # vehicle past it. Realtime: missed deadlines add to the 5 ms (docs/failsafe.md, "Known
+        # One flight. The bound is the tracking criterion of every push case, 5 cm (the
+        # fault-free push's largest error is 3.3 cm, docs/failsafe.md): 5 ms on the actuator
+        # path must not take the vehicle past it. Realtime: missed deadlines add to the 5 ms (docs/failsafe.md, "Known
         # limits"), so they are in the message.
         summary, _, _ = self.fly("cyclonedds", "delay:tandem/allocation@3.5=5", mode="realtime")
         timing = summary.get("timing") or {}
