@@ -392,6 +392,9 @@ class ChaosTest(FaultCase):
         self.addCleanup(self.tandem_cmd, "down", compose_file=compose_file)
         clock = os.path.join(self.env["TANDEM_STATE_DIR"], ".sim_clock")
         self.wait_for(lambda: fault.read_clock(clock) is not None, "the plant's sim clock")
+        # agent-1 is started before the plant, but nothing orders its first write (its start
+        # record) before the plant's clock: wait for it too.
+        self.wait_for(lambda: "agent-1" in self.recorded(), "agent-1's start record")
         self.assertEqual(self.recorded()["agent-1"][0]["env"]["TANDEM_SIM_CLOCK_FILE"], clock)
 
         for spec, message in (("kill:ghost", "unknown service 'ghost'; services are: agent-1, "
