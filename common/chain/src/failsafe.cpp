@@ -1,6 +1,7 @@
 #include "tandem/chain/failsafe.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace tandem::chain {
 
@@ -18,7 +19,8 @@ constexpr double kBelowGroundM = 0.05;
 }  // namespace
 
 InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
-  return InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1);
+  const auto latch = static_cast<long long>(std::llround(params.control.failsafe.flap_latch_s * params.control.rate_hz));
+  return InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1, latch);
 }
 
 const char* to_string(AgentMode mode) {

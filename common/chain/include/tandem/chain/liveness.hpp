@@ -19,8 +19,11 @@ struct LivenessTransition {
 
 class InputLiveness {
  public:
-  InputLiveness(int stale_after, int fresh_to_recover, int tolerance)
-      : stale_after_(stale_after), fresh_to_recover_(fresh_to_recover), tolerance_(tolerance) {}
+  /// `latch_within`: an input lost again within this many periods of its hand-back is not
+  /// handed back again (0: never latch). A flapping input (a lossy link) would otherwise toggle
+  /// the consumer between its failsafe and normal every few periods.
+  InputLiveness(int stale_after, int fresh_to_recover, int tolerance, long long latch_within = 0)
+      : stale_after_(stale_after), fresh_to_recover_(fresh_to_recover), tolerance_(tolerance), latch_within_(latch_within) {}
 
   /// Records the step of a sample as it arrives.
   void saw(long long step) {
@@ -47,9 +50,10 @@ class InputLiveness {
     last_evaluated_ = k;
     if (fresh(k)) {
       ever_fresh_ = true;
-      if (!live_ && ++fresh_run_ >= fresh_to_recover_) {
+      if (!live_ && !latched_ && ++fresh_run_ >= fresh_to_recover_) {
         live_ = true;
         fresh_run_ = 0;
+        handed_back_ = k;
         return LivenessTransition{true, std::to_string(fresh_to_recover_) + " consecutive fresh samples"};
       }
       return std::nullopt;
@@ -57,7 +61,12 @@ class InputLiveness {
     fresh_run_ = 0;
     if (live_ && ever_fresh_ && age(k) >= stale_after_) {
       live_ = false;
-      return LivenessTransition{false, "no sample for " + std::to_string(age(k)) + " periods"};
+      std::string reason = "no sample for " + std::to_string(age(k)) + " periods";
+      if (latch_within_ > 0 && handed_back_ && k - *handed_back_ <= latch_within_) {
+        latched_ = true;
+        reason += ", lost again " + std::to_string(k - *handed_back_) + " periods after its hand-back: not handed back again";
+      }
+      return LivenessTransition{false, reason};
     }
     return std::nullopt;
   }
@@ -67,12 +76,16 @@ class InputLiveness {
   /// True once the input was fresh: only then may a consumer stop waiting for it (the first
   /// samples after start-up may take long; there is nothing to lose before them).
   bool established() const { return ever_fresh_; }
+  /// Lost again soon after a hand-back: stays lost.
+  bool latched() const { return latched_; }
 
  private:
   int stale_after_;
   int fresh_to_recover_;
   int tolerance_;
-  std::optional<long long> newest_;
+  long long latch_within_;
+  std::optional<long long> newest_, handed_back_;
+  bool latched_ = false;
   std::optional<long long> last_evaluated_, origin_;
   bool live_ = true;
   bool ever_fresh_ = false;

@@ -176,6 +176,10 @@ struct FailsafeParams {
   double state_loss_hold_s = 0.5;                 // state lost: hold the last command this long
   double state_loss_ramp_s = 2.0;                 // then ramp the thrust down over this time
   int handback_blend_steps = 500;                 // bumpless: blend from local to chain command
+  /// An input lost again within this time of its hand-back stays lost (a flapping link: 50 %
+  /// dropped samples toggled the agents between their local controller and the chain, each on
+  /// its own samples, every few periods); 0: never latch.
+  double flap_latch_s = 5.0;
   /// Loss-of-control watchdog of the agents (e.g. too much delay in the loop): above either
   /// limit the chain no longer flies the vehicle and the agents land on their local controller.
   double watchdog_max_tilt_deg = 25.0;
