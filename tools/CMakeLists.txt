@@ -1,4 +1,4 @@
-foreach(part sim bench monitor netdelay)
+foreach(part sim bench monitor netdelay faultspec)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -101,6 +101,9 @@ class SpecTest(unittest.TestCase):
                                               "drop:tandem/setpoint@15+2=0.3"),
             "corrupt:tandem/reference@0+.5": ("corrupt", "tandem/reference", 0.0, 0.5, None,
                                               "corrupt:tandem/reference@0+0.5"),
+            # The parser reads a short topic name in full, and any decimal or exponent form.
+            "corrupt:state@1e1+2.5e-1": ("corrupt", "tandem/state", 10.0, 0.25, None,
+                                         "corrupt:tandem/state@10+0.25"),
         }
         for text, (kind, target, t_s, duration, value, canonical) in cases.items():
             with self.subTest(text=text):
@@ -109,7 +112,7 @@ class SpecTest(unittest.TestCase):
                                   parsed.value), (kind, target, t_s, duration, value))
                 self.assertEqual(parsed.canonical(), canonical)
         faults = fault.parse_all(["kill:ctrl@1", "delay:a@1=5", "corrupt:b@2+1"], SERVICES)
-        self.assertEqual(fault.bus_env(faults), "delay:a@1=5;corrupt:b@2+1")
+        self.assertEqual(fault.bus_env(faults), "delay:tandem/a@1=5;corrupt:tandem/b@2+1")
         self.assertIsNone(fault.bus_env(faults[:1]))
 
     def test_now_and_omitted_time_only_for_chaos(self):
@@ -119,34 +122,38 @@ class SpecTest(unittest.TestCase):
         self.assertEqual((stop.target, stop.t_s, stop.duration_s), ("agent-1", None, 1.5))
         with self.assertRaisesRegex(UsageError, "only for 'tandem chaos'"):
             fault.parse("kill:ctrl@now", SERVICES)
-        with self.assertRaisesRegex(UsageError, "missing '@T'"):
+        with self.assertRaisesRegex(UsageError, "no '@' after the service"):
             fault.parse("kill:ctrl", SERVICES)
         with self.assertRaisesRegex(UsageError, "bus-level fault"):
             fault.parse("delay:a@1=5", SERVICES, allow_now=True, process_only=True)
 
     def test_invalid_specs_name_the_spec_and_the_expected_form(self):
         cases = [
-            ("explode:ctrl@1", "unknown fault kind 'explode'; kinds are: kill, stop, restart"),
-            ("kill", "expected KIND:TARGET@T"),
-            ("kill:ghost@1", "unknown service 'ghost'; services are: agent-1, agent-2, ctrl, "
-                             "plant"),
-            ("kill:@1", "missing the service"),
-            ("kill:ctrl@soon", "time 'soon' is not a number of seconds"),
-            ("kill:ctrl@1.5.2", "is not a number of seconds"),
-            ("kill:ctrl@-3", "time '-3' must not be negative"),
+            # The parser's messages (bus::parse_fault_spec, through tandem-faultspec).
+            ("explode:ctrl@1", "unknown kind 'explode': expected delay, drop, corrupt, kill, "
+                               "stop, restart, netem or partition"),
+            ("kill", "no ':' after the kind: expected delay:TOPIC@T=MS"),
+            ("kill:@1", "service '' is not a valid name"),
+            ("kill:ctrl@soon", "start time T 'soon' is not a finite number"),
+            ("kill:ctrl@1.5.2", "start time T '1.5.2' is not a finite number"),
+            ("kill:ctrl@-3", "start time T = -3 is negative"),
             ("kill:ctrl@3+1", "kill takes no '+D'"),
-            ("kill:ctrl@3=1", "kill takes no '=VALUE'"),
-            ("stop:ctrl@3", "missing '+D'"),
-            ("stop:ctrl@3+0", "duration '0' must be greater than 0"),
-            ("stop:ctrl@3+-1", "duration '-1' must not be negative"),
-            ("drop:tandem/state@1+2", "missing '=P'"),
-            ("drop:tandem/state@1+2=1.5", "probability '1.5' is not a number from 0 to 1"),
-            ("drop:tandem/state@1+2=-0.1", "probability '-0.1'"),
-            ("delay:tandem/state@1=fast", "delay 'fast' is not a positive number"),
-            ("delay:tandem/state@1=0", "delay '0' is not a positive number"),
+            ("kill:ctrl@3=1", "unexpected '=1'"),
+            ("stop:ctrl@3", "no '+D' duration"),
+            ("stop:ctrl@3+0", "duration D = 0 is not positive"),
+            ("stop:ctrl@3+-1", "duration D = -1 is not positive"),
+            ("drop:tandem/state@1+2", "no '=P' value"),
+            ("drop:tandem/state@1+2=1.5", "fraction P = 1.5 is outside [0, 1]: expected "
+                                          "drop:TOPIC@T+D=P"),
+            ("drop:tandem/state@1+2=-0.1", "fraction P = -0.1"),
+            ("delay:tandem/state@1=fast", "delay MS 'fast' is not a finite number"),
+            ("delay:tandem/state@1=0", "delay MS = 0 is not positive"),
             ("delay:bad topic@1=5", "topic 'bad topic'"),
             ("corrupt:tandem/@1+1", "topic 'tandem/'"),
             ("corrupt:rotor-cmd@1+1", "topic 'rotor-cmd'"),
+            # What the parser cannot know: the compose file's services.
+            ("kill:ghost@1", "unknown service 'ghost'; services are: agent-1, agent-2, ctrl, "
+                             "plant"),
         ]
         for text, message in cases:
             with self.subTest(text=text):
@@ -154,6 +161,11 @@ class SpecTest(unittest.TestCase):
                     fault.parse(text, SERVICES)
                 self.assertIn(message, str(caught.exception))
                 self.assertIn(repr(text), str(caught.exception))
+
+    def test_one_parser_call_for_all_specs_names_the_bad_one(self):
+        with self.assertRaises(UsageError) as caught:
+            fault.parse_all(["kill:ctrl@1", "drop:state@1+1=2", "kill:ghost@1"], SERVICES)
+        self.assertIn("--fault: fault spec 'drop:state@1+1=2'", str(caught.exception))
 
     def test_table_pairs_each_fault_with_the_next_failsafe(self):
         records = [
@@ -216,9 +228,10 @@ class RunFaultTest(FaultCase):
         services = {"ctrl": fake("ctrl"), "plant": plant(depends_on=["ctrl"])}
         cases = [("kill:ghost@3", "--fault 'kill:ghost@3': unknown service 'ghost'; services "
                                   "are: ctrl, plant"),
-                 ("drop:tandem/state@1+1=2", "--fault 'drop:tandem/state@1+1=2': probability"),
-                 ("kill:ctrl@-1", "must not be negative"),
-                 ("nap:ctrl@1", "unknown fault kind 'nap'")]
+                 ("drop:tandem/state@1+1=2", "tandem run: --fault: fault spec "
+                                             "'drop:tandem/state@1+1=2': fraction P = 2"),
+                 ("kill:ctrl@-1", "start time T = -1 is negative"),
+                 ("nap:ctrl@1", "unknown kind 'nap'")]
         for spec, message in cases:
             with self.subTest(spec=spec):
                 result = self.run_system(services, "--fault", spec)
@@ -397,7 +410,7 @@ class ChaosTest(FaultCase):
         for spec, message in (("kill:ghost", "unknown service 'ghost'; services are: agent-1, "
                                              "agent-2, plant"),
                               ("delay:tandem/state@1=5", "bus-level fault"),
-                              ("stop:agent-1@now", "missing '+D'")):
+                              ("stop:agent-1@now", "no '+D' duration")):
             with self.subTest(spec=spec):
                 bad = self.tandem_cmd("chaos", spec, compose_file=compose_file)
                 self.assertEqual(bad.returncode, 2, bad.stderr)

@@ -79,20 +79,20 @@ class LinkFaultSpecs(unittest.TestCase):
         # Link faults are fired by the runner: they never reach TANDEM_FAULTS.
         self.assertIsNone(fault.bus_env([netem, partition]))
         self.assertEqual(fault.bus_env([netem, fault.parse("delay:state@1=5", SERVICES)]),
-                         "delay:state@1=5")
+                         "delay:tandem/state@1=5")
         self.assertEqual(fault.Entry(netem).status, "pending")
 
     def test_rejections(self):
         cases = {
             "netem:uav-9@1=5": "unknown host 'uav-9'; hosts are: ground, flight, uav-1",
             "netem:uav-1@1=0": "does nothing",
-            "netem:uav-1@1=x": "delay 'x' is not a number of milliseconds",
-            "netem:uav-1@1=5,burst=2": "expected jitter=MS or loss=PCT",
-            "netem:uav-1@1=5,loss=101": "loss '101' is not a percentage from 0 to 100",
+            "netem:uav-1@1=x": "delay MS 'x' is not a finite number",
+            "netem:uav-1@1=5,burst=2": "'burst=2' is not jitter=MS or loss=PCT",
+            "netem:uav-1@1=5,loss=101": "loss PCT = 101 is outside [0, 100]",
             "netem:uav-1@1=5,jitter=1,jitter=2": "jitter given twice",
-            "netem:uav-1@1": "missing '=MS[,jitter=MS][,loss=PCT]'",
-            "partition:uav-1@1": "missing '+D'",
-            "partition:uav-1@1+0": "must be greater than 0",
+            "netem:uav-1@1": "no '=MS' value: expected netem:HOST@T=MS[,jitter=MS][,loss=PCT]",
+            "partition:uav-1@1": "no '+D' duration",
+            "partition:uav-1@1+0": "duration D = 0 is not positive",
             "partition:plant@1+1": "unknown host 'plant'",
         }
         for text, message in cases.items():

@@ -21,6 +21,12 @@ SOURCE_DIR = os.environ.get("TANDEM_SOURCE_DIR") or os.path.abspath(
     os.path.join(os.path.dirname(__file__), "..", ".."))
 TOOLS_DIR = os.path.join(SOURCE_DIR, "tools")
 ENTRY = os.path.join(TOOLS_DIR, "tandem")
+BUILD_DIR = os.environ.get("TANDEM_BUILD_DIR") or os.path.join(SOURCE_DIR, "build")
+# The fault grammar's parser (tools/faultspec), which the runner runs: the fake bin
+# directories get a link to it, and this process (tests that call tandem_cli.fault) its path.
+FAULTSPEC = (os.environ.get("TANDEM_FAULTSPEC")
+             or os.path.join(BUILD_DIR, "bin", "tandem-faultspec"))
+os.environ["TANDEM_FAULTSPEC"] = FAULTSPEC
 sys.path.insert(0, TOOLS_DIR)
 
 from tandem_cli import compose, procinfo  # noqa: E402
@@ -103,6 +109,8 @@ class RunnerCase(unittest.TestCase):
         # Invoked through a symlink, as <build>/bin/tandem: services are found beside it.
         self.tandem = os.path.join(self.bin, "tandem")
         os.symlink(ENTRY, self.tandem)
+        if os.path.exists(FAULTSPEC):
+            os.symlink(FAULTSPEC, os.path.join(self.bin, "tandem-faultspec"))
         self.scenario = self._write("scenario.yaml", "duration_s: 1\n")
         self.params = self._write("params.yaml", "rate_hz: 1000\n")
         self.env = {key: value for key, value in os.environ.items()

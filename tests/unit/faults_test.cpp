@@ -143,6 +143,37 @@ TEST(FaultPlanParse, BadSpecsAreRejectedNamingTheSpec) {
   expect_rejected("stop:agent-1@1", "no '+D'");
 }
 
+TEST(FaultPlanParse, LinkKindsAndImmediateFaults) {
+  const auto netem = bus::parse_fault_spec("netem:uav-1@4s=5ms,jitter=1,loss=2%");
+  EXPECT_EQ(netem.kind, bus::FaultKind::netem);
+  EXPECT_TRUE(netem.acts_on_link());
+  EXPECT_FALSE(netem.acts_on_bus());
+  EXPECT_EQ(netem.target, "uav-1");
+  EXPECT_DOUBLE_EQ(netem.delay_ms, 5.0);
+  EXPECT_EQ(netem.jitter_ms, 1.0);
+  EXPECT_EQ(netem.loss_percent, 2.0);
+  EXPECT_EQ(netem.canonical(), "netem:uav-1@4=5,jitter=1,loss=2");
+  const auto partition = bus::parse_fault_spec("partition:uav-2@3+0.5");
+  EXPECT_EQ(partition.kind, bus::FaultKind::partition);
+  EXPECT_DOUBLE_EQ(partition.duration_s, 0.5);
+  EXPECT_TRUE(bus::FaultPlan::parse("netem:uav-1@1=5;partition:uav-1@2+1").empty());
+  expect_rejected("netem:uav-1@1=0", "does nothing");
+  expect_rejected("netem:uav-1@1=5,loss=101", "loss PCT = 101 is outside [0, 100]");
+  expect_rejected("netem:uav-1@1=5,burst=2", "'burst=2' is not jitter=MS or loss=PCT");
+  expect_rejected("netem:uav-1@1=5,jitter=1,jitter=2", "jitter given twice");
+  expect_rejected("partition:uav-1@1", "no '+D'");
+
+  const bus::FaultParseOptions now{.allow_now = true};
+  EXPECT_TRUE(bus::parse_fault_spec("kill:agent-1", now).immediate);
+  EXPECT_TRUE(bus::parse_fault_spec("kill:agent-1@now", now).immediate);
+  const auto stop = bus::parse_fault_spec("stop:agent-1+1.5", now);
+  EXPECT_TRUE(stop.immediate);
+  EXPECT_DOUBLE_EQ(stop.duration_s, 1.5);
+  EXPECT_EQ(stop.canonical(), "stop:agent-1@now+1.5");
+  EXPECT_EQ(bus::parse_fault_spec("drop:state@1e-1+2.5e+0=0.25").canonical(), "drop:tandem/state@0.1+2.5=0.25");
+  EXPECT_EQ(bus::fault_first_step(0.07, 0.01), 7);
+}
+
 TEST(FaultPlanParse, EmptySpecAndSecondBadSpecOfAList) {
   EXPECT_THROW(bus::parse_fault_spec("  "), bus::FaultSpecError);
   const std::string what = rejection("delay:state@1=20;drop:state@1+1=2");

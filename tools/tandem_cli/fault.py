@@ -11,20 +11,27 @@ Grammar (docs/runner.md, "Fault injection"):
     netem:HOST@T=MS[,jitter=MS][,loss=PCT]   link (--hosts): tc netem on the host's link
     partition:HOST@T+D     link (--hosts): the host's link down for D seconds (wall time)
 
-T and D are seconds: `12`, `12.5` or `12s`. For `tandem chaos`, `@now` or no `@T` at all
-means immediately.
+T and D are seconds: `12`, `12.5`, `1e1` or `12s`. For `tandem chaos`, `@now` or no `@T` at
+all means immediately. The grammar has one parser, the bus layer's (bus::parse_fault_spec in
+common/bus/src/faults.cpp), run here as `tandem-faultspec` once per command with every spec;
+this module adds what the parser cannot know (services, hosts, which kinds a command takes)
+and fires the faults.
 
 Sim time is read from the file the plant keeps replacing (TANDEM_SIM_CLOCK_FILE): polling a
 small file every few milliseconds is the only coupling the runner needs with the plant, and
 it works the same whether the plant is a child of `run` or of the `up` supervisor."""
 
+import json
 import math
 import os
-import re
+import shutil
 import signal
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 
+from . import paths
 from .errors import UsageError
 
 CLOCK_FILE_NAME = ".sim_clock"
@@ -68,23 +75,20 @@ KINDS = {kind.name: kind for kind in (
 PROCESS_KINDS = tuple(name for name, kind in KINDS.items() if kind.process)
 LINK_KINDS = tuple(name for name, kind in KINDS.items() if kind.link)
 
-_SECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)s?$")
-_MILLISECONDS = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)(?:ms)?$")
-_NUMBER = re.compile(r"^(\d+(?:\.\d*)?|\.\d+)$")
-# Topic names as the bus layer's parser accepts them (common/bus/src/faults.cpp): letters,
-# digits, '_' and inner '/'; a name without '/' is short for tandem/NAME there.
-_TOPIC = re.compile(r"^[A-Za-z0-9_](?:[A-Za-z0-9_/]*[A-Za-z0-9_])?$")
+FAULTSPEC = "tandem-faultspec"
+FAULTSPEC_ENV = "TANDEM_FAULTSPEC"
 
 
 @dataclass(frozen=True)
 class Fault:
     kind: str
-    target: str
+    target: str  # topics in full (the parser reads `state` as `tandem/state`)
     t_s: float | None  # sim time; None: immediately (`tandem chaos ...@now`)
     duration_s: float | None = None
     value: float | None = None  # delay, netem: milliseconds; drop: probability
     spec: str = ""  # as written
     options: tuple = ()  # netem: (("jitter", ms), ("loss", percent)) as given
+    canonical_text: str = ""  # the parser's canonical form
 
     @property
     def process(self):
@@ -103,20 +107,13 @@ class Fault:
         return dict(self.options).get(name)
 
     def canonical(self):
-        """The spec with plain decimal numbers (seconds, milliseconds, probability), no units:
-        the form TANDEM_FAULTS carries, so the services' parser needs no unit handling."""
-        text = f"{self.kind}:{self.target}@{'now' if self.t_s is None else _plain(self.t_s)}"
-        if self.duration_s is not None:
-            text += f"+{_plain(self.duration_s)}"
-        if self.value is not None:
-            text += f"={_plain(self.value)}"
-        for name, value in self.options:
-            text += f",{name}={_plain(value)}"
-        return text
+        """The spec with plain decimal numbers (seconds, milliseconds, probability), no units,
+        the topic in full: the form TANDEM_FAULTS carries (tandem-faultspec's `canonical`)."""
+        return self.canonical_text
 
 
 def _plain(number):
-    # Fixed notation: an exponent such as 1e+20 would read as T+D.
+    """A number for a message, in fixed notation: 1.5, 0.25."""
     return f"{number:.6f}".rstrip("0").rstrip(".")
 
 
@@ -124,17 +121,86 @@ def grammar():
     return ", ".join(kind.form() for kind in KINDS.values())
 
 
+def parser_path():
+    """The grammar's one parser, tandem-faultspec (the bus layer's bus::parse_fault_spec):
+    $TANDEM_FAULTSPEC, else beside the services ($TANDEM_BIN_DIR or beside the invoked
+    `tandem`), else <repo>/build/bin, else PATH."""
+    explicit = os.environ.get(FAULTSPEC_ENV)
+    if explicit:
+        return explicit
+    candidates = [os.path.join(paths.bin_dir(sys.argv[0] or "."), FAULTSPEC),
+                  os.path.join(paths.REPO_DIR, "build", "bin", FAULTSPEC)]
+    for candidate in candidates:
+        if os.access(candidate, os.X_OK):
+            return candidate
+    found = shutil.which(FAULTSPEC)
+    if found:
+        return found
+    raise UsageError(f"cannot check fault specs: {FAULTSPEC} (the fault grammar's parser) is "
+                     f"not in {' or '.join(os.path.dirname(c) for c in candidates)} nor on PATH; "
+                     f"build the project or set ${FAULTSPEC_ENV}")
+
+
+def parse_specs(texts, allow_now=False, dt_s=None):
+    """Every spec parsed by tandem-faultspec in one call: its JSON records, in order.
+
+    A bad spec: UsageError with the parser's message (it names the spec, the wrong part and the
+    expected form) and the index of the spec as its `index` attribute."""
+    texts = list(texts)
+    if not texts:
+        return []
+    command = [parser_path()]
+    if allow_now:
+        command.append("--allow-now")
+    if dt_s is not None:
+        command += ["--dt", repr(float(dt_s))]
+    # "--" so that a spec cannot be read as an option.
+    try:
+        done = subprocess.run(command + ["--", *texts], capture_output=True, text=True,
+                              timeout=60, check=False)
+    except OSError as error:
+        raise UsageError(f"cannot run {command[0]}: {error.strerror}") from None
+    if done.returncode == 0:
+        try:
+            return json.loads(done.stdout)["faults"]
+        except (ValueError, KeyError, TypeError):
+            raise UsageError(f"{command[0]} printed no plan: {done.stdout[:200]!r}") from None
+    error = None
+    for line in done.stdout.splitlines():
+        try:
+            error = json.loads(line)
+        except ValueError:
+            continue
+    message = (error or {}).get("error") or (done.stderr.strip().splitlines() or ["?"])[-1]
+    problem = UsageError(message)
+    problem.index = (error or {}).get("index")
+    raise problem
+
+
 def parse(text, services, source="--fault", allow_now=False, process_only=False, hosts=None):
     """One spec as a Fault; a UsageError naming source, the spec and the expected form.
 
     hosts: the host names of --hosts (None: no hosts, so no link faults)."""
-    where = f"{source} {text!r}"
-    name, sep, rest = text.strip().partition(":")
-    if not sep:
-        raise UsageError(f"{where}: expected KIND:TARGET@T...; forms are: {grammar()}")
-    if name not in KINDS:
-        raise UsageError(f"{where}: unknown fault kind {name!r}; kinds are: "
-                         f"{', '.join(KINDS)}")
+    return parse_all([text], services, source, allow_now, process_only, hosts)[0]
+
+
+def parse_all(texts, services, source="--fault", allow_now=False, process_only=False,
+              hosts=None):
+    """The specs as Faults: the grammar is tandem-faultspec's (one subprocess for all of
+    them); here only what the parser cannot know: the services of the compose file, the hosts
+    of --hosts, and which kinds the command takes."""
+    texts = list(texts)
+    try:
+        records = parse_specs(texts, allow_now=allow_now)
+    except UsageError as error:
+        raise UsageError(f"{source}: {error}") from None
+    return [_checked(text, record, services, source, process_only, hosts)
+            for text, record in zip(texts, records)]
+
+
+def _checked(text, record, services, source, process_only, hosts):
+    where = f"{source} {text.strip()!r}"
+    name = record["kind"]
     kind = KINDS[name]
     if process_only and not kind.process:
         what = ("a link fault, which needs the hosts of 'tandem run --hosts'" if kind.link else
@@ -144,129 +210,19 @@ def parse(text, services, source="--fault", allow_now=False, process_only=False,
     if kind.link and hosts is None:
         raise UsageError(f"{where}: {name!r} is a link fault between hosts: it needs "
                          f"--hosts FILE (without hosts there are no links)")
-    form = f"expected {kind.form()}"
-    value_text = None
-    if kind.value:
-        # netem's value holds '=' itself (jitter=MS): its value starts at the first one.
-        rest, sep, value_text = (rest.partition("=") if kind.link else rest.rpartition("="))
-        if not sep:
-            raise UsageError(f"{where}: missing '={kind.value}'; {form}")
-    elif "=" in rest:
-        raise UsageError(f"{where}: {name} takes no '=VALUE'; {form}")
-    target, at, when = rest.partition("@")
-    duration_text = None
-    if not at and allow_now:
-        # `stop:SERVICE+D` without @T: a service name cannot contain '+'.
-        target, plus, duration_text = target.partition("+")
-        when = "now"
-        if not plus:
-            duration_text = None
-    elif not at:
-        raise UsageError(f"{where}: missing '@T' (the sim time in seconds, e.g. @12.5); {form}")
-    elif kind.duration or "+" in when:
-        when, plus, duration_text = when.partition("+")
-        if not plus:
-            duration_text = None
-    _check_target(target, kind, hosts if kind.link else services, where, form)
-    t_s = _time(when, "time", where, form, allow_now)
-    duration_s = None
-    if kind.duration:
-        if duration_text is None:
-            raise UsageError(f"{where}: missing '+D' (the duration in seconds); {form}")
-        duration_s = _time(duration_text, "duration", where, form, allow_now=False)
-        if duration_s <= 0:
-            raise UsageError(f"{where}: duration {duration_text!r} must be greater than 0")
-    elif duration_text is not None:
-        raise UsageError(f"{where}: {name} takes no '+D'; {form}")
-    options = ()
-    if kind.name == "netem":
-        value, options = _netem_value(value_text, where, form)
-    elif kind.value:
-        value = _value(kind, value_text, where, form)
-    else:
-        value = None
-    return Fault(kind=name, target=target, t_s=t_s, duration_s=duration_s, value=value,
-                 spec=text.strip(), options=options)
-
-
-def parse_all(texts, services, source="--fault", allow_now=False, process_only=False,
-              hosts=None):
-    return [parse(text, services, source, allow_now, process_only, hosts) for text in texts]
-
-
-def _netem_value(text, where, form):
-    """DELAY_MS[,jitter=MS][,loss=PCT] -> (delay ms, options)."""
-    delay_text, *extras = [part.strip() for part in text.split(",")]
-    match = _MILLISECONDS.match(delay_text)
-    if not match:
-        raise UsageError(f"{where}: delay {delay_text!r} is not a number of milliseconds "
-                         f"(e.g. 5 or 5ms); {form}")
-    options = {}
-    for extra in extras:
-        key, sep, number = extra.partition("=")
-        if key not in ("jitter", "loss") or not sep:
-            raise UsageError(f"{where}: {extra!r}: expected jitter=MS or loss=PCT; {form}")
-        if key in options:
-            raise UsageError(f"{where}: {key} given twice; {form}")
-        if key == "jitter":
-            found = _MILLISECONDS.match(number.strip())
-            if not found:
-                raise UsageError(f"{where}: jitter {number!r} is not a number of milliseconds; "
-                                 f"{form}")
-            options[key] = float(found.group(1))
-        else:
-            found = _NUMBER.match(number.strip().rstrip("%"))
-            if not found or float(found.group(1)) > 100:
-                raise UsageError(f"{where}: loss {number!r} is not a percentage from 0 to "
-                                 f"100; {form}")
-            options[key] = float(found.group(1))
-    if float(match.group(1)) == 0 and not options:
-        raise UsageError(f"{where}: a netem of 0 ms without jitter or loss does nothing; {form}")
-    return float(match.group(1)), tuple((k, options[k]) for k in ("jitter", "loss")
-                                        if k in options)
-
-
-def _check_target(target, kind, services, where, form):
-    what = "service" if kind.process else "host" if kind.link else "topic"
-    if not target:
-        raise UsageError(f"{where}: missing the {what}; {form}")
-    if (kind.process or kind.link) and target not in services:
-        raise UsageError(f"{where}: unknown {what} {target!r}; {what}s are: "
+    target = record["target"]
+    if kind.process and target not in services:
+        raise UsageError(f"{where}: unknown service {target!r}; services are: "
                          f"{', '.join(services)}")
-    if kind.bus and not _TOPIC.match(target):
-        raise UsageError(f"{where}: topic {target!r}: expected letters, digits, '_' and '/' "
-                         f"inside (e.g. tandem/state, or state for tandem/state)")
-
-
-def _time(text, what, where, form, allow_now):
-    text = text.strip()
-    if allow_now and text in ("now", ""):
-        return None
-    if text == "now":
-        raise UsageError(f"{where}: '@now' is only for 'tandem chaos'; give the sim time in "
-                         f"seconds; {form}")
-    if text.startswith("-") and _SECONDS.match(text[1:]):
-        raise UsageError(f"{where}: {what} {text!r} must not be negative")
-    match = _SECONDS.match(text)
-    if not match:
-        now = " or 'now'" if allow_now and what == "time" else ""
-        raise UsageError(f"{where}: {what} {text!r} is not a number of seconds (e.g. 12, 12.5, "
-                         f"12s{now}); {form}")
-    return float(match.group(1))
-
-
-def _value(kind, text, where, form):
-    text = text.strip()
-    if kind.value == "MS":
-        match = _MILLISECONDS.match(text)
-        if not match or float(match.group(1)) <= 0:
-            raise UsageError(f"{where}: delay {text!r} is not a positive number of "
-                             f"milliseconds (e.g. 50 or 50ms); {form}")
-        return float(match.group(1))
-    match = _NUMBER.match(text)
-    if not match or not 0.0 <= float(text) <= 1.0:
-        raise UsageError(f"{where}: probability {text!r} is not a number from 0 to 1; {form}")
-    return float(text)
+    if kind.link and target not in hosts:
+        raise UsageError(f"{where}: unknown host {target!r}; hosts are: {', '.join(hosts)}")
+    options = tuple((key, record[field]) for key, field in (("jitter", "jitter_ms"),
+                                                             ("loss", "loss_percent"))
+                    if record.get(field) is not None)
+    return Fault(kind=name, target=target, t_s=record["t_s"],
+                 duration_s=record["duration_s"] if kind.duration else None,
+                 value=record["value"], spec=text.strip(), options=options,
+                 canonical_text=record["canonical"])
 
 
 def bus_env(faults):

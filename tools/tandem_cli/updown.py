@@ -106,10 +106,17 @@ def _claim(state_dir):
 
 
 def _spawn_supervisor(state_dir):
+    env = dict(os.environ)
+    try:
+        # The supervisor checks the specs of `tandem chaos` with the parser found from here
+        # (beside the invoked `tandem`); it runs from the source tree itself.
+        env[fault.FAULTSPEC_ENV] = os.path.abspath(fault.parser_path())
+    except UsageError:
+        pass  # chaos will say so
     with open(os.path.join(state_dir, state.SUPERVISOR_LOG), "w", encoding="utf-8") as log:
         return subprocess.Popen([sys.executable, paths.ENTRY_SCRIPT, "_supervise", state_dir],
                                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True, cwd="/")
+                                start_new_session=True, cwd="/", env=env)
 
 
 def _wait_until_started(state_dir, supervisor):

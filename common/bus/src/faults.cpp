@@ -17,6 +17,8 @@ std::string_view to_string(FaultKind kind) {
     case FaultKind::kill: return "kill";
     case FaultKind::stop: return "stop";
     case FaultKind::restart: return "restart";
+    case FaultKind::netem: return "netem";
+    case FaultKind::partition: return "partition";
   }
   return "?";
 }
@@ -24,8 +26,9 @@ std::string_view to_string(FaultKind kind) {
 namespace {
 
 constexpr const char* kGrammar =
-    "delay:TOPIC@T=MS, drop:TOPIC@T+D=P, corrupt:TOPIC@T+D, kill:SERVICE@T, stop:SERVICE@T+D or restart:SERVICE@T "
-    "(T, D in seconds of simulated time, MS in milliseconds, P a fraction in [0, 1])";
+    "delay:TOPIC@T=MS, drop:TOPIC@T+D=P, corrupt:TOPIC@T+D, kill:SERVICE@T, stop:SERVICE@T+D, restart:SERVICE@T, "
+    "netem:HOST@T=MS[,jitter=MS][,loss=PCT] or partition:HOST@T+D "
+    "(T, D in seconds of simulated time, MS in milliseconds, P a fraction in [0, 1], PCT a percentage)";
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
@@ -39,6 +42,14 @@ std::string format_number(double v) {
   return buf;
 }
 
+// Plain decimal, shortest round trip, never an exponent (an exponent's '+' would read as T+D).
+std::string plain_number(double v) {
+  char buf[512];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
+  if (ec != std::errc()) return format_number(v);
+  return std::string(buf, ptr);
+}
+
 [[noreturn]] void fail(std::string_view spec, const std::string& what, std::string_view expected) {
   throw FaultSpecError("fault spec '" + std::string(spec) + "': " + what + ": expected " + std::string(expected));
 }
@@ -49,6 +60,10 @@ std::string_view expected_form(FaultKind kind) {
     case FaultKind::drop: return "drop:TOPIC@T+D=P, e.g. drop:state@2+1=0.5 (drop a fraction P in [0, 1] during [T, T+D) s)";
     case FaultKind::corrupt: return "corrupt:TOPIC@T+D, e.g. corrupt:rotor_cmd@2+0.5 (during [T, T+D) s)";
     case FaultKind::stop: return "stop:SERVICE@T+D, e.g. stop:agent-1@3+0.5 (handled by the runner)";
+    case FaultKind::netem:
+      return "netem:HOST@T=MS[,jitter=MS][,loss=PCT], e.g. netem:uav-1@5=20,jitter=5,loss=10 (the host's link, "
+             "by the runner with --hosts)";
+    case FaultKind::partition: return "partition:HOST@T+D, e.g. partition:uav-1@5+0.5 (by the runner with --hosts)";
     default: return "kill:SERVICE@T or restart:SERVICE@T, e.g. kill:agent-1@3 (handled by the runner)";
   }
 }
@@ -86,9 +101,56 @@ bool valid_name(std::string_view name, bool topic) {
   return true;
 }
 
+// netem's value: MS[,jitter=MS][,loss=PCT].
+void parse_netem_value(std::string_view spec, std::string_view value, FaultSpec& out, std::string_view form) {
+  std::vector<std::string_view> parts;
+  while (true) {
+    const auto comma = value.find(',');
+    parts.push_back(trim(value.substr(0, comma)));
+    if (comma == std::string_view::npos) break;
+    value.remove_prefix(comma + 1);
+  }
+  out.delay_ms = parse_number(spec, parts[0], "delay MS", FaultKind::netem, "ms");
+  if (out.delay_ms < 0) fail(spec, "delay MS = " + std::string(parts[0]) + " is negative", form);
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    const auto eq = parts[i].find('=');
+    const std::string_view key = parts[i].substr(0, eq);
+    const std::string_view number = eq == std::string_view::npos ? std::string_view{} : parts[i].substr(eq + 1);
+    if (eq == std::string_view::npos || (key != "jitter" && key != "loss")) {
+      fail(spec, "'" + std::string(parts[i]) + "' is not jitter=MS or loss=PCT", form);
+    }
+    auto& slot = key == "jitter" ? out.jitter_ms : out.loss_percent;
+    if (slot) fail(spec, std::string(key) + " given twice", form);
+    if (key == "jitter") {
+      slot = parse_number(spec, number, "jitter MS", FaultKind::netem, "ms");
+      if (*slot < 0) fail(spec, "jitter MS = " + std::string(number) + " is negative", form);
+    } else {
+      slot = parse_number(spec, number, "loss PCT", FaultKind::netem, "%");
+      if (*slot < 0 || *slot > 100) fail(spec, "loss PCT = " + std::string(number) + " is outside [0, 100]", form);
+    }
+  }
+  if (out.delay_ms == 0 && !out.jitter_ms && !out.loss_percent) {
+    fail(spec, "a netem of 0 ms without jitter or loss does nothing", form);
+  }
+}
+
 }  // namespace
 
-FaultSpec parse_fault_spec(std::string_view raw) {
+std::string_view fault_grammar() { return kGrammar; }
+
+std::string FaultSpec::canonical() const {
+  std::string out = std::string(to_string(kind)) + ":" + target + "@" + (immediate ? "now" : plain_number(start_s));
+  const bool has_duration = kind == FaultKind::drop || kind == FaultKind::corrupt || kind == FaultKind::stop ||
+                            kind == FaultKind::partition;
+  if (has_duration) out += "+" + plain_number(duration_s);
+  if (kind == FaultKind::delay || kind == FaultKind::netem) out += "=" + plain_number(delay_ms);
+  if (kind == FaultKind::drop) out += "=" + plain_number(fraction);
+  if (jitter_ms) out += ",jitter=" + plain_number(*jitter_ms);
+  if (loss_percent) out += ",loss=" + plain_number(*loss_percent);
+  return out;
+}
+
+FaultSpec parse_fault_spec(std::string_view raw, const FaultParseOptions& options) {
   const std::string_view spec = trim(raw);
   if (spec.empty()) throw FaultSpecError(std::string("empty fault spec: expected ") + kGrammar);
   FaultSpec out;
@@ -103,25 +165,39 @@ FaultSpec parse_fault_spec(std::string_view raw) {
   else if (kind == "kill") out.kind = FaultKind::kill;
   else if (kind == "stop") out.kind = FaultKind::stop;
   else if (kind == "restart") out.kind = FaultKind::restart;
-  else fail(spec, "unknown kind '" + std::string(kind) + "'", "delay, drop, corrupt, kill, stop or restart");
+  else if (kind == "netem") out.kind = FaultKind::netem;
+  else if (kind == "partition") out.kind = FaultKind::partition;
+  else fail(spec, "unknown kind '" + std::string(kind) + "'", "delay, drop, corrupt, kill, stop, restart, netem or partition");
   const std::string_view form = expected_form(out.kind);
+  const bool topic = out.acts_on_bus();
+  const std::string what = topic ? "topic" : out.acts_on_link() ? "host" : "service";
 
-  const std::string_view rest = spec.substr(colon + 1);
+  std::string_view rest = spec.substr(colon + 1);
+  std::string_view target, timing;
   const auto at = rest.find('@');
-  if (at == std::string_view::npos) fail(spec, "no '@' after the " + std::string(out.acts_on_bus() ? "topic" : "service"), form);
-  const std::string_view target = rest.substr(0, at);
-  if (!valid_name(target, out.acts_on_bus())) {
-    fail(spec, std::string(out.acts_on_bus() ? "topic" : "service") + " '" + std::string(target) + "' is not a valid name",
-         out.acts_on_bus() ? "a topic like rotor_cmd or tandem/rotor_cmd (letters, digits, '_', '/')"
-                           : "a service name like agent-1 (letters, digits, '_', '-', '.')");
+  if (at != std::string_view::npos) {
+    target = rest.substr(0, at);
+    timing = rest.substr(at + 1);
+  } else if (options.allow_now) {
+    // "kill:agent-1", "stop:agent-1+2": a name holds neither '+' nor '='.
+    const auto end = std::min(rest.find('+'), rest.find('='));
+    target = rest.substr(0, end);
+    timing = end == std::string_view::npos ? std::string_view{} : rest.substr(end);
+  } else {
+    fail(spec, "no '@' after the " + what + " (T, the sim time in seconds, e.g. @12.5)", form);
   }
-  if (out.acts_on_bus()) {
+  if (!valid_name(target, topic)) {
+    fail(spec, what + " '" + std::string(target) + "' is not a valid name",
+         topic ? "a topic like rotor_cmd or tandem/rotor_cmd (letters, digits, '_', '/')"
+               : "a " + what + " name like " + (out.acts_on_link() ? "uav-1" : "agent-1") +
+                     " (letters, digits, '_', '-', '.')");
+  }
+  if (topic) {
     out.target = target.find('/') == std::string_view::npos ? "tandem/" + std::string(target) : std::string(target);
   } else {
     out.target = std::string(target);
   }
 
-  std::string_view timing = rest.substr(at + 1);
   std::string_view value;
   const auto eq = timing.find('=');
   const bool has_value = eq != std::string_view::npos;
@@ -129,21 +205,32 @@ FaultSpec parse_fault_spec(std::string_view raw) {
     value = timing.substr(eq + 1);
     timing = timing.substr(0, eq);
   }
-  const auto plus = find_plus(timing);
+  // Without '@T' the timing starts at '+' (or is empty); find_plus skips index 0.
+  const auto plus = !timing.empty() && timing.front() == '+' ? std::size_t{0} : find_plus(timing);
   const bool has_duration = plus != std::string_view::npos;
   const std::string_view start = has_duration ? timing.substr(0, plus) : timing;
 
-  const bool wants_duration = out.kind == FaultKind::drop || out.kind == FaultKind::corrupt || out.kind == FaultKind::stop;
-  const bool takes_duration = wants_duration;
-  const bool wants_value = out.kind == FaultKind::delay || out.kind == FaultKind::drop;
-  if (out.kind == FaultKind::delay && has_duration) fail(spec, "a delay has no duration (it lasts from T on)", form);
-  if (!takes_duration && has_duration) fail(spec, std::string(to_string(out.kind)) + " takes no '+D' duration", form);
+  const bool wants_duration = out.kind == FaultKind::drop || out.kind == FaultKind::corrupt ||
+                              out.kind == FaultKind::stop || out.kind == FaultKind::partition;
+  const bool wants_value = out.kind == FaultKind::delay || out.kind == FaultKind::drop || out.kind == FaultKind::netem;
+  if ((out.kind == FaultKind::delay || out.kind == FaultKind::netem) && has_duration) {
+    fail(spec, "a " + std::string(to_string(out.kind)) + " has no duration (it lasts from T on)", form);
+  }
+  if (!wants_duration && has_duration) fail(spec, std::string(to_string(out.kind)) + " takes no '+D' duration", form);
   if (wants_duration && !has_duration) fail(spec, "no '+D' duration after the start time", form);
-  if (wants_value && !has_value) fail(spec, std::string("no '=") + (out.kind == FaultKind::delay ? "MS" : "P") + "' value", form);
+  if (wants_value && !has_value) {
+    fail(spec, std::string("no '=") + (out.kind == FaultKind::drop ? "P" : "MS") + "' value", form);
+  }
   if (!wants_value && has_value) fail(spec, "unexpected '=" + std::string(value) + "'", form);
 
-  out.start_s = parse_number(spec, start, "start time T", out.kind, "s");
-  if (out.start_s < 0) fail(spec, "start time T = " + std::string(start) + " is negative", form);
+  if (options.allow_now && (start == "now" || start.empty())) {
+    out.immediate = true;
+  } else if (start == "now") {
+    fail(spec, "start time T 'now' is only for 'tandem chaos' (immediately); give the sim time in seconds", form);
+  } else {
+    out.start_s = parse_number(spec, start, "start time T", out.kind, "s");
+    if (out.start_s < 0) fail(spec, "start time T = " + std::string(start) + " is negative", form);
+  }
   if (has_duration) {
     const std::string_view d = timing.substr(plus + 1);
     out.duration_s = parse_number(spec, d, "duration D", out.kind, "s");
@@ -155,6 +242,8 @@ FaultSpec parse_fault_spec(std::string_view raw) {
   } else if (out.kind == FaultKind::drop) {
     out.fraction = parse_number(spec, value, "fraction P", out.kind);
     if (out.fraction < 0 || out.fraction > 1) fail(spec, "fraction P = " + std::string(value) + " is outside [0, 1]", form);
+  } else if (out.kind == FaultKind::netem) {
+    parse_netem_value(spec, value, out, form);
   }
   return out;
 }
@@ -353,6 +442,8 @@ std::shared_ptr<const TopicFaults> compile_topic_faults(const FaultPlan& plan, c
 }
 
 }  // namespace detail
+
+int64_t fault_first_step(double t_s, double dt_s) { return detail::first_step_at(t_s, dt_s); }
 
 void install_fault_plan(const FaultPlan& plan, double dt_s) {
   detail::check_dt(dt_s);

@@ -18,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -36,27 +37,49 @@ class FaultSpecError : public BusError {
   using BusError::BusError;
 };
 
-/// delay/drop/corrupt act in the bus; kill/stop/restart are the runner's (accepted, ignored here).
-enum class FaultKind { delay, drop, corrupt, kill, stop, restart };
+/// delay/drop/corrupt act in the bus; kill/stop/restart (on a service) and netem/partition (on a
+/// host's link, `tandem run --hosts`) are the runner's: accepted by the parser, ignored here.
+enum class FaultKind { delay, drop, corrupt, kill, stop, restart, netem, partition };
 std::string_view to_string(FaultKind kind);
 
 struct FaultSpec {
   FaultKind kind = FaultKind::delay;
-  /// Bus kinds: the full topic name ("tandem/rotor_cmd"); runner kinds: the service name.
+  /// Bus kinds: the full topic name ("tandem/rotor_cmd"); process kinds: the service name;
+  /// link kinds: the host name.
   std::string target;
   double start_s = 0.0;                                          // T, simulated time
-  double duration_s = std::numeric_limits<double>::infinity();   // D; delay: from T on
-  double delay_ms = 0.0;                                         // delay: MS
+  double duration_s = std::numeric_limits<double>::infinity();   // D; delay, netem: from T on
+  double delay_ms = 0.0;                                         // delay, netem: MS
   double fraction = 0.0;                                         // drop: P
+  std::optional<double> jitter_ms;                               // netem: ,jitter=MS if given
+  std::optional<double> loss_percent;                            // netem: ,loss=PCT if given
+  bool immediate = false;  // "@now" or no "@T" (allowed by FaultParseOptions::allow_now); start_s 0
   std::string text;                                              // the spec as written
 
   bool acts_on_bus() const { return kind == FaultKind::delay || kind == FaultKind::drop || kind == FaultKind::corrupt; }
+  bool acts_on_link() const { return kind == FaultKind::netem || kind == FaultKind::partition; }
+  bool acts_on_process() const { return !acts_on_bus() && !acts_on_link(); }
+  /// The spec with plain decimal numbers and no units, the topic in full: what TANDEM_FAULTS
+  /// carries ("drop:tandem/state@1.5+2=0.25").
+  std::string canonical() const;
+};
+
+struct FaultParseOptions {
+  /// Accept "@now" or no "@T" at all ("kill:agent-1", "stop:agent-1+2"): immediately, for
+  /// `tandem chaos`. Otherwise T is required.
+  bool allow_now = false;
 };
 
 /// One spec: delay:TOPIC@T=MS | drop:TOPIC@T+D=P | corrupt:TOPIC@T+D | kill:SERVICE@T |
-/// stop:SERVICE@T+D | restart:SERVICE@T. T and D may end in "s", MS in "ms". A TOPIC without
-/// '/' is short for "tandem/TOPIC". Throws FaultSpecError.
-FaultSpec parse_fault_spec(std::string_view spec);
+/// stop:SERVICE@T+D | restart:SERVICE@T | netem:HOST@T=MS[,jitter=MS][,loss=PCT] |
+/// partition:HOST@T+D. T and D may end in "s", MS in "ms", PCT in "%". A TOPIC without '/' is
+/// short for "tandem/TOPIC". Throws FaultSpecError.
+FaultSpec parse_fault_spec(std::string_view spec, const FaultParseOptions& options = {});
+/// Every form of the grammar, for usage messages.
+std::string_view fault_grammar();
+/// The first control step k whose time k * dt_s is >= t_s (the windows' rule); a huge step
+/// for an infinite t_s.
+int64_t fault_first_step(double t_s, double dt_s);
 
 class FaultPlan {
  public:
