@@ -29,6 +29,8 @@ COMMANDS = {
     "logs": Entry("tandem_cli.logs", "print the logs of a system started with 'up' or of a run"),
     "chaos": Entry("tandem_cli.chaos", "inject faults into a system started with 'up'"),
     "deploy": Entry("tandem_cli.deploy", "build the container images of deploy/compose.yaml"),
+    "campaign": Entry("tandem_cli.campaign", "fly a scenario under a grid of faults and judge "
+                      "every flight: safe or not"),
     "bench": Entry("tandem_cli.bench", "measure the middleware, the distributed loop and the simulator"),
     "keystore": Entry("tandem_cli.keystore", "create a DDS Security keystore, issue or rotate "
                       "a service's identity and permissions"),

@@ -91,7 +91,7 @@ def run(args):
                 network.remove()
             report.write_processes(out_dir, supervisor.records())
     _report_sigkills(killed)
-    summary = _save_faults(out_dir, injector) if faults else None
+    summary = _save_faults(out_dir, injector, plan) if faults else None
     if not args.quiet:
         status = "failed" if failure or signals.received else "finished"
         print(f"tandem run: {status} after {time.monotonic() - started:.1f} s; "
@@ -190,9 +190,9 @@ def _report_sigkills(killed):
         print(f"tandem run: had to kill with SIGKILL: {names}", file=sys.stderr)
 
 
-def _save_faults(out_dir, injector):
+def _save_faults(out_dir, injector, plan):
     """summary.json gains `faults`; returns the plant's summary (for the end table)."""
-    path, summary = fault_table.merge_summary(out_dir, injector.records())
+    path, summary = fault_table.merge_summary(out_dir, injector.records(), plan)
     if os.path.basename(path) != fault_table.SUMMARY_FILE:
         print(f"tandem run: {os.path.join(out_dir, fault_table.SUMMARY_FILE)} is not a JSON "
               f"object; the faults are in {path}", file=sys.stderr)

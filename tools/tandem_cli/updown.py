@@ -170,7 +170,7 @@ def run_supervise(args):
             publish("stopping")
             killed = supervisor.stop_all()
             if injector.entries:
-                fault_table.merge_summary(plan.out_dir, injector.records())
+                fault_table.merge_summary(plan.out_dir, injector.records(), plan)
             if killed:
                 _log("had to kill with SIGKILL: " + ", ".join(s.spec.name for s in killed))
             report.write_processes(plan.out_dir, supervisor.records())
