@@ -1,9 +1,22 @@
-# Tests of the Python tools (runner, plot): tests/tools/*_test.py, label unit.
+# Tests of the Python tools (runner, plot): tests/tools/*_test.py, label unit; the ones that
+# fly real faulted missions are registered below with label fault.
 file(GLOB tool_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
+set(tool_fault_tests campaign_reduced_test)
 foreach(src ${tool_tests})
   get_filename_component(name ${src} NAME_WE)
+  if(name IN_LIST tool_fault_tests)
+    continue()
+  endif()
   add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300
+                       ENVIRONMENT "TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
+
+# The reduced fault campaign: 360 in-process paper missions (tandem campaign), all safe.
+foreach(name ${tool_fault_tests})
+  add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${name}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS fault TIMEOUT 10800
                        ENVIRONMENT "TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()

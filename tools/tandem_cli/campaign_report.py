@@ -120,7 +120,7 @@ def heatmap(records, path):
     columns = min(2, len(panels)) or 1
     rows = max(1, math.ceil(len(panels) / columns))
     figure, axes = plt.subplots(rows, columns, figsize=(7.5 * columns, 0.55 * 7 * rows + 1.5),
-                                squeeze=False)
+                                squeeze=False, gridspec_kw={"wspace": 0.45, "hspace": 0.5})
     image = None
     for index, ((kind, mode, vendor), members) in enumerate(panels):
         axis = axes[index // columns][index % columns]
