@@ -302,7 +302,8 @@ def cell_command(cell, context, domain):
         return argv
     argv = [context["tandem"], "run", "--scenario", context["scenario"], "--out", None,
             "--mode", cell.mode, "--fault", cell.spec, "--quiet", "--domain", str(domain),
-            "--timeout-s", _plain(context["timeout_s"])]
+            # The run stops itself (and its services) before the cell's own limit.
+            "--timeout-s", _plain(max(10.0, context["timeout_s"] - 20.0))]
     if cell.vendor == "mixed":
         default, per_service = MIXED
         argv += ["--dds", default]
@@ -405,6 +406,10 @@ class DomainPool:
 
 # ------------------------------------------------------------------------------ run
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def scenario_duration(path):
     document = compose.read_yaml(path)
     duration = document.get("duration_s") if isinstance(document, dict) else None
@@ -470,7 +475,7 @@ def run(args):
                 why = "" if record["safe"] else "  " + "; ".join(record["reasons"][:2])
                 print(f"[{done[0]}/{len(cells)}] {mark} {cells[index].name}{why}", flush=True)
 
-    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             futures = [pool.submit(one, i) for i in range(len(cells))]
