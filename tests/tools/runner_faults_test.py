@@ -191,6 +191,31 @@ class SpecTest(unittest.TestCase):
         self.assertNotIn("FAILSAFE", fault_table.table(records, {}))
 
 
+class DetectionTest(unittest.TestCase):
+    """The keys summary.json `faults` shares with tandem-sim's: effective, detected, latency,
+    and the last answered step derived by the stale rule."""
+
+    EVENTS = [{"t_s": 5.203, "service": "agent-1", "from": "normal", "to": "emergency"},
+              {"t_s": 9.0, "service": "agent-1", "from": "emergency", "to": "normal"}]
+
+    def test_process_and_bus_faults(self):
+        kill = {"kind": "kill", "t_s": 5.0, "fired_t_s": 5.02, "detail": "SIGKILL to pid 1"}
+        self.assertEqual(fault_table.detection(kill, self.EVENTS, 0.001, 3),
+                         {"requested_t_s": 5.0, "effective_t_s": 5.02, "detected_t_s": 5.203,
+                          "detection_latency_s": 0.183, "last_answered_step": 5200})
+        delay = {"kind": "delay", "t_s": 6.0, "fired_t_s": None, "detail": "passed to ..."}
+        found = fault_table.detection(delay, self.EVENTS, 0.001, 3)
+        self.assertEqual((found["effective_t_s"], found["detected_t_s"],
+                          found["last_answered_step"]), (6.0, 9.0, None))
+        unfired = {"kind": "stop", "t_s": 50.0, "fired_t_s": None, "detail": "not fired: x"}
+        self.assertEqual(fault_table.detection(unfired, self.EVENTS, 0.001, 3),
+                         {"requested_t_s": 50.0, "effective_t_s": None, "detected_t_s": None,
+                          "detection_latency_s": None, "last_answered_step": None})
+
+    def test_timing_from_the_defaults(self):
+        self.assertEqual(fault_table.failsafe_timing(None), (0.001, 3))
+
+
 class RecoveryTest(unittest.TestCase):
     """recovered_s from (t_s, position error, control_mode) rows at 100 Hz."""
 
