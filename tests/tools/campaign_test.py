@@ -307,6 +307,7 @@ for i in range(601):
 with open(os.path.join(out, "trajectory.csv"), "w") as handle:
     handle.write(cols + "\\n" + "\\n".join(",".join(str(v) for v in r) for r in rows) + "\\n")
 summary = {{"diverged": False, "crashed": False, "max_tilt_deg": 1.0, "steps": 6001,
+           "timing": "lockstep",
            "end": {{"reason": "completed", "exit_code": 0}},
            "faults": [{{"spec": spec, "effective_t_s": 3.0, "detected_t_s": 3.003,
                        "detection_latency_s": 0.003}}]}}

@@ -146,7 +146,9 @@ def verdict(summary, columns, exit_code, duration_s):
     last_t = max((v for v in t if math.isfinite(v)), default=-math.inf)
     if last_t < duration_s - END_TOLERANCE_S:
         fail("steps", f"the trajectory ends at t = {last_t:.2f} s of {duration_s:g} s")
-    steps, rate = summary.get("steps"), (summary.get("timing") or {}).get("rate_hz")
+    timing = summary.get("timing")  # tandem-sim: the mode as text; the plant: a mapping
+    steps = summary.get("steps")
+    rate = timing.get("rate_hz") if isinstance(timing, dict) else None
     if _finite(steps) and _finite(rate) and steps < round(duration_s * rate):
         fail("steps", f"{int(steps)} steps flown of {round(duration_s * rate)}")
 
