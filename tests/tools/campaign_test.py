@@ -249,6 +249,19 @@ def record(stage, kind, t_s, safe, failed=(), score=0.1, mode="lockstep", vendor
             "run_dir": f"/runs/{stage}-{kind}-{t_s}"}
 
 
+class ChildrenTest(unittest.TestCase):
+    def test_a_cell_that_cannot_start_is_reported_not_raised(self):
+        log = os.path.join(VerdictTest.tmp(self), "cell.log")
+        code, problem = campaign.Children().run(["/nonexistent/tandem-sim"], log, 10.0)
+        self.assertIsNone(code)
+        self.assertIn("cannot start /nonexistent/tandem-sim", problem)
+        record = campaign.judge(campaign.Cell("allocator", "kill", 5.0, "lockstep",
+                                              "in-process", "kill:allocator@5"),
+                                os.path.dirname(log), code, problem, 10.0)
+        self.assertFalse(record["safe"])
+        self.assertEqual(record["failed"][0], "ended")
+
+
 class ReportTest(unittest.TestCase):
     RECORDS = [record("allocator", "kill", 5.0, True), record("allocator", "kill", 10.0, True),
                record("agent-1", "kill", 5.0, False, ["tilt", "fly-away"], 1.8),

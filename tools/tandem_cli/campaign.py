@@ -256,9 +256,13 @@ class Children:
             if self.stopping:
                 return None, "interrupted"
             with open(log_path, "w", encoding="utf-8") as log:
-                child = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
-                                         stderr=subprocess.STDOUT, start_new_session=True,
-                                         env=env)
+                try:
+                    child = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
+                                             stderr=subprocess.STDOUT, start_new_session=True,
+                                             env=env)
+                except OSError as error:
+                    # The cell did not fly (e.g. its executable is being rebuilt): unsafe.
+                    return None, f"cannot start {argv[0]}: {error.strerror}"
             self.running.add(child)
         try:
             return child.wait(timeout=timeout_s), None
