@@ -137,8 +137,9 @@ def heatmap(records, path):
                 axis.text(times.index(t_s), stages.index(stage), "x", ha="center",
                           va="center", fontsize=11, fontweight="bold")
         axis.set_yticks(range(len(stages)), stages)
-        step = max(1, len(times) // 12)
-        axis.set_xticks(range(0, len(times), step), [_plain(t) for t in times[::step]])
+        step = max(1, len(times) // 24)
+        axis.set_xticks(range(0, len(times), step), [_plain(t) for t in times[::step]],
+                        rotation=90 if len(times) > 8 else 0, fontsize=8)
         axis.set_xlabel("fault time (s)")
         safe = sum(1 for record in members if record["safe"])
         axis.set_title(f"{kind}, {mode}, {vendor}: {safe}/{len(members)} safe", fontsize=10)
