@@ -67,9 +67,10 @@ TEST(EmergencyController, HoldsThenDescendsAndLandsSoftly) {
   EXPECT_GT(speed_at_cut, 1.0) << "the test should cut the chain while the system moves";
   // Taking over in mid-push is smooth: the local controller starts at the vehicle's attitude
   // (not at the measured acceleration, which includes the push), so the roll/pitch rate stays
-  // of the order of the push's own, far below the loss-of-control watchdog.
+  // of the order of the push's own and of the command's rate limit, far below the
+  // loss-of-control watchdog.
   EXPECT_GT(fastest_tilt_rate_before, 0.1) << "the push should tilt the vehicle";
-  EXPECT_LT(fastest_tilt_rate_after, params.control.failsafe.watchdog_max_body_rate_radps / 2)
+  EXPECT_LT(fastest_tilt_rate_after, 0.6 * params.control.failsafe.watchdog_max_body_rate_radps)
       << "before the cut: " << fastest_tilt_rate_before;
   EXPECT_LT(log.summary().max_tilt_deg, 30.0);
   EXPECT_LT(worst_hold_error, 0.02) << "the local controller should hold where it took over";

@@ -51,12 +51,12 @@ TEST(ReferenceCoast, TheReturningReferenceIsBlendedInWithoutAStep) {
   msg::Reference coasting;
   for (long long k = 1001; k < 1200; ++k) coasting = coast.next(k);
   // The returning admittance re-anchored where the vehicle is: a little apart from the coast,
-  // at rest and without the push's filtered force, so its acceleration differs by ~1.7 m/s^2.
+  // at rest and without the push's filtered force, so its acceleration differs by ~0.8 m/s^2.
   msg::Reference fresh = coasting;
   fresh.position_m[0] += 0.02;
   fresh.velocity_mps[0] -= 0.05;
   fresh.accel_mps2 = {-1.4, 0.0, 0.0};
-  ASSERT_GT(std::abs(fresh.accel_mps2[0] - coasting.accel_mps2[0]), 1.0) << "the test needs a step to smooth";
+  ASSERT_GT(std::abs(fresh.accel_mps2[0] - coasting.accel_mps2[0]), 0.5) << "the test needs a step to smooth";
 
   EXPECT_EQ(coast.blend(fresh, 1200).position_m, fresh.position_m) << "no blend before hand_back()";
   coast.hand_back();

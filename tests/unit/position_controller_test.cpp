@@ -351,6 +351,7 @@ TEST(PositionController, AccelForAttitudeInvertsTheDesiredAttitude) {
   for (const double yaw : {0.0, 0.7, -2.0}) {
     tc::PositionControlParams p;
     p.yaw_des_rad = yaw;
+    p.max_tilt_rad = 0.7;   // the attitudes below stay inside the tilt limit
     const tc::PositionController ctrl(p, tc::VehicleParams{}, 1e-3);
     for (const Vec3 attitude : {Vec3(0.0, 0.0, 0.0), Vec3(0.0, 0.084, 0.0), Vec3(-0.12, 0.2, 0.0), Vec3(0.3, -0.25, 0.0)}) {
       const Vec3 x(0.3, -0.7, 1.5), v(0.8, -0.2, 0.1);

@@ -37,7 +37,8 @@ void EmergencyController::engage(const msg::PlantState& state) {
   const auto& adm = params_.control.admittance;
   for (int a = 0; a < 3; ++a) {
     const double c = adm.virtual_damping_nspm(a);
-    stop_time_constant_s_(a) = c > 0.0 ? adm.virtual_mass_kg(a) / c : kDefaultStopTimeConstantS;
+    stop_time_constant_s_(a) = std::min(c > 0.0 ? adm.virtual_mass_kg(a) / c : kDefaultStopTimeConstantS,
+                                        params_.control.failsafe.stop_time_constant_s);
   }
   for (int a = 0; a < 3; ++a) {
     const double tau = stop_time_constant_s_(a);

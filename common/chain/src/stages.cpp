@@ -222,8 +222,19 @@ void AdmittanceStage::restore(const msg::AdmittanceState& m) {
 
 // ---------------------------------------------------------------- position
 
+namespace {
+// The coast's admittance: the admittance's, with its damping raised so that it stops at most
+// with the failsafe's stop time constant (M / C').
+control::AdmittanceParams coast_admittance(const control::Params& params) {
+  control::AdmittanceParams a = params.control.admittance;
+  const double tau = params.control.failsafe.stop_time_constant_s;
+  for (int i = 0; i < 3; ++i) a.virtual_damping_nspm[i] = std::max(a.virtual_damping_nspm[i], a.virtual_mass_kg[i] / tau);
+  return a;
+}
+}  // namespace
+
 ReferenceCoast::ReferenceCoast(const control::Params& params)
-    : admittance_(params.control.admittance, params.control.dt_s()),
+    : admittance_(coast_admittance(params), params.control.dt_s()),
       blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {}
 
 void ReferenceCoast::start(const msg::Reference& last) {

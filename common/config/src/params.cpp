@@ -171,6 +171,7 @@ const Table<c::FailsafeParams>& failsafe_table() {
       field("state_loss_ramp_s", &F::state_loss_ramp_s, number(gt(0), "s")),
       field("handback_blend_steps", &F::handback_blend_steps, integer(1, 100000)),
       field("flap_latch_s", &F::flap_latch_s, number(closed(0, 3600), "s")),
+      field("stop_time_constant_s", &F::stop_time_constant_s, number(left_open(0, 10), "s")),
       field("watchdog_max_tilt_deg", &F::watchdog_max_tilt_deg, number(left_open(0, 90), "deg")),
       field("watchdog_max_body_rate_radps", &F::watchdog_max_body_rate_radps, number(gt(0), "rad/s")),
   };

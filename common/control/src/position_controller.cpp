@@ -95,9 +95,23 @@ PositionControlOutput PositionController::compute(const PositionReference& ref,
     out.thrust_n = std::clamp(out.thrust_n, thrust_.min_n, thrust_.max_n);
     out.saturated = true;
   }
-  double theta_d = std::atan((u_v.x() * c_psi + u_v.y() * s_psi) / lift);
+  // Robust law: the tilt of the thrust vector (u_x, u_y, lift), not each angle, within
+  // max_tilt, by scaling the horizontal demand (its direction kept). Per axis, 20 deg of roll
+  // and of pitch make 27.9 deg of tilt, past the agents' 25 deg watchdog.
+  double u_x = u_v.x(), u_y = u_v.y();
+  if (params_.adaptation_law == AdaptationLaw::robust) {
+    const double horizontal = std::hypot(u_x, u_y);
+    const double allowed = lift * std::tan(params_.max_tilt_rad);
+    if (horizontal > allowed) {
+      u_x *= allowed / horizontal;
+      u_y *= allowed / horizontal;
+      out.saturated = true;
+      out.thrust_n = std::clamp(mass_kg_ * std::hypot(allowed, lift), thrust_.min_n, thrust_.max_n);
+    }
+  }
+  double theta_d = std::atan((u_x * c_psi + u_y * s_psi) / lift);
   // phi_d uses the unclamped theta_d: together they invert the thrust direction exactly.
-  double phi_d = std::atan(std::cos(theta_d) * (u_v.x() * s_psi - u_v.y() * c_psi) / lift);
+  double phi_d = std::atan(std::cos(theta_d) * (u_x * s_psi - u_y * c_psi) / lift);
   if (std::abs(theta_d) > params_.max_tilt_rad || std::abs(phi_d) > params_.max_tilt_rad) {
     out.saturated = true;
     theta_d = std::clamp(theta_d, -params_.max_tilt_rad, params_.max_tilt_rad);   // E5
