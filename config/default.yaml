@@ -99,7 +99,7 @@ control:
     state_loss_ramp_s: 2.0         # then ramp the thrust down over this time [s]
     handback_blend_steps: 500      # bumpless hand-back: blend over this many steps
     flap_latch_s: 5.0              # an input lost again within this time of its hand-back stays lost (flapping link); 0: never [s]
-    stop_time_constant_s: 0.4      # failsafes that bring the reference to rest stop at most this slowly (admittance M/C when shorter) [s]
+    stop_time_constant_s: 0.62     # failsafes that bring the reference to rest stop at most this slowly (admittance M/C when shorter; 0.4 tripped the hand-back watchdog) [s]
     # Loss of control (agents): the paper mission and the pushes stay below 11.1 deg and
     # 0.80 rad/s; 20 ms of actuator delay trips the rate at about 0.6 s, before the oscillation
     # outgrows what the local controller recovers from (at 4 rad/s it no longer did).

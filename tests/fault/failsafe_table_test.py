@@ -211,8 +211,14 @@ class KillWithoutRestart(FailsafeCase):
         self.assert_no_crash(summary)
         # The controller's reference coasts to rest (the plant's record keeps the last
         # reference it received, so the recorded error is not the controller's): the vehicle
-        # comes to rest, smoothly.
-        self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.01)
+        # comes to rest, smoothly, holds, and after emergency_hold_s (2 s) descends at the
+        # bounded speed (the admittance, which generates the landing, is gone).
+        # (The push goes on until 6 s against the held reference; by the end the payload is
+        # at rest horizontally while it descends.)
+        self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.05)
+        descent = [v for tt, v in zip(traj["t_s"], traj["vz_mps"]) if tt > lost[0]["t_s"] + 2.0]
+        self.assertLess(min(descent), -0.2, "the reference did not descend after the hold")
+        self.assertGreaterEqual(min(descent), -0.5 - 0.05)
         self.assertLess(summary["max_tilt_deg"], 15.0)
 
 

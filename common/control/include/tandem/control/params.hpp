@@ -183,7 +183,7 @@ struct FailsafeParams {
   /// Failsafes that bring the reference to rest (the agents' local controller, the position
   /// controller's coast) stop with at most this time constant (the admittance's M / C, 0.62 s,
   /// when shorter): from the 2 m/s of a push the admittance's own stop took 1.0-1.3 m.
-  double stop_time_constant_s = 0.4;
+  double stop_time_constant_s = 0.62;
   /// Loss-of-control watchdog of the agents (e.g. too much delay in the loop): above either
   /// limit the chain no longer flies the vehicle and the agents land on their local controller.
   double watchdog_max_tilt_deg = 25.0;
