@@ -123,7 +123,7 @@ class LinkFaults(h.HostsCase):
             (["--hosts", str(h.DEFAULT_HOSTS), "--fault", "partition:uav-9@1+1"],
              "unknown host 'uav-9'; hosts are: ground, flight, uav-1, uav-2, sim"),
             (["--hosts", str(h.DEFAULT_HOSTS), "--fault", "netem:uav-1@1=5,loss=200"],
-             "loss '200' is not a percentage from 0 to 100"),
+             "loss PCT = 200 is outside [0, 100]: expected netem:HOST@T=MS[,jitter=MS][,loss=PCT]"),
         ]
         bad_address = self.root / "bad-address.yaml"
         bad_address.write_text(h.DEFAULT_HOSTS.read_text().replace("198.18.0.40", "192.168.1.40"))
