@@ -156,8 +156,14 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   std::optional<msg::BridgeState> kept_tare;
 
   SimulationRun run{FlightLog(params, scenario), {}, {}, {}};
-  for (const char* s : {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"}) run.last_answered_step[s] = -1;
-  for (const std::string& s : agent_names) run.last_answered_step[s] = -1;
+  // Looked up once: the step loop writes through these (std::map keeps them valid).
+  long long& bridge_answered = run.last_answered_step["force-bridge"] = -1;
+  long long& admittance_answered = run.last_answered_step["admittance"] = -1;
+  long long& position_answered = run.last_answered_step["position-ctrl"] = -1;
+  long long& attitude_answered = run.last_answered_step["attitude-ctrl"] = -1;
+  long long& allocator_answered = run.last_answered_step["allocator"] = -1;
+  std::vector<long long*> agent_answered;
+  for (const std::string& s : agent_names) agent_answered.push_back(&(run.last_answered_step[s] = -1));
   const auto report = [&run](const std::string& service, TransitionLog& log) {
     for (Transition& t : log.take()) run.events.push_back({service, std::move(t)});
   };
@@ -181,7 +187,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       const bool tared = bridge->tared();
       wrench_link.publish(bridge->step(readings, state), k);
       if (!tared && bridge->tared()) kept_tare = bridge->tare_message(k);
-      run.last_answered_step["force-bridge"] = k;
+      bridge_answered = k;
     }
 
     // Admittance.
@@ -202,7 +208,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       const auto publish_reference = [&](const msg::Reference& r) {
         reference_link.publish(r, k);
         kept_admittance = admittance->stage().state_message(r.header.step);
-        run.last_answered_step["admittance"] = r.header.step;
+        admittance_answered = r.header.step;
       };
       if (!rt) {
         publish_reference(admittance->produce(admittance_in.of_step ? &*admittance_in.of_step : nullptr, state, false));
@@ -244,7 +250,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       if (r) {
         setpoint_link.publish(position->step(*r, state), k);
         kept_kv = position->controller_state().kv_hat;
-        run.last_answered_step["position-ctrl"] = k;
+        position_answered = k;
       }
     }
 
@@ -263,7 +269,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
                                             : (new_setpoint ? &*attitude_in.newest : nullptr);
       if (sp) {
         wrench_cmd_link.publish(attitude.step(*sp, state), k);
-        run.last_answered_step["attitude-ctrl"] = k;
+        attitude_answered = k;
       }
     }
 
@@ -282,7 +288,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
                                     : (new_wrench ? &*allocator_in.newest : nullptr);
       if (w) {
         for (const msg::Allocation& a : allocator.step(*w)) allocation_link.publish(a, k, 0, a.uav_id);
-        run.last_answered_step["allocator"] = k;
+        allocator_answered = k;
       }
     }
 
@@ -304,7 +310,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       for (const auto& a : arrived_allocations[u]) agent.saw_allocation(a.header.step);
       const auto publish_command = [&](const msg::RotorCmd& c) {
         rotor_link.publish(c, k, u, c.uav_id);
-        run.last_answered_step[agent_names[u]] = k;
+        *agent_answered[u] = k;
       };
       if (const auto local = agent.decide(state)) {
         publish_command(*local);

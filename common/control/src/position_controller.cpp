@@ -139,21 +139,15 @@ Vec3 PositionController::accel_for_attitude(const Vec3& attitude_rad, const Vec3
   double u_z = vertical_accel_mps2 - q_p.z();
   const double min_lift = params_.min_vertical_accel_g * gravity_;
   if (u_z + gravity_ < min_lift) u_z = min_lift - gravity_;
-  const double lift = u_z + gravity_;
-  // equ_des_orient solved for u_x, u_y: with c = cos psi_d, s = sin psi_d,
-  //   u_x c + u_y s = lift tan theta,  u_x s - u_y c = lift tan phi / cos theta,
-  // and [c s; s -c] is its own inverse.
   const double theta = std::clamp(attitude_rad.y(), -params_.max_tilt_rad, params_.max_tilt_rad);
   const double phi = std::clamp(attitude_rad.x(), -params_.max_tilt_rad, params_.max_tilt_rad);
-  const double along = lift * std::tan(theta);
-  const double across = lift * std::tan(phi) / std::cos(theta);
-  const double c_psi = std::cos(params_.yaw_des_rad);
-  const double s_psi = std::sin(params_.yaw_des_rad);
-  const Vec3 u_v(c_psi * along + s_psi * across, s_psi * along - c_psi * across, u_z);
-  return u_v + q_p;
+  return virtual_control_of(Vec3(phi, theta, 0.0), u_z) + q_p;
 }
 
 Vec3 PositionController::virtual_control_of(const Vec3& attitude_rad, double u_z) const {
+  // equ_des_orient solved for u_x, u_y: with c = cos psi_d, s = sin psi_d,
+  //   u_x c + u_y s = lift tan theta,  u_x s - u_y c = lift tan phi / cos theta,
+  // and [c s; s -c] is its own inverse.
   const double lift = u_z + gravity_;
   const double theta = attitude_rad.y();
   const double phi = attitude_rad.x();
