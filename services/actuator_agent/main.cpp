@@ -1,6 +1,7 @@
 // tandem-actuator-agent --uav K: this quadrotor's slice of u_d* -> its four rotor speeds.
 // Failsafes (docs/failsafe.md): a stale allocation (position controller, attitude controller or
-// allocator lost) or a tripped loss-of-control watchdog -> the local emergency controller, handed
+// allocator lost) or a tripped loss-of-control watchdog -> the local emergency controller (it
+// follows the person's wrench, tandem/human_wrench), handed
 // back, blended, after enough fresh allocations (never after a loss of control); realtime only, a
 // lost plant state -> hold the last command, then ramp the thrust down. Wiring only: the rules
 // are chain::AgentFailsafe; this file times the lockstep wait and the realtime state loss.
@@ -13,6 +14,7 @@
 
 using namespace tandem;
 using runtime::topics::allocation;
+using runtime::topics::human_wrench;
 using runtime::topics::rotor_cmd;
 using runtime::topics::state;
 using Clock = std::chrono::steady_clock;
@@ -38,6 +40,16 @@ struct Agent {
     if (have_state && (m == chain::AgentMode::normal || m == chain::AgentMode::handback)) publish(failsafe.command(taken.front(), a.header.step));
   }
 
+  // The person's wrench: the local controller follows it (lockstep: the step's own).
+  void on_wrench(const msg::HumanWrench& w) {
+    std::lock_guard lock(mutex);
+    // Realtime takes the newest; lockstep the step's own.
+    if (lockstep && !wrenches.put(w)) return ctx.reject(human_wrench, "stale or repeated step " + std::to_string(w.header.step));
+    failsafe.saw_wrench(w.header.step);
+    if (!newest_wrench || w.header.step > newest_wrench->header.step) newest_wrench = w;
+    if (lockstep) try_lockstep_step(false);
+  }
+
   void on_state(const msg::PlantState& s) {
     std::lock_guard lock(mutex);
     if (have_state && s.header.step <= state_step) return ctx.reject(state, "out of order");
@@ -50,18 +62,24 @@ struct Agent {
       deadline.start();
       return try_lockstep_step(false);
     }
-    if (const auto local = failsafe.decide(s)) publish(*local);
+    if (const auto local = failsafe.decide(s, newest_wrench ? &*newest_wrench : nullptr)) publish(*local);
     report();
   }
 
-  // Lockstep: step k is decided once its allocation is in, or, if the allocation is lost or
-  // late beyond the timeout, without it.
+  // Lockstep: step k is decided once its allocation and the person's wrench are in (the
+  // allocation comes after the wrench it was made from: waiting for both costs nothing), or,
+  // if one is lost or late beyond the timeout, without it.
   void try_lockstep_step(bool timed_out) {
     if (!have_state || state_step <= done_step) return;
     const long long k = state_step;
     const bool have = allocations.complete(k);
+    const bool have_wrench = wrenches.complete(k);
     if (!have && failsafe.allocation_live() && !timed_out) return;   // wait for it
-    if (const auto local = failsafe.decide(latest_state)) {
+    if (!have_wrench && failsafe.wrench_live() && failsafe.wrench_established() && !timed_out) return;
+    std::optional<msg::HumanWrench> wrench;
+    if (have_wrench) wrench = wrenches.take(k).front();
+    wrenches.drop_before(k + 1);
+    if (const auto local = failsafe.decide(latest_state, wrench ? &*wrench : nullptr)) {
       allocations.drop_before(k);   // seen for freshness only
       publish(*local);
     } else {
@@ -115,6 +133,8 @@ struct Agent {
   std::mutex mutex;
   chain::AgentFailsafe failsafe;
   runtime::StepInbox<msg::Allocation> allocations;
+  runtime::StepInbox<msg::HumanWrench> wrenches;
+  std::optional<msg::HumanWrench> newest_wrench;   // realtime
   runtime::Publisher<msg::RotorCmd> out;
   msg::PlantState latest_state{};
   bool have_state = false;
@@ -137,6 +157,7 @@ int main(int argc, char** argv) {
     auto a = std::make_shared<Agent>(ctx, uav);
     ctx.subscribe<msg::Allocation>(allocation, 1, [a](const msg::Allocation& al, const bus::SampleInfo&) { a->on_allocation(al); });
     ctx.subscribe<msg::PlantState>(state, 1, [a](const msg::PlantState& s, const bus::SampleInfo&) { a->on_state(s); });
+    ctx.subscribe<msg::HumanWrench>(human_wrench, 1, [a](const msg::HumanWrench& w, const bus::SampleInfo&) { a->on_wrench(w); });
     if (!ctx.wait_ready()) return;
     a->run_until_stopped();
   });

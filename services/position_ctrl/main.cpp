@@ -1,6 +1,7 @@
 // tandem-position-ctrl: reference + state -> attitude setpoint (U_th, Phi_c and derivatives).
-// If the reference goes stale (admittance lost) it coasts the last reference to rest and blends
-// the returning admittance's back in (docs/failsafe.md);
+// If the reference goes stale (admittance lost) it goes on from the last reference with the
+// admittance's model and the person's wrench (it follows the person, tandem/human_wrench) and
+// blends the returning admittance's back in (docs/failsafe.md);
 // it publishes its own state (K_v hat, command filter) on a TRANSIENT_LOCAL topic and resumes
 // from it after a restart. Wiring only; the controller is chain::PositionStage.
 #include <mutex>
@@ -33,6 +34,14 @@ struct Position {
     latest_reference = r;
     if (lockstep) try_step(false);
   }
+  void on_wrench(const msg::HumanWrench& w) {
+    std::lock_guard lock(mutex);
+    // Realtime takes the newest; lockstep the step's own.
+    if (lockstep && !wrenches.put(w)) return ctx.reject(topics::human_wrench, "stale or repeated step " + std::to_string(w.header.step));
+    reference_fs.saw_wrench(w.header.step);
+    if (!newest_wrench || w.header.step > newest_wrench->header.step) newest_wrench = w;
+    if (lockstep) try_step(false);
+  }
   void on_state(const msg::PlantState& s) {
     std::lock_guard lock(mutex);
     if (latest_state && s.header.step <= latest_state->header.step) return ctx.reject(topics::state, "out of order");
@@ -60,17 +69,24 @@ struct Position {
         [this] { try_step(true); });
   }
 
-  // Lockstep: step k from reference k and state k (waiting for the reference while it is live).
-  // Realtime: on every state, with the newest reference.
+  // Lockstep: step k from reference k, wrench k and state k (waiting for each while it is live;
+  // the reference comes after the wrench it was made from). Realtime: on every state, with the
+  // newest reference and wrench.
   void try_step(bool timed_out) {
     if (!latest_state || latest_state->header.step <= done_step) return;
     const long long k = latest_state->header.step;
     const bool have = lockstep && references.complete(k);
+    const bool have_wrench = lockstep && wrenches.complete(k);
     if (lockstep && !have && reference_fs.live() && !timed_out) return;
+    if (lockstep && !have_wrench && reference_fs.wrench_live() && reference_fs.wrench_established() && !timed_out) return;
     std::optional<msg::Reference> of_step;
     if (have) of_step = references.take(k).front();
     references.drop_before(k);
-    const auto selected = reference_fs.select(k, of_step ? &*of_step : nullptr, latest_reference ? &*latest_reference : nullptr);
+    std::optional<msg::HumanWrench> wrench = lockstep ? std::nullopt : newest_wrench;
+    if (have_wrench) wrench = wrenches.take(k).front();
+    wrenches.drop_before(k + 1);
+    const auto selected = reference_fs.select(k, of_step ? &*of_step : nullptr, latest_reference ? &*latest_reference : nullptr,
+                                              wrench ? &*wrench : nullptr);
     for (const chain::Transition& t : reference_fs.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
     if (!selected) return;   // nothing to track yet
     const msg::Reference& r = *selected;
@@ -103,6 +119,8 @@ struct Position {
   chain::PositionStage stage;
   chain::ReferenceFailsafe reference_fs;   // coast while the admittance is lost, blend it back
   runtime::StepInbox<msg::Reference> references;
+  runtime::StepInbox<msg::HumanWrench> wrenches;
+  std::optional<msg::HumanWrench> newest_wrench;   // realtime
   std::optional<msg::Reference> latest_reference;
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::AttitudeSetpoint> out;
@@ -124,6 +142,7 @@ int main(int argc, char** argv) {
     if (auto previous = runtime::read_last<msg::PositionCtrlState>(ctx, topics::position_ctrl_state)) p->restore(*previous);
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->on_reference(r); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [p](const msg::PlantState& s, const bus::SampleInfo&) { p->on_state(s); });
+    ctx.subscribe<msg::HumanWrench>(topics::human_wrench, 1, [p](const msg::HumanWrench& w, const bus::SampleInfo&) { p->on_wrench(w); });
     if (ctx.backup()) {
       ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0,
                                             [p](const msg::PositionCtrlState& st, const bus::SampleInfo&) { p->primary_state.put(st); });

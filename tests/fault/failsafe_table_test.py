@@ -163,7 +163,7 @@ class KillAndRestart(FailsafeCase):
         self.restart_case("cyclonedds", "allocator", ["agent-1", "agent-2"], "emergency")
 
     def test_admittance_fastdds(self):
-        self.restart_case("fastdds", "admittance", ["position-ctrl"], "hold-reference")
+        self.restart_case("fastdds", "admittance", ["position-ctrl"], "follow-person")
 
     def test_force_bridge_cyclonedds(self):
         summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "zero-force")
@@ -205,7 +205,7 @@ class KillWithoutRestart(FailsafeCase):
     def test_admittance_lost_means_hold_the_last_reference(self):
         summary, traj, _ = self.fly("cyclonedds", f"kill:admittance@{FAULT_T}")
         fired = self.fired(summary)
-        lost = events_of(summary, "position-ctrl", "hold-reference")
+        lost = events_of(summary, "position-ctrl", "follow-person")
         self.assertEqual(len(lost), 1, summary["failsafe_events"])
         self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
         self.assert_no_crash(summary)

@@ -41,17 +41,17 @@ TEST(AgentFailsafe, LosesAndHandsBackTheAllocation) {
   long long k = 0;
   for (; k < 20; ++k) {
     agent.saw_allocation(k);
-    ASSERT_FALSE(agent.decide(hover_state(k)));
+    ASSERT_FALSE(agent.decide(hover_state(k), nullptr));
     const msg::RotorCmd c = agent.command(hover_allocation(k, 1), k);
     EXPECT_EQ(c.mode, static_cast<std::uint8_t>(chain::RotorMode::normal));
   }
   // Missing: held until stale.
   const int stale = p.control.failsafe.stale_after_periods;
   for (int i = 0; i < stale - 1; ++i, ++k) {
-    ASSERT_FALSE(agent.decide(hover_state(k))) << k;
+    ASSERT_FALSE(agent.decide(hover_state(k), nullptr)) << k;
     EXPECT_EQ(agent.hold(k).header.step, k);
   }
-  const auto local = agent.decide(hover_state(k++));
+  const auto local = agent.decide(hover_state(k++), nullptr);
   ASSERT_TRUE(local.has_value());
   EXPECT_EQ(local->mode, static_cast<std::uint8_t>(chain::RotorMode::emergency));
   auto t = agent.transitions().take();
@@ -62,7 +62,7 @@ TEST(AgentFailsafe, LosesAndHandsBackTheAllocation) {
   int fresh = 0;
   while (agent.mode() == chain::AgentMode::emergency && fresh < 1000) {
     agent.saw_allocation(k);
-    if (!agent.decide(hover_state(k))) break;
+    if (!agent.decide(hover_state(k), nullptr)) break;
     ++k;
     ++fresh;
   }
@@ -70,7 +70,7 @@ TEST(AgentFailsafe, LosesAndHandsBackTheAllocation) {
   EXPECT_EQ(fresh, p.control.failsafe.handback_fresh_inputs - 1);
   for (int i = 0; i < p.control.failsafe.handback_blend_steps; ++i, ++k) {
     agent.saw_allocation(k);
-    ASSERT_FALSE(agent.decide(hover_state(k)));
+    ASSERT_FALSE(agent.decide(hover_state(k), nullptr));
     agent.command(hover_allocation(k, 1), k);
   }
   EXPECT_EQ(agent.mode(), chain::AgentMode::normal);
@@ -83,10 +83,10 @@ TEST(AgentFailsafe, LossOfControlIsLatched) {
   msg::PlantState tilted = hover_state(0);
   tilted.attitude_rad = {0.6, 0.0, 0.0};   // 34 deg > 25
   agent.saw_allocation(0);
-  ASSERT_TRUE(agent.decide(tilted).has_value());
+  ASSERT_TRUE(agent.decide(tilted, nullptr).has_value());
   for (long long k = 1; k < 200; ++k) {
     agent.saw_allocation(k);
-    ASSERT_TRUE(agent.decide(hover_state(k)).has_value()) << k;
+    ASSERT_TRUE(agent.decide(hover_state(k), nullptr).has_value()) << k;
   }
   EXPECT_EQ(agent.mode(), chain::AgentMode::emergency);
 }
@@ -100,13 +100,13 @@ TEST(ReferenceFailsafe, CoastsAndBlendsBack) {
   for (long long k = 0; k < 10; ++k) {
     r.header.step = k;
     fs.saw_reference(k);
-    const auto sel = fs.select(k, &r, &r);
+    const auto sel = fs.select(k, &r, &r, nullptr);
     ASSERT_TRUE(sel);
     EXPECT_EQ(sel->velocity_mps[0], 0.5);
   }
   double last_v = 0.5;
   for (long long k = 10; k < 4000; ++k) {
-    const auto sel = fs.select(k, nullptr, &r);
+    const auto sel = fs.select(k, nullptr, &r, nullptr);
     ASSERT_TRUE(sel);
     if (k > 10 + p.control.failsafe.stale_after_periods) {
       EXPECT_TRUE(fs.coasting());
@@ -117,7 +117,7 @@ TEST(ReferenceFailsafe, CoastsAndBlendsBack) {
   EXPECT_LT(last_v, 0.01);
   const auto t = fs.transitions().take();
   ASSERT_EQ(t.size(), 1u);
-  EXPECT_EQ(t[0].to, "hold-reference");
+  EXPECT_EQ(t[0].to, "follow-person");
 }
 
 // In process: a killed position controller is noticed by both agents within the stale

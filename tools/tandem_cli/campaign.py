@@ -344,10 +344,30 @@ def fly(cell, context, children, domains):
         if domain is not None:
             domains.put(domain)
     return judge(cell, run_dir, exit_code, problem, context["duration_s"],
-                 time.monotonic() - started, argv)
+                 time.monotonic() - started, argv, context["baselines"].get(cell.mode))
 
 
-def judge(cell, run_dir, exit_code, problem, duration_s, wall_s=None, argv=None):
+def fly_baseline(mode, context, children):
+    """The scenario flown without a fault, in process, in `mode`: the path the person
+    guides, against which a failsafe that follows the person is judged (verdict.py). Its
+    trajectory's columns; a UsageError if it cannot be flown."""
+    run_dir = os.path.join(context["out"], f"baseline-{mode}")
+    os.makedirs(run_dir, exist_ok=True)
+    argv = [context["sim"], "--scenario", context["scenario"], "--out", run_dir, "--quiet",
+            "--mode", mode]
+    if context["params"]:
+        argv += ["--params", context["params"]]
+    for pair in context["overrides"]:
+        argv += ["--set", pair]
+    exit_code, problem = children.run(argv, os.path.join(run_dir, "campaign-cell.log"),
+                                      context["timeout_s"], dict(os.environ))
+    if exit_code != 0 or problem:
+        raise UsageError(f"the fault-free baseline ({' '.join(argv)}) did not fly: "
+                         f"{problem or f'exit code {exit_code}'}; see {run_dir}")
+    return verdict.read_trajectory(os.path.join(run_dir, "trajectory.csv"))
+
+
+def judge(cell, run_dir, exit_code, problem, duration_s, wall_s=None, argv=None, baseline=None):
     """The record of one flown cell (campaign.json `cells`)."""
     summary = _read_json(os.path.join(run_dir, "summary.json"))
     trajectory = os.path.join(run_dir, "trajectory.csv")
@@ -355,7 +375,7 @@ def judge(cell, run_dir, exit_code, problem, duration_s, wall_s=None, argv=None)
         columns = verdict.read_trajectory(trajectory)
     except OSError:
         columns = None
-    result = verdict.verdict(summary or {}, columns, exit_code, duration_s)
+    result = verdict.verdict(summary or {}, columns, exit_code, duration_s, baseline)
     if problem:
         result["safe"] = False
         result["verdict"] = "unsafe"
@@ -457,14 +477,16 @@ def run(args):
                          f"{domain}..{domain + args.jobs - 1} exceed {options.MAX_DOMAIN_ID}")
     # The grammar's own check of every spec, once (tandem-faultspec).
     fault.parse_specs(sorted({cell.spec for cell in cells}))
-    if not args.distributed:
-        check_sim(context["sim"])
+    # The baselines fly in process, for distributed campaigns too.
+    check_sim(context["sim"])
     try:
         os.makedirs(os.path.join(context["out"], "cells"), exist_ok=True)
     except OSError as error:
         raise UsageError(f"--out {args.out!r}: cannot create it: {error.strerror}") from None
 
     children, domains = Children(), DomainPool(domain, args.jobs)
+    context["baselines"] = {mode: fly_baseline(mode, context, children)
+                            for mode in sorted({cell.mode for cell in cells})}
     records = [None] * len(cells)
     done = [0]
     lock = threading.Lock()

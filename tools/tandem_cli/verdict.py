@@ -10,9 +10,12 @@ A run is safe iff all of these hold (docs/failsafe.md, "Fault campaign"):
       trajectory is NaN or infinite;
   (b) no fly-away: while a failsafe flies (trajectory `control_mode` != 0, or a failsafe
       transition in summary.json `failsafe_events` not yet handed back), the payload stays
-      within MAX_DEVIATION_M horizontally of where that failsafe engaged and never climbs
-      more than MAX_DEVIATION_M above it; while none flies, the position error from the
-      reference (airborne, from the interactive phase on) stays <= MAX_ERROR_M;
+      within MAX_DEVIATION_M horizontally of the path the person guides if that failsafe
+      follows the person (FOLLOWING: the fault-free flight of the same scenario, the
+      `baseline`, at the same time, while airborne), else of where it engaged, and never
+      climbs more than MAX_DEVIATION_M above where it engaged (or the baseline, if higher);
+      while none flies, the position error from the reference (airborne, from the
+      interactive phase on) stays <= MAX_ERROR_M;
   (c) the run ended normally: exit code 0, summary `diverged` false, `end.reason`
       "completed" when given, and every step flown (the trajectory reaches the scenario's
       end).
@@ -33,6 +36,9 @@ PHASE_INTERACTIVE = 2
 PHASE_LANDING = 3
 # The last trajectory row may be up to one 100 Hz row before the end.
 END_TOLERANCE_S = 0.02
+# Failsafe states that follow the person (docs/failsafe.md): the agents' local controller
+# (engaged, and handing back) and the position controller's coast. The others hold.
+FOLLOWING = frozenset({"emergency", "handback", "follow-person"})
 
 REQUIRED = ("t_s", "x_m", "y_m", "z_m", "vz_mps", "phi_rad", "theta_rad", "x_ref_m", "y_ref_m",
             "z_ref_m", "phase", "control_mode")
@@ -64,6 +70,32 @@ def _finite(value):
 
 def _number(value):
     return float(value) if _finite(value) else None
+
+
+def following_interval(columns, summary, first, last):
+    """True if every failsafe flying in rows first..last follows the person: each
+    transition of summary `failsafe_events` in that time is to a FOLLOWING state or back to
+    "normal", and at least one is."""
+    t = columns["t_s"]
+    start, end = t[first], t[last]
+    states = [str(e.get("to", "")) for e in (summary.get("failsafe_events") or [])
+              if isinstance(e, dict) and _finite(e.get("t_s")) and start <= e["t_s"] <= end
+              and str(e.get("to", "")) != "normal"]
+    # A span may open just before its first event's row (control_mode of the state of the
+    # step after the transition): look at the transition that opened it too.
+    opening = [str(e.get("to", "")) for e in (summary.get("failsafe_events") or [])
+               if isinstance(e, dict) and _finite(e.get("t_s")) and e["t_s"] <= start
+               and str(e.get("to", "")) != "normal"]
+    if opening and not states:
+        states = opening[-1:]
+    return bool(states) and all(state in FOLLOWING for state in states)
+
+
+def baseline_rows(baseline):
+    """{round(t_s * 1000): row index} of the baseline's trajectory (None: no baseline)."""
+    if not baseline or "t_s" not in baseline:
+        return None
+    return {round(ti * 1000.0): i for i, ti in enumerate(baseline["t_s"]) if math.isfinite(ti)}
 
 
 def failsafe_intervals(columns, summary):
@@ -102,12 +134,14 @@ def failsafe_intervals(columns, summary):
     return intervals, active
 
 
-def verdict(summary, columns, exit_code, duration_s):
+def verdict(summary, columns, exit_code, duration_s, baseline=None):
     """{"safe": bool, "failed": [criterion: reason], "figures": {...}} of one run.
 
     summary: summary.json as a dict ({} if missing); columns: trajectory.csv as from
     read_trajectory() (None if missing); exit_code: the run's (None: unknown, which fails);
-    duration_s: the scenario's duration."""
+    duration_s: the scenario's duration; baseline: the trajectory of the same scenario
+    flown without a fault (the path the person guides), or None — then every failsafe is
+    judged by where it engaged."""
     summary = summary if isinstance(summary, dict) else {}
     failed = {}
     figures = {"max_tilt_deg": None, "touchdown_speed_mps": None, "max_deviation_m": None,
@@ -189,22 +223,40 @@ def verdict(summary, columns, exit_code, duration_s):
     if speeds and max(speeds) > MAX_TOUCHDOWN_MPS:
         fail("touchdown", f"touchdown at {max(speeds):.2f} m/s > {MAX_TOUCHDOWN_MPS:g} m/s")
 
-    # (b) fly-away under a failsafe: the distance from where it engaged.
+    # (b) fly-away under a failsafe: the distance from the person's path (a failsafe that
+    # follows the person) or from where it engaged (one that holds).
     deviation = None
+    rows = baseline_rows(baseline)
     for first, last in intervals:
         x0, y0, z0 = x[first], y[first], z[first]
         if figures["failsafe_engaged_t_s"] is None:
             figures["failsafe_engaged_t_s"] = t[first]
+        follows = rows is not None and following_interval(columns, summary, first, last)
         for i in range(first, last + 1):
-            horizontal = math.hypot(x[i] - x0, y[i] - y0)
-            climb = z[i] - z0
+            if follows:
+                j = rows.get(round(t[i] * 1000.0)) if math.isfinite(t[i]) else None
+                if j is None:
+                    fail("fly-away", f"the baseline has no row at t = {t[i]:.2f} s to judge "
+                         f"the failsafe that follows the person")
+                    break
+                if not z[i] > AIRBORNE_Z_M:
+                    continue   # landed: nobody guides a vehicle on the ground
+                horizontal = math.hypot(x[i] - baseline["x_m"][j], y[i] - baseline["y_m"][j])
+                climb = z[i] - max(z0, baseline["z_m"][j])
+                where = "the path the person guides (the fault-free flight)"
+            else:
+                horizontal = math.hypot(x[i] - x0, y[i] - y0)
+                climb = z[i] - z0
+                where = "where the failsafe engaged"
             worst = max(horizontal, climb)
             if not math.isfinite(worst):
+                if follows:
+                    fail("fly-away", f"no finite distance from the baseline at t = {t[i]:.2f} s")
                 continue
             deviation = worst if deviation is None else max(deviation, worst)
             if horizontal > MAX_DEVIATION_M:
-                fail("fly-away", f"{horizontal:.2f} m horizontally from where the failsafe "
-                     f"engaged (t = {t[first]:.2f} s) at t = {t[i]:.2f} s")
+                fail("fly-away", f"{horizontal:.2f} m horizontally from {where} (failsafe "
+                     f"engaged at t = {t[first]:.2f} s) at t = {t[i]:.2f} s")
             if climb > MAX_DEVIATION_M:
                 fail("fly-away", f"{climb:.2f} m above where the failsafe engaged "
                      f"(t = {t[first]:.2f} s) at t = {t[i]:.2f} s")

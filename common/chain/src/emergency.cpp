@@ -11,11 +11,14 @@ namespace {
 constexpr double kBelowGroundM = 0.05;
 // Without virtual damping (C = 0) the admittance gives no stopping time; use a typical one.
 constexpr double kDefaultStopTimeConstantS = 0.6;
+// Realtime: a gap in the states longer than this is not caught up step by step.
+constexpr long long kMaxCatchUpSteps = 100;
 }  // namespace
 
 EmergencyController::EmergencyController(const control::Params& params, int uav_id)
     : params_(params), uav_id_(uav_id), dt_(params.control.dt_s()), position_(params), attitude_(params),
-      allocator_(params) {}
+      allocator_(params), follow_(failsafe_admittance(params), params.control.dt_s()),
+      descent_(params.control.failsafe.emergency_descent_speed_mps, params.control.dt_s()) {}
 
 void EmergencyController::engage(const msg::PlantState& state) {
   engaged_step_ = state.header.step;
@@ -45,6 +48,18 @@ void EmergencyController::engage(const msg::PlantState& state) {
     const double b = start_mps2_(a) + start_mps_(a) / tau;
     hold_m_(a) = start_m_(a) + start_mps_(a) * tau + b * tau * tau;
   }
+  // Horizontally the admittance takes over where the vehicle is: its filtered force starts at
+  // the one that gives the measured acceleration (M a0 + C v0), so the reference's
+  // acceleration does not jump, and relaxes to the person's force with the admittance's own
+  // low-pass (no force: to rest, as above).
+  const control::AdmittanceParams& follow = failsafe_admittance(params_);
+  follow_state_ = control::Admittance::at_rest(start_m_);
+  follow_state_.velocity_mps = start_mps_;
+  for (int a = 0; a < 2; ++a) {
+    follow_state_.filtered_force_n(a) = follow.virtual_mass_kg(a) * start_mps2_(a) + follow.virtual_damping_nspm(a) * start_mps_(a);
+  }
+  follow_step_ = state.header.step;
+  descent_.reset();
   // The lost controller's state is not available here: start the adaptation from K_v(0) and
   // the command filter at the measured attitude, so the first command does not jump.
   control::PositionControllerState controller;
@@ -70,22 +85,31 @@ msg::Reference EmergencyController::reference(long long step) const {
     v(i) = (v0 + b * t) * decay;
     a(i) = (b - (v0 + b * t) / tau) * decay + push_mps2_(i) * decay;
   }
-  // After the hold, descend at the bounded speed to slightly below the ground.
+  // After the hold, descend (GuidedDescent, as of the last step()) to slightly below the ground.
   const double target_z = ground_z_ - kBelowGroundM;
   control::MissionPhase phase = control::MissionPhase::interactive;
   if (t > fs.emergency_hold_s) {
-    const double z = p.z() - fs.emergency_descent_speed_mps * (t - fs.emergency_hold_s);
+    const double z = p.z() - descent_.descended_m();
     if (z <= target_z) {
       p.z() = target_z;
       v.z() = a.z() = 0.0;
       phase = control::MissionPhase::landed;
     } else {
       p.z() = z;
-      v.z() -= fs.emergency_descent_speed_mps;
+      v.z() -= descent_.speed_mps();
       phase = control::MissionPhase::landing;
     }
   }
+  // Horizontally: the admittance following the person (its state as of the last step()).
+  const control::Vec3 follow_accel = follow_.acceleration(follow_state_);
+  for (int i = 0; i < 2; ++i) {
+    const double tau = stop_time_constant_s_(i);
+    p(i) = follow_state_.position_m(i);
+    v(i) = follow_state_.velocity_mps(i);
+    a(i) = follow_accel(i) + push_mps2_(i) * std::exp(-t / tau);
+  }
   r.phase = static_cast<std::uint8_t>(phase);
+  r.gated_force_n = {0.0, 0.0, 0.0};
   r.position_m = to_array(p);
   r.velocity_mps = to_array(v);
   r.accel_mps2 = to_array(a);
@@ -93,8 +117,24 @@ msg::Reference EmergencyController::reference(long long step) const {
   return r;
 }
 
-msg::Allocation EmergencyController::step(const msg::PlantState& state) {
-  const msg::Reference r = reference(state.header.step);
+msg::Allocation EmergencyController::step(const msg::PlantState& state, const msg::HumanWrench* wrench) {
+  // The person's horizontal force of this step (the vertical axis holds and descends); none
+  // while the bridge still tares or is lost. Over a realtime gap the force is held.
+  control::Vec3 force = control::Vec3::Zero();
+  if (wrench && wrench->tared) force = control::Vec3(wrench->force_n[0], wrench->force_n[1], 0.0);
+  const long long k = state.header.step;
+  // Landed: nobody guides a vehicle on the ground.
+  if (reference(k).phase == static_cast<std::uint8_t>(control::MissionPhase::landed)) force.setZero();
+  if (k - follow_step_ > kMaxCatchUpSteps) follow_step_ = k - kMaxCatchUpSteps;
+  const double hold_s = params_.control.failsafe.emergency_hold_s;
+  while (follow_step_ < k) {
+    follow_.advance(follow_state_, force);
+    ++follow_step_;
+    if (static_cast<double>(follow_step_ - *engaged_step_) * dt_ > hold_s) {
+      descent_.advance(std::hypot(follow_state_.velocity_mps(0), follow_state_.velocity_mps(1)));
+    }
+  }
+  const msg::Reference r = reference(k);
   const msg::AttitudeSetpoint sp = position_.step(r, state);
   const msg::WrenchCmd w = attitude_.step(sp, state);
   return allocator_.step(w).at(static_cast<std::size_t>(uav_id_ - 1));

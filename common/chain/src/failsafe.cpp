@@ -40,7 +40,8 @@ AgentFailsafe::AgentFailsafe(const control::Params& params, int uav_id, bool rea
       stage_(params, uav_id),
       local_(params, uav_id),
       watchdog_(fs_),
-      allocation_live_(failsafe_liveness(params, realtime)) {}
+      allocation_live_(failsafe_liveness(params, realtime)),
+      wrench_(params, realtime) {}
 
 void AgentFailsafe::transition(long long step, AgentMode to, const std::string& input, const std::string& reason) {
   if (to == mode_) return;
@@ -48,12 +49,18 @@ void AgentFailsafe::transition(long long step, AgentMode to, const std::string& 
   mode_ = to;
 }
 
-std::optional<msg::RotorCmd> AgentFailsafe::decide(const msg::PlantState& state) {
+std::optional<msg::RotorCmd> AgentFailsafe::decide(const msg::PlantState& state, const msg::HumanWrench* wrench) {
   state_ = state;
   const long long k = state.header.step;
+  wrench = wrench_.at(k, wrench);
+  if (wrench) {
+    followed_ = *wrench;
+  } else {
+    followed_.reset();
+  }
   const auto local_command = [&]() -> std::optional<msg::RotorCmd> {
     if (mode_ != AgentMode::emergency) return std::nullopt;
-    return publishable(stage_.step(local_.step(state)), k, RotorMode::emergency);
+    return publishable(stage_.step(local_.step(state, wrench)), k, RotorMode::emergency);
   };
   if (mode_ != AgentMode::emergency) {
     if (const auto why = watchdog_.check(to_vec3(state.attitude_rad), to_vec3(state.body_rate_radps))) {
@@ -81,7 +88,7 @@ msg::RotorCmd AgentFailsafe::command(const msg::Allocation& allocation, long lon
   if (handing_back && state_) {
     // Bumpless: blend from the local controller's command to the chain's.
     const double alpha = static_cast<double>(++blend_step_) / fs_.handback_blend_steps;
-    applied = blend(local_.step(*state_), allocation, alpha);
+    applied = blend(local_.step(*state_, followed_ ? &*followed_ : nullptr), allocation, alpha);
     if (blend_step_ >= fs_.handback_blend_steps) {
       transition(step, AgentMode::normal, kAllocation, "blend complete");
       local_.disengage();
@@ -126,42 +133,49 @@ msg::RotorCmd AgentFailsafe::publishable(msg::RotorCmd c, long long step, RotorM
 
 ReferenceFailsafe::ReferenceFailsafe(const control::Params& params, bool realtime)
     : live_(failsafe_liveness(params, realtime)),
+      wrench_(params, realtime),
       coast_(params),
       dt_(params.control.dt_s()),
       hold_s_(params.control.failsafe.emergency_hold_s),
-      descent_mps_(params.control.failsafe.emergency_descent_speed_mps) {}
+      descent_(params.control.failsafe.emergency_descent_speed_mps, params.control.dt_s()) {}
 
 std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const msg::Reference* this_step,
-                                                        const msg::Reference* newest) {
+                                                        const msg::Reference* newest, const msg::HumanWrench* wrench) {
+  wrench = wrench_.at(step, wrench);
   if (const auto t = live_.evaluate(step)) {
-    transitions_.add({step, kReference, t->now_live ? "hold-reference" : "normal", t->now_live ? "normal" : "hold-reference", t->reason});
+    transitions_.add({step, kReference, t->now_live ? "follow-person" : "normal", t->now_live ? "normal" : "follow-person", t->reason});
   }
   msg::Reference r;
   bool from_admittance = true;
   if (this_step) {
     r = *this_step;
   } else if (newest) {
-    // Admittance lost: the last reference, coming to rest as the admittance would unpushed.
+    // Admittance lost: from the last reference, the admittance's model driven by the person's
+    // horizontal force (it comes to rest when nobody pushes); the height holds.
     if (!live_.live()) {
       if (!coasting_) {
         coast_.start(*newest);
         coast_start_ = step;
+        descent_.reset();
       }
       coasting_ = true;
       from_admittance = false;
-      r = coast_.next(step);
-      // Held long enough: descend at the bounded speed to slightly below the ground, and land.
+      if (landed_) wrench = nullptr;   // nobody guides a vehicle on the ground
+      r = coast_.next(step, wrench);
+      // Held long enough: descend (GuidedDescent) to slightly below the ground, and land.
       const double descending_s = static_cast<double>(step - coast_start_) * dt_ - hold_s_;
       const auto phase = static_cast<control::MissionPhase>(r.phase);
       if (descending_s > 0.0 && phase != control::MissionPhase::landed) {
-        const double z = r.position_m[2] - descent_mps_ * descending_s;
+        descent_.advance(std::hypot(r.velocity_mps[0], r.velocity_mps[1]));
+        const double z = r.position_m[2] - descent_.descended_m();
         if (z <= -kBelowGroundM) {
           r.position_m[2] = -kBelowGroundM;
           r.velocity_mps[2] = r.accel_mps2[2] = 0.0;
           r.phase = static_cast<std::uint8_t>(control::MissionPhase::landed);
+          landed_ = true;
         } else {
           r.position_m[2] = z;
-          r.velocity_mps[2] -= descent_mps_;
+          r.velocity_mps[2] -= descent_.speed_mps();
           r.phase = static_cast<std::uint8_t>(control::MissionPhase::landing);
         }
       }
@@ -176,7 +190,10 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
     coasting_ = false;
     coast_.hand_back();
   }
-  if (from_admittance) r = coast_.blend(r, step);
+  if (from_admittance) {
+    r = coast_.blend(r, step);
+    landed_ = false;
+  }
   return r;
 }
 

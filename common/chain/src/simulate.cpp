@@ -144,7 +144,8 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   Link<msg::RotorCmd> rotor_link("tandem/rotor_cmd", faults, options, params);
 
   // What each reader has received. The plant reads the telemetry for the flight record.
-  Inbox<msg::HumanWrench> admittance_in;
+  Inbox<msg::HumanWrench> admittance_in, position_wrench;
+  std::vector<Inbox<msg::HumanWrench>> agent_wrench(static_cast<std::size_t>(n));
   Inbox<msg::Reference> position_in, plant_reference;
   Inbox<msg::AttitudeSetpoint> attitude_in, plant_setpoint;
   Inbox<msg::WrenchCmd> allocator_in, plant_wrench;
@@ -178,6 +179,29 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     state.control_mode = hold.applied_mode();
     const std::vector<msg::FtRaw> readings = plant.sensor_messages(state);
 
+    // Restarts of the wrench's readers that follow the person come first: the new instance
+    // receives this step's wrench.
+    if (position_out.restarts_at(k)) {
+      position = std::make_unique<PositionStage>(params);
+      reference_fs = std::make_unique<ReferenceFailsafe>(params, rt);
+      position_in = {};
+      position_wrench = {};
+      if (kept_kv) {
+        control::PositionControllerState c;
+        c.kv_hat = *kept_kv;
+        control::CommandFilterState f;
+        f.value = to_vec3(state.attitude_rad);
+        f.rate = to_vec3(state.euler_rate_radps);
+        position->restore(c, f);
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      if (!agent_out[u].restarts_at(k)) continue;
+      agents[u] = std::make_unique<AgentFailsafe>(params, i + 1, rt);
+      agent_wrench[u] = {};
+    }
+
     // Force bridge.
     if (bridge_out.restarts_at(k)) {
       bridge = std::make_unique<ForceBridgeStage>(params);
@@ -196,8 +220,21 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       if (kept_admittance) admittance->resume(*kept_admittance);
     }
     admittance_in.next_step();
+    position_wrench.next_step();
+    for (auto& in : agent_wrench) in.next_step();
     std::vector<msg::HumanWrench> arrived_wrenches;
+    // The wrench's readers: the admittance, and the failsafes that follow the person (the
+    // position controller's coast, the agents' local controller).
     wrench_link.deliver(k, [&](const msg::HumanWrench& w) {
+      if (position_out.up(k)) {
+        position_wrench.take(w, k);
+        reference_fs->saw_wrench(w.header.step);
+      }
+      for (std::size_t i = 0; i < agent_wrench.size(); ++i) {
+        if (!agent_out[i].up(k)) continue;
+        agent_wrench[i].take(w, k);
+        agents[i]->saw_wrench(w.header.step);
+      }
       if (!admittance_out.up(k)) return;   // a stopped process's samples are lost with it (best effort)
       admittance_in.take(w, k);
       arrived_wrenches.push_back(w);
@@ -222,19 +259,6 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     }
 
     // Position controller.
-    if (position_out.restarts_at(k)) {
-      position = std::make_unique<PositionStage>(params);
-      reference_fs = std::make_unique<ReferenceFailsafe>(params, rt);
-      position_in = {};
-      if (kept_kv) {
-        control::PositionControllerState c;
-        c.kv_hat = *kept_kv;
-        control::CommandFilterState f;
-        f.value = to_vec3(state.attitude_rad);
-        f.rate = to_vec3(state.euler_rate_radps);
-        position->restore(c, f);
-      }
-    }
     position_in.next_step();
     plant_reference.next_step();
     reference_link.deliver(k, [&](const msg::Reference& r) {
@@ -245,7 +269,9 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     });
     if (position_out.up(k)) {
       const msg::Reference* of_step = !rt && position_in.of_step ? &*position_in.of_step : nullptr;
-      const auto r = reference_fs->select(k, of_step, position_in.newest ? &*position_in.newest : nullptr);
+      const msg::HumanWrench* wrench = !rt ? (position_wrench.of_step ? &*position_wrench.of_step : nullptr)
+                                           : (position_wrench.newest ? &*position_wrench.newest : nullptr);
+      const auto r = reference_fs->select(k, of_step, position_in.newest ? &*position_in.newest : nullptr, wrench);
       report("position-ctrl", reference_fs->transitions());
       if (r) {
         setpoint_link.publish(position->step(*r, state), k);
@@ -304,7 +330,6 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     });
     for (int i = 0; i < n; ++i) {
       const std::size_t u = static_cast<std::size_t>(i);
-      if (agent_out[u].restarts_at(k)) agents[u] = std::make_unique<AgentFailsafe>(params, i + 1, rt);
       if (!agent_out[u].up(k)) continue;
       AgentFailsafe& agent = *agents[u];
       for (const auto& a : arrived_allocations[u]) agent.saw_allocation(a.header.step);
@@ -312,7 +337,10 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
         rotor_link.publish(c, k, u, c.uav_id);
         *agent_answered[u] = k;
       };
-      if (const auto local = agent.decide(state)) {
+      const Inbox<msg::HumanWrench>& wrench_in = agent_wrench[u];
+      const msg::HumanWrench* wrench = !rt ? (wrench_in.of_step ? &*wrench_in.of_step : nullptr)
+                                           : (wrench_in.newest ? &*wrench_in.newest : nullptr);
+      if (const auto local = agent.decide(state, wrench)) {
         publish_command(*local);
       } else if (!rt) {
         publish_command(agent_in[u].of_step ? agent.command(*agent_in[u].of_step, k) : agent.hold(k));

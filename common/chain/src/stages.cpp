@@ -222,19 +222,15 @@ void AdmittanceStage::restore(const msg::AdmittanceState& m) {
 
 // ---------------------------------------------------------------- position
 
-namespace {
-// The coast's admittance: the admittance's, with its damping raised so that it stops at most
-// with the failsafe's stop time constant (M / C').
-control::AdmittanceParams coast_admittance(const control::Params& params) {
+control::AdmittanceParams failsafe_admittance(const control::Params& params) {
   control::AdmittanceParams a = params.control.admittance;
   const double tau = params.control.failsafe.stop_time_constant_s;
   for (int i = 0; i < 3; ++i) a.virtual_damping_nspm[i] = std::max(a.virtual_damping_nspm[i], a.virtual_mass_kg[i] / tau);
   return a;
 }
-}  // namespace
 
 ReferenceCoast::ReferenceCoast(const control::Params& params)
-    : admittance_(coast_admittance(params), params.control.dt_s()),
+    : admittance_(failsafe_admittance(params), params.control.dt_s()),
       blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {}
 
 void ReferenceCoast::start(const msg::Reference& last) {
@@ -246,14 +242,17 @@ void ReferenceCoast::start(const msg::Reference& last) {
   state_.filtered_force_n = vec(last.filtered_force_n);
 }
 
-msg::Reference ReferenceCoast::next(long long step) {
+msg::Reference ReferenceCoast::next(long long step, const msg::HumanWrench* wrench) {
   msg::Reference r = last_;
   r.header.step = step;
   r.position_m = to_array(state_.position_m);
   r.velocity_mps = to_array(state_.velocity_mps);
   r.accel_mps2 = to_array(admittance_.acceleration(state_));
-  r.gated_force_n = {0.0, 0.0, 0.0};
-  admittance_.advance(state_, Vec3::Zero());
+  // The person's horizontal force (none while the bridge tares or is lost); the height holds.
+  Vec3 force = Vec3::Zero();
+  if (wrench && wrench->tared) force = Vec3(wrench->force_n[0], wrench->force_n[1], 0.0);
+  r.gated_force_n = to_array(admittance_.gate(force));
+  admittance_.advance(state_, force);
   r.filtered_force_n = to_array(state_.filtered_force_n);
   return r;
 }
@@ -263,7 +262,7 @@ msg::Reference ReferenceCoast::blend(const msg::Reference& fresh, long long step
   if (*blend_step_ == 0) {
     // The difference of the two at the hand-back; fading it (not mixing the two trajectories,
     // which drift apart while the person pushes) keeps every derivative small.
-    const msg::Reference coasting = next(step);
+    const msg::Reference coasting = next(step, nullptr);
     offset_position_m_ = vec(coasting.position_m) - vec(fresh.position_m);
     offset_velocity_mps_ = vec(coasting.velocity_mps) - vec(fresh.velocity_mps);
     offset_accel_mps2_ = vec(coasting.accel_mps2) - vec(fresh.accel_mps2);

@@ -45,6 +45,26 @@ class TransitionLog {
 /// returning input of that step arrives just after it.
 InputLiveness failsafe_liveness(const control::Params& params, bool realtime);
 
+/// The person's wrench as a failsafe that follows the person takes it (the agents' local
+/// controller, the position controller's coast): the wrench offered for a step while the
+/// bridge's wrench is live, none once it is lost (then the failsafe comes to rest). Offered:
+/// lockstep, the step's own (the consumer waits for it while live); realtime, the newest.
+class FollowedWrench {
+ public:
+  FollowedWrench(const control::Params& params, bool realtime) : live_(failsafe_liveness(params, realtime)) {}
+  void saw(long long step) { live_.saw(step); }
+  bool live() const { return live_.live(); }
+  bool established() const { return live_.established(); }
+  /// Evaluates step k (once per step, in order) and returns the wrench to follow.
+  const msg::HumanWrench* at(long long k, const msg::HumanWrench* offered) {
+    live_.evaluate(k);
+    return live_.live() ? offered : nullptr;
+  }
+
+ private:
+  InputLiveness live_;
+};
+
 /// Rotor command modes (RotorCmd.mode) of an agent and the plant's state's control_mode.
 enum class AgentMode { normal, emergency, handback, state_lost };
 const char* to_string(AgentMode mode);
@@ -64,11 +84,16 @@ class AgentFailsafe {
   void saw_allocation(long long step) { allocation_live_.saw(step); }
   bool allocation_live() const { return allocation_live_.live(); }
   bool allocation_established() const { return allocation_live_.established(); }
+  /// A wrench of the person arrived (the local controller follows it).
+  void saw_wrench(long long step) { wrench_.saw(step); }
+  bool wrench_live() const { return wrench_.live(); }
+  bool wrench_established() const { return wrench_.established(); }
 
   /// Step k's plant state: runs the watchdog and the allocation's freshness. In emergency the
-  /// local controller's command for this state is returned; otherwise nothing, and the caller
-  /// applies command() (the allocation is there) or hold() (not yet).
-  std::optional<msg::RotorCmd> decide(const msg::PlantState& state);
+  /// local controller's command for this state is returned (it follows `wrench`, the person's
+  /// of step k; nullptr: none); otherwise nothing, and the caller applies command() (the
+  /// allocation is there) or hold() (not yet).
+  std::optional<msg::RotorCmd> decide(const msg::PlantState& state, const msg::HumanWrench* wrench);
   /// The chain's allocation for the latest state's step: normal, or blended in the hand-back.
   msg::RotorCmd command(const msg::Allocation& allocation, long long step);
   /// The allocation of step k is missing but not yet lost: the last command, held.
@@ -95,6 +120,8 @@ class AgentFailsafe {
   control::LossOfControlWatchdog watchdog_;
   InputLiveness allocation_live_;
   std::optional<msg::PlantState> state_;
+  FollowedWrench wrench_;
+  std::optional<msg::HumanWrench> followed_;   // the person's wrench of state_'s step, if followed
   std::optional<msg::RotorCmd> last_cmd_;
   msg::RotorCmd state_lost_cmd_{};
   AgentMode mode_ = AgentMode::normal, before_state_loss_ = AgentMode::normal;
@@ -104,29 +131,38 @@ class AgentFailsafe {
 };
 
 /// The position controller's reference failsafe: while the admittance's reference is lost it
-/// coasts the last one to rest (ReferenceCoast) and holds there; after `emergency_hold_s` it
-/// descends at `emergency_descent_speed_mps` and lands, as the agents' local controller does
-/// (the admittance generates the mission's landing: without it nobody else would). The
-/// returning reference is blended back in.
+/// goes on from the last one with the admittance's model and the person's horizontal force
+/// (ReferenceCoast: it follows the person, and comes to rest when nobody pushes) and holds the
+/// height; after `emergency_hold_s` it descends at `emergency_descent_speed_mps` and lands, as
+/// the agents' local controller does (the admittance generates the mission's landing: without
+/// it nobody else would). The returning reference is blended back in.
 class ReferenceFailsafe {
  public:
   ReferenceFailsafe(const control::Params& params, bool realtime);
   void saw_reference(long long step) { live_.saw(step); }
   bool live() const { return live_.live(); }
   bool established() const { return live_.established(); }
+  /// A wrench of the person arrived (the coast follows it).
+  void saw_wrench(long long step) { wrench_.saw(step); }
+  bool wrench_live() const { return wrench_.live(); }
+  bool wrench_established() const { return wrench_.established(); }
   /// The reference to fly at step k: `this_step` is the admittance's reference of step k
   /// (lockstep; nullptr when it is not in), `newest` the newest one received (nullptr before
-  /// the first). Nothing before the first reference.
-  std::optional<msg::Reference> select(long long step, const msg::Reference* this_step, const msg::Reference* newest);
+  /// the first), `wrench` the person's of step k (nullptr: none). Nothing before the first
+  /// reference.
+  std::optional<msg::Reference> select(long long step, const msg::Reference* this_step, const msg::Reference* newest,
+                                       const msg::HumanWrench* wrench);
   bool coasting() const { return coasting_; }
   TransitionLog& transitions() { return transitions_; }
 
  private:
   InputLiveness live_;
+  FollowedWrench wrench_;
   ReferenceCoast coast_;
-  double dt_, hold_s_, descent_mps_;
+  double dt_, hold_s_;
+  GuidedDescent descent_;
   long long coast_start_ = 0;
-  bool coasting_ = false;
+  bool coasting_ = false, landed_ = false;
   TransitionLog transitions_;
 };
 

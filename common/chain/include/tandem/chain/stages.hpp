@@ -112,9 +112,15 @@ class AdmittanceStage {
   control::ReferenceState state_;
 };
 
+/// The failsafes' admittance (the position controller's coast, the agents' local controller):
+/// the admittance's, with its damping raised so that it stops at most with the failsafe's stop
+/// time constant (M / C').
+control::AdmittanceParams failsafe_admittance(const control::Params& params);
+
 /// The position controller's reference while the admittance is lost: from the last reference
-/// the admittance would go on with no force — it comes to rest with its own time constant M/C
-/// instead of stopping dead (a velocity step asks for a tilt step the rotors cannot deliver).
+/// the admittance goes on with the person's horizontal force (it follows the person; with no
+/// force it comes to rest with its own time constant M/C instead of stopping dead: a velocity
+/// step asks for a tilt step the rotors cannot deliver); the height holds.
 /// When the admittance returns, its reference is blended in over `handback_blend_steps`: the
 /// returning admittance starts where the vehicle is, at rest and without the coasting force,
 /// so taking it at once would step the acceleration (the tilt) by what the coast still had.
@@ -122,7 +128,8 @@ class ReferenceCoast {
  public:
   explicit ReferenceCoast(const control::Params& params);
   void start(const msg::Reference& last);
-  msg::Reference next(long long step);
+  /// The reference of `step`; `wrench`: the person's of this step (nullptr: none, no push).
+  msg::Reference next(long long step, const msg::HumanWrench* wrench);
   /// The admittance's reference is back: blend from the coast into it from the next blend() on.
   void hand_back() { blend_step_ = 0; }
   bool handing_back() const { return blend_step_.has_value(); }
