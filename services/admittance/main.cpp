@@ -1,6 +1,8 @@
 // tandem-admittance: the estimated human wrench -> the admittance reference, with the
 // mission's take-off and landing. The plant state is its clock: if the force bridge is lost it
-// carries on with zero force (holding where the admittance comes to rest); while the agents fly
+// reads the force-torque sensors itself (tandem/ft_raw, with the bridge's tare) and follows the
+// person on its own estimate, or carries on with zero force (holding where the admittance comes
+// to rest) if it has none; while the agents fly
 // on their local controllers it follows the measured motion, so that hand-back is bumpless; it
 // publishes its own state (TRANSIENT_LOCAL) and a restarted instance resumes from it
 // (docs/failsafe.md). Wiring only: the rules are chain::AdmittanceFailsafe.
@@ -18,6 +20,7 @@ namespace {
 struct Admittance {
   explicit Admittance(runtime::ServiceContext& ctx)
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), ctx.scenario(), !lockstep),
+        readings(ctx.params().controller_model.uav_count()),
         out(ctx.publisher<msg::Reference>(topics::reference, 2)),
         state_out(ctx.publisher<msg::AdmittanceState>(topics::admittance_state, 0)),
         deadline(ctx.params().control.failsafe.lockstep_input_timeout_ms) {}
@@ -34,6 +37,21 @@ struct Admittance {
     if (latest_state) produce(&w, *latest_state);   // realtime: as the force arrives
   }
 
+  // The sensors' raw readings: the admittance's own estimate, beside the bridge's.
+  void on_reading(const msg::FtRaw& r) {
+    std::lock_guard lock(mutex);
+    if (!readings.put(r, r.sensor_id)) return ctx.reject(topics::ft_raw, "stale, repeated or unknown sensor id " + std::to_string(r.sensor_id));
+    if (lockstep) return try_step(false);
+    observe_newest();
+  }
+
+  // Every step's readings once they and their state are in (realtime: the newest such step).
+  void observe_newest() {
+    const auto k = readings.newest_complete();
+    if (!k || !latest_state || latest_state->header.step != *k) return;
+    failsafe.observe(readings.take(*k), *latest_state);
+  }
+
   void on_state(const msg::PlantState& s) {
     std::lock_guard lock(mutex);
     if (latest_state && s.header.step <= latest_state->header.step) return ctx.reject(topics::state, "out of order");
@@ -42,18 +60,23 @@ struct Admittance {
       deadline.start();
       return try_step(false);
     }
+    observe_newest();
     failsafe.evaluate(s.header.step);
     report();
-    if (!failsafe.live()) produce(nullptr, s);   // realtime: bridge lost, zero force
+    if (!failsafe.live()) produce(nullptr, s);   // realtime: bridge lost, own estimate or zero force
   }
 
-  // Lockstep: step k once its force is in, or without it (zero force) once the bridge is lost
+  // Lockstep: step k once its force and its readings are in (the plant sends the readings with
+  // the state), or without the force (the own estimate, or zero force) once the bridge is lost
   // or the force is late beyond the input timeout.
   void try_step(bool timed_out) {
     if (!latest_state || latest_state->header.step <= failsafe.done_step()) return;
     const long long k = latest_state->header.step;
     const bool have = wrenches.complete(k);
     if (!have && failsafe.live() && !timed_out) return;
+    if (!readings.complete(k) && !timed_out) return;
+    if (readings.complete(k)) failsafe.observe(readings.take(k), *latest_state);
+    readings.drop_before(k + 1);
     failsafe.evaluate(k);
     report();
     std::optional<msg::HumanWrench> w;
@@ -70,6 +93,11 @@ struct Admittance {
   }
   void report() {
     for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+  }
+
+  void restore_tare(const msg::BridgeState& tare) {
+    std::lock_guard lock(mutex);
+    failsafe.restore_tare(tare);
   }
 
   /// Restart with state: resume the generator where the previous instance left it, at rest
@@ -96,6 +124,7 @@ struct Admittance {
   std::mutex mutex;
   chain::AdmittanceFailsafe failsafe;
   runtime::StepInbox<msg::HumanWrench> wrenches;
+  runtime::StepInbox<msg::FtRaw> readings;
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::Reference> out;
   runtime::Publisher<msg::AdmittanceState> state_out;
@@ -109,8 +138,10 @@ int main(int argc, char** argv) {
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto a = std::make_shared<Admittance>(ctx);
     if (auto previous = runtime::read_last<msg::AdmittanceState>(ctx, topics::admittance_state)) a->restore(*previous);
+    if (auto tare = runtime::read_last<msg::BridgeState>(ctx, topics::bridge_state)) a->restore_tare(*tare);
     ctx.subscribe<msg::HumanWrench>(topics::human_wrench, 1, [a](const msg::HumanWrench& w, const bus::SampleInfo&) { a->on_wrench(w); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [a](const msg::PlantState& s, const bus::SampleInfo&) { a->on_state(s); });
+    ctx.subscribe<msg::FtRaw>(topics::ft_raw, 1, [a](const msg::FtRaw& r, const bus::SampleInfo&) { a->on_reading(r); });
     if (!ctx.wait_ready()) return;
     a->run_until_stopped();
   });

@@ -104,6 +104,51 @@ class VerdictTest(unittest.TestCase):
         self.assertIn("horizontally from where the failsafe engaged (t = 4.00 s)",
                       result["reasons"][0])
 
+    def test_a_failsafe_that_follows_the_person_is_judged_against_the_baseline(self):
+        # The person pushes the payload 2 m along x from t = 4 s (the fault-free flight);
+        # the agents' local controller follows within 0.2 m, then lands (phase 2, failsafe).
+        def pushed(i, t, row):
+            if t >= 4.0:
+                row["x_m"] = min(2.0, 0.5 * (t - 4.0))
+        def followed(i, t, row):
+            pushed(i, t, row)
+            if t >= 4.0:
+                row["control_mode"] = 1
+                row["x_m"] = max(0.0, row["x_m"] - 0.2)
+        events = {"failsafe_events": [{"t_s": 4.0, "service": "agent-1", "from": "normal",
+                                       "to": "emergency"}]}
+        baseline = flight(changes=pushed)
+        result = verdict.verdict({**SUMMARY, **events}, flight(changes=followed), 0,
+                                 DURATION_S, baseline)
+        self.assertTrue(result["safe"], result["reasons"])
+        self.assertAlmostEqual(result["figures"]["max_deviation_m"], 0.2)
+        # Without the baseline the same flight is judged from where the failsafe engaged.
+        alone = verdict.verdict({**SUMMARY, **events}, flight(changes=followed), 0, DURATION_S)
+        self.assertEqual(alone["failed"], ["fly-away"])
+        self.assertIn("from where the failsafe engaged (t = 4.00 s)", alone["reasons"][0])
+        # A failsafe that follows but falls 1.5 m behind the person's path is a fly-away.
+        def behind(i, t, row):
+            followed(i, t, row)
+            if t >= 4.0:
+                row["x_m"] = max(0.0, row["x_m"] - 1.3)
+        late = verdict.verdict({**SUMMARY, **events}, flight(changes=behind), 0, DURATION_S,
+                               baseline)
+        self.assertEqual(late["failed"], ["fly-away"])
+        self.assertIn("from the path the person guides", late["reasons"][0])
+        # A failsafe that holds (zero force) is judged from where it engaged, baseline or not.
+        held = verdict.verdict({**SUMMARY, "failsafe_events": [
+            {"t_s": 4.0, "service": "admittance", "from": "normal", "to": "zero-force"}]},
+            flight(changes=pushed), 0, DURATION_S, baseline)
+        self.assertEqual(held["failed"], ["fly-away"])
+        self.assertIn("from where the failsafe engaged", held["reasons"][0])
+        # A baseline value that is not a number cannot vouch for the flight.
+        broken = flight(changes=pushed)
+        broken["x_m"][600] = math.nan
+        nan = verdict.verdict({**SUMMARY, **events}, flight(changes=followed), 0, DURATION_S,
+                              broken)
+        self.assertEqual(nan["failed"], ["fly-away"])
+        self.assertIn("no finite distance from the baseline at t = 6.00 s", nan["reasons"][0])
+
     def test_a_climb_under_a_failsafe_known_only_from_the_events(self):
         # control_mode stays 0 (e.g. the admittance's zero-force failsafe); the event opens
         # the failsafe, and no hand-back closes it.
@@ -307,7 +352,7 @@ if "--help" in args:
     print("--scenario --out --quiet --mode --fault --set")
     sys.exit(0)
 out = args[args.index("--out") + 1]
-spec = args[args.index("--fault") + 1]
+spec = args[args.index("--fault") + 1] if "--fault" in args else ""   # "": the baseline
 os.makedirs(out, exist_ok=True)
 cols = "t_s,x_m,y_m,z_m,vz_mps,phi_rad,theta_rad,x_ref_m,y_ref_m,z_ref_m,phase,control_mode"
 rows = []
@@ -323,7 +368,7 @@ summary = {{"diverged": False, "crashed": False, "max_tilt_deg": 1.0, "steps": 6
            "timing": "lockstep",
            "end": {{"reason": "completed", "exit_code": 0}},
            "faults": [{{"spec": spec, "effective_t_s": 3.0, "detected_t_s": 3.003,
-                       "detection_latency_s": 0.003}}]}}
+                       "detection_latency_s": 0.003}}] if spec else []}}
 with open(os.path.join(out, "summary.json"), "w") as handle:
     json.dump(summary, handle)
 """

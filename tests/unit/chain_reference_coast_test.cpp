@@ -1,6 +1,7 @@
 // The position controller's reference while the admittance is lost (chain::ReferenceCoast):
-// it coasts to rest from the last reference, and when the admittance returns its reference is
-// blended in without a step in position, velocity or acceleration.
+// it follows the person's horizontal force from the last reference, or comes to rest without
+// one; when the admittance returns its reference is blended in without a step in position,
+// velocity or acceleration, and a large offset fades no faster than the failsafe's descent.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -34,10 +35,10 @@ TEST(ReferenceCoast, ComesToRestFromTheLastReference) {
   const control::Params params;
   chain::ReferenceCoast coast(params);
   coast.start(moving_reference(1000));
-  msg::Reference r = coast.next(1001);
+  msg::Reference r = coast.next(1001, nullptr);
   EXPECT_DOUBLE_EQ(r.position_m[0], 0.6);
   EXPECT_DOUBLE_EQ(r.velocity_mps[0], 0.9);
-  for (long long k = 1002; k < 6000; ++k) r = coast.next(k);
+  for (long long k = 1002; k < 6000; ++k) r = coast.next(k, nullptr);
   EXPECT_LT(std::abs(r.velocity_mps[0]), 1e-3);
   EXPECT_GT(r.position_m[0], 0.6);
   EXPECT_FALSE(coast.handing_back());
@@ -49,7 +50,7 @@ TEST(ReferenceCoast, TheReturningReferenceIsBlendedInWithoutAStep) {
   chain::ReferenceCoast coast(params);
   coast.start(moving_reference(1000));
   msg::Reference coasting;
-  for (long long k = 1001; k < 1200; ++k) coasting = coast.next(k);
+  for (long long k = 1001; k < 1200; ++k) coasting = coast.next(k, nullptr);
   // The returning admittance re-anchored where the vehicle is: a little apart from the coast,
   // at rest and without the push's filtered force, so its acceleration differs by ~0.8 m/s^2.
   msg::Reference fresh = coasting;
@@ -82,4 +83,57 @@ TEST(ReferenceCoast, TheReturningReferenceIsBlendedInWithoutAStep) {
   EXPECT_EQ(previous.position_m, fresh.position_m);
   EXPECT_EQ(previous.accel_mps2, fresh.accel_mps2);
   EXPECT_EQ(coast.blend(fresh, k).velocity_mps, fresh.velocity_mps);
+}
+
+TEST(ReferenceCoast, FollowsThePersonsHorizontalForceAndHoldsTheHeight) {
+  const control::Params params;
+  chain::ReferenceCoast coast(params);
+  coast.start(moving_reference(1000));
+  msg::HumanWrench push;
+  push.tared = true;
+  push.force_n = {4.0, -2.0, 5.0};   // the vertical part is not followed: the height holds
+  msg::Reference r;
+  for (long long k = 1001; k < 5000; ++k) {
+    push.header.step = k;
+    r = coast.next(k, &push);
+  }
+  const auto admittance = chain::failsafe_admittance(params);
+  // Four seconds on: the admittance's steady speed F / C' on each horizontal axis.
+  EXPECT_NEAR(r.velocity_mps[0], 4.0 / admittance.virtual_damping_nspm(0), 0.01);
+  EXPECT_NEAR(r.velocity_mps[1], -2.0 / admittance.virtual_damping_nspm(1), 0.01);
+  EXPECT_NEAR(r.position_m[2], 1.5, 1e-9);
+  EXPECT_NEAR(r.velocity_mps[2], 0.0, 1e-9);
+  // An untared wrench (the bridge still taring) is no push.
+  chain::ReferenceCoast untared(params);
+  untared.start(moving_reference(1000));
+  push.tared = false;
+  for (long long k = 1001; k < 6000; ++k) r = untared.next(k, &push);
+  EXPECT_LT(std::abs(r.velocity_mps[0]), 1e-3);
+}
+
+TEST(ReferenceCoast, ALargeOffsetFadesNoFasterThanTheDescentSpeed) {
+  const control::Params params;
+  const double dt = params.control.dt_s();
+  const double speed = params.control.failsafe.emergency_descent_speed_mps;
+  chain::ReferenceCoast coast(params);
+  coast.start(moving_reference(1000));
+  msg::Reference coasting;
+  for (long long k = 1001; k < 3000; ++k) coasting = coast.next(k, nullptr);
+  // The admittance's landing went on while the coast held the height: 1.8 m below.
+  msg::Reference fresh = coasting;
+  fresh.position_m[2] -= 1.8;
+  fresh.velocity_mps = fresh.accel_mps2 = {0.0, 0.0, 0.0};
+  coast.hand_back();
+  msg::Reference previous = coasting;
+  double fastest = 0.0;
+  long long k = 3000;
+  for (; coast.handing_back() && k < 100000; ++k) {
+    const msg::Reference r = coast.blend(fresh, k);
+    fastest = std::max(fastest, std::abs(r.position_m[2] - previous.position_m[2]) / dt);
+    previous = r;
+  }
+  EXPECT_LE(fastest, speed * 1.001);
+  EXPECT_GT(fastest, 0.9 * speed) << "and not slower than needed";
+  EXPECT_GE(static_cast<double>(k - 3000) * dt, 1.875 * 1.8 / speed - dt);
+  EXPECT_EQ(previous.position_m, fresh.position_m);
 }

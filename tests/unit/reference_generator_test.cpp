@@ -203,14 +203,14 @@ TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhas
   const long long takeoff_steps = std::llround(basic_scenario().takeoff.duration_s / kDt);
   gen.step(st, 0, tc::Vec3::Zero());   // take-off: the clock drives it, re-anchoring does nothing
   const tc::ReferenceState during_takeoff = st;
-  gen.reanchor(st, tc::Vec3(5, 5, 5), tc::Vec3(1, 1, 1));
+  gen.reanchor(st, 0, tc::Vec3(5, 5, 5), tc::Vec3(1, 1, 1));
   EXPECT_EQ(st.admittance.position_m, during_takeoff.admittance.position_m);
   // Interactive: push for a while, then re-anchor to a measured state elsewhere.
   long long k = takeoff_steps;
   for (; k < takeoff_steps + 500; ++k) gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   ASSERT_GT(st.admittance.filtered_force_n.x(), 1.0);
   const tc::Vec3 hold = st.admittance.hold_point_m;
-  gen.reanchor(st, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.0, 0.0, 0.0));
+  gen.reanchor(st, k, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.0, 0.0, 0.0));
   EXPECT_EQ(st.admittance.position_m, tc::Vec3(0.3, -0.2, 1.4));
   EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3::Zero());
   // The push's force restarts from zero, so that the returning chain is not asked for the
@@ -229,6 +229,38 @@ TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhas
   EXPECT_LT(next.accel_mps2.x(), 0.1 * 6.0 / tc::AdmittanceParams{}.virtual_mass_kg.x());
   // A non-finite measurement keeps the last good state.
   const tc::ReferenceState before = st;
-  gen.reanchor(st, tc::Vec3(std::nan(""), 0, 0), tc::Vec3::Zero());
+  gen.reanchor(st, k, tc::Vec3(std::nan(""), 0, 0), tc::Vec3::Zero());
   EXPECT_EQ(st.admittance.position_m, before.admittance.position_m);
+}
+
+// While landing, re-anchoring re-bases the landing's height profile on the measured height
+// (a failsafe that held the height hands back a vehicle above the mission's profile): the
+// next reference starts there, and the landing still ends on time at its target.
+TEST(ReferenceGenerator, ReanchorWhileLandingRebasesTheHeightProfile) {
+  tc::Scenario sc = basic_scenario();
+  sc.landing = tc::LandingSpec{10.0, 3.0};
+  const tc::ReferenceGenerator gen(sc, tc::AdmittanceParams{}, kDt);
+  tc::ReferenceState st = gen.initial_state();
+  const long long landing_start = std::llround(10.0 / kDt), landing_end = std::llround(13.0 / kDt);
+  long long k = 0;
+  for (; k < landing_start + 1000; ++k) gen.step(st, k, tc::Vec3::Zero());
+  ASSERT_EQ(st.phase, tc::MissionPhase::landing);
+  tc::ReferenceState copy = st;
+  const double nominal_z = gen.step(copy, k, tc::Vec3::Zero()).position_m.z();
+  ASSERT_LT(nominal_z, 1.4) << "a third into the landing, the profile has come down";
+  gen.reanchor(st, k, tc::Vec3(0.5, -0.3, 1.5), tc::Vec3::Zero());
+  const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3::Zero());
+  EXPECT_NEAR(r.position_m.z(), 1.5, 1e-9);
+  EXPECT_LT(r.velocity_mps.z(), 0.0);
+  tc::ReferenceOutput last;
+  for (++k; k <= landing_end; ++k) last = gen.step(st, k, tc::Vec3::Zero());
+  EXPECT_EQ(last.phase, tc::MissionPhase::landed);
+  EXPECT_EQ(last.position_m.z(), -sc.landing->target_below_ground_m);
+  // In the last tenth of the landing the profile is kept (re-basing would need an unbounded
+  // start height).
+  tc::ReferenceState late = gen.initial_state();
+  for (k = 0; k < landing_end - 50; ++k) gen.step(late, k, tc::Vec3::Zero());
+  const tc::Vec3 kept = late.landing_start_m;
+  gen.reanchor(late, k, tc::Vec3(0.5, -0.3, 1.5), tc::Vec3::Zero());
+  EXPECT_EQ(late.landing_start_m, kept);
 }

@@ -37,8 +37,9 @@ PHASE_LANDING = 3
 # The last trajectory row may be up to one 100 Hz row before the end.
 END_TOLERANCE_S = 0.02
 # Failsafe states that follow the person (docs/failsafe.md): the agents' local controller
-# (engaged, and handing back) and the position controller's coast. The others hold.
-FOLLOWING = frozenset({"emergency", "handback", "follow-person"})
+# (engaged, and handing back), the position controller's coast and the admittance reading
+# the sensors itself. The others hold.
+FOLLOWING = frozenset({"emergency", "handback", "follow-person", "read-sensors"})
 
 REQUIRED = ("t_s", "x_m", "y_m", "z_m", "vz_mps", "phi_rad", "theta_rad", "x_ref_m", "y_ref_m",
             "z_ref_m", "phase", "control_mode")
@@ -243,11 +244,12 @@ def verdict(summary, columns, exit_code, duration_s, baseline=None):
                     continue   # landed: nobody guides a vehicle on the ground
                 horizontal = math.hypot(x[i] - baseline["x_m"][j], y[i] - baseline["y_m"][j])
                 climb = z[i] - max(z0, baseline["z_m"][j])
-                where = "the path the person guides (the fault-free flight)"
+                where = (f"the path the person guides (the fault-free flight; the failsafe "
+                         f"engaged at t = {t[first]:.2f} s)")
             else:
                 horizontal = math.hypot(x[i] - x0, y[i] - y0)
                 climb = z[i] - z0
-                where = "where the failsafe engaged"
+                where = f"where the failsafe engaged (t = {t[first]:.2f} s)"
             worst = max(horizontal, climb)
             if not math.isfinite(worst):
                 if follows:
@@ -255,8 +257,8 @@ def verdict(summary, columns, exit_code, duration_s, baseline=None):
                 continue
             deviation = worst if deviation is None else max(deviation, worst)
             if horizontal > MAX_DEVIATION_M:
-                fail("fly-away", f"{horizontal:.2f} m horizontally from {where} (failsafe "
-                     f"engaged at t = {t[first]:.2f} s) at t = {t[i]:.2f} s")
+                fail("fly-away", f"{horizontal:.2f} m horizontally from {where} at "
+                     f"t = {t[i]:.2f} s")
             if climb > MAX_DEVIATION_M:
                 fail("fly-away", f"{climb:.2f} m above where the failsafe engaged "
                      f"(t = {t[first]:.2f} s) at t = {t[i]:.2f} s")

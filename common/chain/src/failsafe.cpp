@@ -16,6 +16,20 @@ constexpr long long kMaxCatchUpSteps = 100;
 // A failsafe descent ends this far below the ground, so that the system really touches down
 // (as the mission's landing and the agents' local controller do).
 constexpr double kBelowGroundM = 0.05;
+
+// The last reference carried forward to `step` with its own velocity and acceleration (a
+// missing sample, not yet a lost input: the vehicle goes on as it was going instead of being
+// asked to stop dead for the periods until the loss is declared).
+msg::Reference extrapolate(const msg::Reference& last, long long step, double dt_s) {
+  msg::Reference r = last;
+  const double t = static_cast<double>(std::max<long long>(0, step - last.header.step)) * dt_s;
+  for (int i = 0; i < 3; ++i) {
+    r.position_m[i] += last.velocity_mps[i] * t + 0.5 * last.accel_mps2[i] * t * t;
+    r.velocity_mps[i] += last.accel_mps2[i] * t;
+  }
+  r.header.step = step;
+  return r;
+}
 }  // namespace
 
 InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
@@ -143,7 +157,11 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
                                                         const msg::Reference* newest, const msg::HumanWrench* wrench) {
   wrench = wrench_.at(step, wrench);
   if (const auto t = live_.evaluate(step)) {
-    transitions_.add({step, kReference, t->now_live ? "follow-person" : "normal", t->now_live ? "normal" : "follow-person", t->reason});
+    if (!t->now_live) {
+      transitions_.add({step, kReference, mode_, "follow-person", t->reason});
+      mode_ = "follow-person";
+    }
+    returned_reason_ = t->reason;
   }
   msg::Reference r;
   bool from_admittance = true;
@@ -180,7 +198,8 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
         }
       }
     } else {
-      r = *newest;
+      // Missing, not yet lost: coast from the first missing period.
+      r = extrapolate(*newest, step, dt_);
     }
   } else {
     return std::nullopt;   // nothing to track yet
@@ -189,22 +208,35 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
   if (from_admittance && coasting_) {
     coasting_ = false;
     coast_.hand_back();
+    transitions_.add({step, kReference, mode_, "handback", returned_reason_.empty() ? "the reference returned" : returned_reason_});
+    mode_ = "handback";
   }
   if (from_admittance) {
     r = coast_.blend(r, step);
     landed_ = false;
+    if (mode_ == "handback" && !coast_.handing_back()) {
+      transitions_.add({step, kReference, mode_, "normal", "blend complete"});
+      mode_ = "normal";
+    }
   }
+  returned_reason_.clear();
   return r;
 }
 
 // ---------------------------------------------------------------- admittance's force
 
 AdmittanceFailsafe::AdmittanceFailsafe(const control::Params& params, const control::Scenario& scenario, bool realtime)
-    : stage_(params, scenario), live_(failsafe_liveness(params, realtime)) {}
+    : stage_(params, scenario), sensors_(params), live_(failsafe_liveness(params, realtime)),
+      stale_after_(params.control.stale_after_periods(realtime)) {}
+
+void AdmittanceFailsafe::observe(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state) {
+  sensed_ = sensors_.step(readings, state);
+}
 
 void AdmittanceFailsafe::evaluate(long long step) {
   if (const auto t = live_.evaluate(step)) {
-    transitions_.add({step, kHumanWrench, t->now_live ? "zero-force" : "normal", t->now_live ? "normal" : "zero-force", t->reason});
+    if (!t->now_live) lost_as_ = sensors_.tared() ? "read-sensors" : "zero-force";
+    transitions_.add({step, kHumanWrench, t->now_live ? lost_as_ : "normal", t->now_live ? "normal" : lost_as_, t->reason});
   }
 }
 
@@ -217,10 +249,25 @@ msg::Reference AdmittanceFailsafe::produce(const msg::HumanWrench* wrench, const
   }
   // The agents fly on their own, or this instance resumes after a restart (the position
   // controller coasted to rest meanwhile, where the vehicle is now): follow the vehicle.
-  if (state.control_mode != 0 || resumed_) stage_.reanchor(state);
+  // So does an instance whose own clock jumped past the loss threshold (a stopped process
+  // that resumes: its consumers flew without it meanwhile, and its state is that old).
+  const bool own_gap = done_step_ >= 0 && w.header.step - done_step_ > stale_after_;
+  if (state.control_mode != 0 || resumed_ || own_gap) stage_.reanchor(state);
   resumed_ = false;
-  if (!live_.live()) w.force_n = w.torque_nm = {0.0, 0.0, 0.0};
-  if (realtime_catch_up && done_step_ >= 0) {
+  if (!wrench || !live_.live()) {
+    // The bridge's wrench is missing for this step, or lost: the admittance's own estimate
+    // from the sensors (with the bridge's tare: the same wrench the bridge computes), else no
+    // force. Lockstep takes only the estimate of this very step.
+    const bool of_this_step = sensed_ && (realtime_catch_up || sensed_->header.step == w.header.step);
+    if (of_this_step && sensed_->tared) {
+      w.force_n = sensed_->force_n;
+      w.torque_nm = sensed_->torque_nm;
+      w.tared = true;
+    } else {
+      w.force_n = w.torque_nm = {0.0, 0.0, 0.0};
+    }
+  }
+  if (realtime_catch_up && done_step_ >= 0 && !own_gap) {
     // Realtime: a wrench lost on the way (best effort, newest sample only) would lose its
     // period of integration, and the push's displacement (the integral of F / C) with it.
     // Hold this force over the gap.

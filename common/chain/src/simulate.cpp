@@ -218,6 +218,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     if (admittance_out.restarts_at(k)) {
       admittance = std::make_unique<AdmittanceFailsafe>(params, scenario, rt);
       if (kept_admittance) admittance->resume(*kept_admittance);
+      if (kept_tare) admittance->restore_tare(*kept_tare);
     }
     admittance_in.next_step();
     position_wrench.next_step();
@@ -240,6 +241,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       arrived_wrenches.push_back(w);
     });
     if (admittance_out.up(k)) {
+      admittance->observe(readings, state);
       for (const auto& w : arrived_wrenches) admittance->saw_wrench(w.header.step);
       admittance->evaluate(k);
       const auto publish_reference = [&](const msg::Reference& r) {

@@ -194,7 +194,7 @@ msg::Reference AdmittanceStage::step(const msg::HumanWrench& wrench) {
 }
 
 void AdmittanceStage::reanchor(const msg::PlantState& state) {
-  generator_.reanchor(state_, vec(state.position_m), vec(state.velocity_mps));
+  generator_.reanchor(state_, state.header.step, vec(state.position_m), vec(state.velocity_mps));
 }
 
 msg::AdmittanceState AdmittanceStage::state_message(long long step) const {
@@ -231,7 +231,10 @@ control::AdmittanceParams failsafe_admittance(const control::Params& params) {
 
 ReferenceCoast::ReferenceCoast(const control::Params& params)
     : admittance_(failsafe_admittance(params), params.control.dt_s()),
-      blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {}
+      min_blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)),
+      blend_steps_(min_blend_steps_),
+      dt_s_(params.control.dt_s()),
+      max_blend_speed_mps_(params.control.failsafe.emergency_descent_speed_mps) {}
 
 void ReferenceCoast::start(const msg::Reference& last) {
   last_ = last;
@@ -266,6 +269,11 @@ msg::Reference ReferenceCoast::blend(const msg::Reference& fresh, long long step
     offset_position_m_ = vec(coasting.position_m) - vec(fresh.position_m);
     offset_velocity_mps_ = vec(coasting.velocity_mps) - vec(fresh.velocity_mps);
     offset_accel_mps2_ = vec(coasting.accel_mps2) - vec(fresh.accel_mps2);
+    // The smoothstep's peak rate is 1.875 offset / T: a large offset (the admittance's
+    // reference went on while the coast held the height) fades no faster than the failsafe's
+    // descent speed, instead of asking the vehicle for metres per second.
+    const double needed_s = 1.875 * offset_position_m_.norm() / max_blend_speed_mps_;
+    blend_steps_ = std::max(min_blend_steps_, static_cast<int>(std::ceil(needed_s / dt_s_)));
   }
   const double alpha = static_cast<double>(++*blend_step_) / blend_steps_;
   if (*blend_step_ >= blend_steps_) blend_step_.reset();

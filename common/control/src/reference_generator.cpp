@@ -133,12 +133,21 @@ ReferenceOutput ReferenceGenerator::step(ReferenceState& state, long long step,
   return out;
 }
 
-void ReferenceGenerator::reanchor(ReferenceState& state, const Vec3& position_m,
+void ReferenceGenerator::reanchor(ReferenceState& state, long long step, const Vec3& position_m,
                                   const Vec3& velocity_mps) const {
   if (state.phase != MissionPhase::interactive && state.phase != MissionPhase::landing) return;
   if (!position_m.allFinite() || !velocity_mps.allFinite()) return;   // keep the last good state
   state.admittance.position_m = position_m;
   state.admittance.velocity_mps = velocity_mps;
+  if (state.phase == MissionPhase::landing && step >= landing_start_step_ && step < landing_end_step_) {
+    // z(s) = z0 + (target - z0) s with the quintic's s in [0, 1]: the z0 that puts the
+    // profile at the measured height at this step.
+    const double target_z = scenario_.initial_position_m.z() - scenario_.landing->target_below_ground_m;
+    const double s = quintic(static_cast<double>(step - landing_start_step_) * dt_,
+                             static_cast<double>(landing_end_step_ - landing_start_step_) * dt_, 0.0, 1.0)
+                         .value;
+    if (s < 0.9) state.landing_start_m.z() = (position_m.z() - target_z * s) / (1.0 - s);
+  }
   // The filtered force restarts from zero. The local controller brought the vehicle to rest
   // while the person may still push: a kept force would ask the returning chain for the whole
   // push's acceleration at once (4 N on M = 0.95 kg is 0.4 rad of tilt, past the watchdog),

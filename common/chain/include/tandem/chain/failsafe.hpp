@@ -163,21 +163,34 @@ class ReferenceFailsafe {
   GuidedDescent descent_;
   long long coast_start_ = 0;
   bool coasting_ = false, landed_ = false;
+  std::string mode_ = "normal";    // normal, follow-person or handback (as reported)
+  std::string returned_reason_;    // why the reference counts as back, this step
   TransitionLog transitions_;
 };
 
-/// The admittance's force failsafe: the bridge's wrench lost -> zero force (the reference comes
-/// to rest and holds); while the chain does not fly the vehicle (state.control_mode != 0) or
-/// after a restart the generator re-anchors to the measured motion (bumpless hand-back).
+/// The admittance's force failsafe: the bridge's wrench lost -> the admittance reads the
+/// force-torque sensors itself (it runs the bridge's estimator on tandem/ft_raw beside the
+/// bridge, with the bridge's tare, and so follows the person on the same wrench), or zero
+/// force if it has no tared estimate (the reference comes to rest and holds); while the chain
+/// does not fly the vehicle (state.control_mode != 0) or after a restart the generator
+/// re-anchors to the measured motion (bumpless hand-back).
 class AdmittanceFailsafe {
  public:
   AdmittanceFailsafe(const control::Params& params, const control::Scenario& scenario, bool realtime);
+  /// Step k's raw sensor readings (every step, before produce()): the admittance's own
+  /// estimate of the person's wrench, used while the bridge's is lost.
+  void observe(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state);
+  /// The bridge's tare (tandem/bridge_state): a restarted admittance estimates with it instead
+  /// of taring in flight.
+  void restore_tare(const msg::BridgeState& tare) { sensors_.restore(tare); }
+  bool sensors_tared() const { return sensors_.tared(); }
   void saw_wrench(long long step) { live_.saw(step); }
   bool live() const { return live_.live(); }
   bool established() const { return live_.established(); }
   /// Evaluates the wrench's freshness at step k (once per step, before produce()).
   void evaluate(long long step);
-  /// The reference of `state`'s step from `wrench` (nullptr: none for this step -> zero force).
+  /// The reference of `state`'s step from `wrench` (nullptr: none for this step -> zero force;
+  /// while the bridge's wrench is lost, the admittance's own estimate).
   /// Realtime: steps the generator over a gap since the last produced step with the same force
   /// (a lost sample would lose its period of the push's integral), at most 100 steps.
   msg::Reference produce(const msg::HumanWrench* wrench, const msg::PlantState& state, bool realtime_catch_up);
@@ -189,7 +202,11 @@ class AdmittanceFailsafe {
 
  private:
   AdmittanceStage stage_;
+  ForceBridgeStage sensors_;
+  std::optional<msg::HumanWrench> sensed_;   // its own estimate, of the newest observed step
   InputLiveness live_;
+  std::string lost_as_ = "zero-force";        // the failsafe the loss engaged
+  long long stale_after_;                     // periods: a gap this long in its own clock re-anchors
   long long done_step_ = -1;
   bool resumed_ = false;
   TransitionLog transitions_;

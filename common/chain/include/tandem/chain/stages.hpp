@@ -121,7 +121,8 @@ control::AdmittanceParams failsafe_admittance(const control::Params& params);
 /// the admittance goes on with the person's horizontal force (it follows the person; with no
 /// force it comes to rest with its own time constant M/C instead of stopping dead: a velocity
 /// step asks for a tilt step the rotors cannot deliver); the height holds.
-/// When the admittance returns, its reference is blended in over `handback_blend_steps`: the
+/// When the admittance returns, its reference is blended in over `handback_blend_steps` (or
+/// longer, so that the offset fades at most at `emergency_descent_speed_mps`): the
 /// returning admittance starts where the vehicle is, at rest and without the coasting force,
 /// so taking it at once would step the acceleration (the tilt) by what the coast still had.
 class ReferenceCoast {
@@ -139,7 +140,8 @@ class ReferenceCoast {
 
  private:
   control::Admittance admittance_;
-  int blend_steps_;
+  int min_blend_steps_, blend_steps_;   // the hand-back's: at least handback_blend_steps
+  double dt_s_, max_blend_speed_mps_;
   control::AdmittanceState state_;
   msg::Reference last_;
   std::optional<int> blend_step_;

@@ -38,11 +38,14 @@ class ReferenceGenerator {
   /// Bumpless re-entry after a failsafe: while the chain is not flying the vehicle (the agents'
   /// local emergency controllers are), the admittance follows the measured motion instead of
   /// integrating a force nobody acts on, so that the chain's reference equals the vehicle's
-  /// state when control is handed back. Only the admittance part (interactive phase; x and y
-  /// while landing) is re-anchored; take-off and the landing's z profile run on the clock.
-  /// The hold point R_d is kept; the filtered force restarts from zero, so that a push going
-  /// on is taken up again through the low-pass rather than as an acceleration step.
-  void reanchor(ReferenceState& state, const Vec3& position_m, const Vec3& velocity_mps) const;
+  /// state when control is handed back. The admittance part is re-anchored (interactive
+  /// phase; x and y while landing), and while landing at `step` the landing's z profile is
+  /// re-based so that it passes through the measured height now and still ends on time (a
+  /// failsafe that held the height meanwhile would otherwise hand back a reference far below
+  /// the vehicle); in the last tenth of the landing the profile is kept. Take-off runs on the
+  /// clock. The hold point R_d is kept; the filtered force restarts from zero, so that a push
+  /// going on is taken up again through the low-pass rather than as an acceleration step.
+  void reanchor(ReferenceState& state, long long step, const Vec3& position_m, const Vec3& velocity_mps) const;
 
  private:
   Scenario scenario_;
