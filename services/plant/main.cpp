@@ -125,7 +125,7 @@ struct Plant {
 
   msg::PlantState publish_step() {
     msg::PlantState s = stage.state_message();
-    s.control_mode = applied_mode;
+    chain::stamp_applied_modes(s, applied);
     for (msg::FtRaw& f : stage.sensor_messages(s)) ft_out.publish(f);
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
@@ -258,8 +258,7 @@ struct Plant {
   /// failsafes), which the admittance needs for a bumpless hand-back.
   void apply(const std::vector<msg::RotorCmd>& cmds) {
     stage.apply(cmds);
-    applied_mode = 0;
-    for (const auto& c : cmds) applied_mode = std::max(applied_mode, c.mode);
+    applied = cmds;
   }
 
   static bool all_in_once(const std::vector<std::optional<msg::RotorCmd>>& got) {
@@ -384,7 +383,7 @@ struct Plant {
   std::vector<int64_t> latencies_ns;
   std::array<std::vector<int64_t>, 5> hop_ns;
   uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
-  std::uint8_t applied_mode = 0;
+  std::vector<msg::RotorCmd> applied;   // the commands of the step before
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
   std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
   KeptState<msg::PositionCtrlState> kept_position;

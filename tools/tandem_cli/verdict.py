@@ -39,7 +39,7 @@ END_TOLERANCE_S = 0.02
 # Failsafe states that follow the person (docs/failsafe.md): the agents' local controller
 # (engaged, and handing back), the position controller's coast and the admittance reading
 # the sensors itself. The others hold.
-FOLLOWING = frozenset({"emergency", "handback", "follow-person", "read-sensors"})
+FOLLOWING = frozenset({"emergency", "ready", "handback", "follow-person", "read-sensors"})
 
 REQUIRED = ("t_s", "x_m", "y_m", "z_m", "vz_mps", "phi_rad", "theta_rad", "x_ref_m", "y_ref_m",
             "z_ref_m", "phase", "control_mode")

@@ -41,6 +41,7 @@ const char* to_string(AgentMode mode) {
   switch (mode) {
     case AgentMode::normal: return "normal";
     case AgentMode::emergency: return "emergency";
+    case AgentMode::ready: return "ready";
     case AgentMode::handback: return "handback";
     case AgentMode::state_lost: return "state-lost";
   }
@@ -53,6 +54,7 @@ AgentFailsafe::AgentFailsafe(const control::Params& params, int uav_id, bool rea
     : fs_(params.control.failsafe),
       stage_(params, uav_id),
       local_(params, uav_id),
+      uav_count_(params.plant.vehicle.uav_count()),
       watchdog_(fs_),
       allocation_live_(failsafe_liveness(params, realtime)),
       wrench_(params, realtime) {}
@@ -67,33 +69,64 @@ std::optional<msg::RotorCmd> AgentFailsafe::decide(const msg::PlantState& state,
   state_ = state;
   const long long k = state.header.step;
   wrench = wrench_.at(k, wrench);
-  if (wrench) {
-    followed_ = *wrench;
-  } else {
-    followed_.reset();
+  const auto local = [&] { return mode_ == AgentMode::emergency || mode_ == AgentMode::ready; };
+  // The agents' local controllers must be one controller: each agent applies its slice of its
+  // own controller's allocation, and two controllers that differ by one step of anchoring
+  // fight each other over the roll axis until the vehicle rolls over (measured: 146 deg, a
+  // 4 N push along y). So every agent anchors at the same state — the first one that shows a
+  // UAV off the chain (control_mode != 0; an agent that engaged before it, on a state with
+  // control_mode 0, anchors again there) — steps it every step while it is engaged, and
+  // disengages only once the whole vehicle is back on the chain (control_mode 0).
+  if (local_.engaged() && state.control_mode == 0 && mode_ == AgentMode::normal) local_.disengage();
+  if (local_.engaged() && provisional_anchor_ && state.control_mode != 0) {
+    local_.engage(state);
+    provisional_anchor_ = false;
   }
-  const auto local_command = [&]() -> std::optional<msg::RotorCmd> {
-    if (mode_ != AgentMode::emergency) return std::nullopt;
-    return publishable(stage_.step(local_.step(state, wrench)), k, RotorMode::emergency);
+  const auto engage = [&](AgentMode to, const std::string& reason) {
+    if (!local_.engaged()) {
+      local_.engage(state);
+      provisional_anchor_ = state.control_mode == 0;
+    }
+    transition(k, to, kAllocation, reason);
   };
-  if (mode_ != AgentMode::emergency) {
+  if (!local()) {
     if (const auto why = watchdog_.check(to_vec3(state.attitude_rad), to_vec3(state.body_rate_radps))) {
       lost_control_ = true;   // latched: the chain cannot fly this vehicle, land instead
-      local_.engage(state);
-      transition(k, AgentMode::emergency, kAllocation, *why);
-      return local_command();
+      engage(AgentMode::emergency, *why);
     }
   }
   if (const auto t = allocation_live_.evaluate(k)) {
     if (!t->now_live && mode_ != AgentMode::emergency) {
-      local_.engage(state);
-      transition(k, AgentMode::emergency, kAllocation, t->reason);
+      engage(AgentMode::emergency, t->reason);
     } else if (t->now_live && mode_ == AgentMode::emergency && !lost_control_) {
-      blend_step_ = 0;
-      transition(k, AgentMode::handback, kAllocation, t->reason);
+      transition(k, AgentMode::ready, kAllocation, t->reason);
     }
   }
-  return local_command();
+  // The vehicle is one: when another UAV flies its local controller, this agent joins it (a
+  // UAV on the chain and one on its local controller would fight), ready to hand back at once
+  // if its own allocation is live; the ready agents hand back together, once no UAV is on its
+  // local controller for its own sake any more.
+  const auto others = [&](RotorMode m) {
+    for (int j = 0; j < static_cast<int>(state.uav_mode.size()) && j < uav_count_; ++j) {
+      if (j != uav_id() - 1 && state.uav_mode[static_cast<std::size_t>(j)] == static_cast<std::uint8_t>(m)) return j + 1;
+    }
+    return 0;
+  };
+  const int engaged_other = others(RotorMode::emergency);
+  const int local_other = engaged_other ? engaged_other : others(RotorMode::ready);
+  if (!local() && local_other && mode_ != AgentMode::state_lost) {
+    const bool live = allocation_live_.live() && !lost_control_;
+    engage(live ? AgentMode::ready : AgentMode::emergency,
+           "UAV " + std::to_string(local_other) + " flies its local controller: joining it");
+  }
+  if (mode_ == AgentMode::ready && !engaged_other) {
+    blend_step_ = 0;
+    transition(k, AgentMode::handback, kAllocation, "every UAV's allocation is back");
+  }
+  local_slice_.reset();
+  if (local_.engaged()) local_slice_ = local_.step(state, wrench);
+  if (!local()) return std::nullopt;
+  return publishable(stage_.step(*local_slice_), k, mode_ == AgentMode::ready ? RotorMode::ready : RotorMode::emergency);
 }
 
 msg::RotorCmd AgentFailsafe::command(const msg::Allocation& allocation, long long step) {
@@ -102,11 +135,9 @@ msg::RotorCmd AgentFailsafe::command(const msg::Allocation& allocation, long lon
   if (handing_back && state_) {
     // Bumpless: blend from the local controller's command to the chain's.
     const double alpha = static_cast<double>(++blend_step_) / fs_.handback_blend_steps;
-    applied = blend(local_.step(*state_, followed_ ? &*followed_ : nullptr), allocation, alpha);
-    if (blend_step_ >= fs_.handback_blend_steps) {
-      transition(step, AgentMode::normal, kAllocation, "blend complete");
-      local_.disengage();
-    }
+    if (local_slice_) applied = blend(*local_slice_, allocation, alpha);
+    // The local controller keeps running until every agent is back (decide()).
+    if (blend_step_ >= fs_.handback_blend_steps) transition(step, AgentMode::normal, kAllocation, "blend complete");
   }
   return publishable(stage_.step(applied), step, handing_back ? RotorMode::handback : RotorMode::normal);
 }

@@ -174,9 +174,10 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   msg::Reference recorded_reference;
   msg::AttitudeSetpoint recorded_setpoint;
   msg::WrenchCmd recorded_wrench;
+  std::vector<msg::RotorCmd> applied_before;   // who flew the step before (the state says so)
   for (long long k = 0; k < steps; ++k) {
     msg::PlantState state = plant.state_message();
-    state.control_mode = hold.applied_mode();
+    stamp_applied_modes(state, applied_before);
     const std::vector<msg::FtRaw> readings = plant.sensor_messages(state);
 
     // Restarts of the wrench's readers that follow the person come first: the new instance
@@ -364,6 +365,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       newest[i] = plant_rotor[i].newest ? &*plant_rotor[i].newest : nullptr;
     }
     const std::vector<msg::RotorCmd> commands = hold.apply(k, this_step, newest);
+    applied_before = commands;
     report("plant", hold.transitions());
     // The flight record repeats the last known telemetry when a step's is missing.
     if (plant_reference.newest) recorded_reference = plant_reference.of_step ? *plant_reference.of_step : *plant_reference.newest;

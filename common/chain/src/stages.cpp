@@ -222,6 +222,15 @@ void AdmittanceStage::restore(const msg::AdmittanceState& m) {
 
 // ---------------------------------------------------------------- position
 
+void stamp_applied_modes(msg::PlantState& state, const std::vector<msg::RotorCmd>& applied) {
+  state.control_mode = 0;
+  state.uav_mode.fill(0);
+  for (std::size_t i = 0; i < applied.size(); ++i) {
+    state.control_mode = std::max(state.control_mode, applied[i].mode);
+    if (i < state.uav_mode.size()) state.uav_mode[i] = applied[i].mode;
+  }
+}
+
 control::AdmittanceParams failsafe_admittance(const control::Params& params) {
   control::AdmittanceParams a = params.control.admittance;
   const double tau = params.control.failsafe.stop_time_constant_s;

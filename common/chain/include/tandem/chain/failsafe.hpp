@@ -66,14 +66,17 @@ class FollowedWrench {
 };
 
 /// Rotor command modes (RotorCmd.mode) of an agent and the plant's state's control_mode.
-enum class AgentMode { normal, emergency, handback, state_lost };
+enum class AgentMode { normal, emergency, ready, handback, state_lost };
 const char* to_string(AgentMode mode);
 
 /// An actuator agent's failsafe (docs/failsafe.md): its slice of the allocation through the
 /// mixer; a stale allocation (position controller, attitude controller or allocator lost) or a
-/// tripped loss-of-control watchdog engages the local emergency controller, handed back with a
-/// blend after enough fresh allocations (never after a loss of control); a lost plant state
-/// (realtime) holds the last command, then ramps the thrust down.
+/// tripped loss-of-control watchdog engages the local emergency controller; so does another
+/// UAV on its local controller (state.uav_mode: the agents fly one vehicle, all on the chain or
+/// all on their local controllers). After enough fresh allocations an agent is ready, and the
+/// ready agents hand back, with a blend, once no UAV's local controller is engaged for its own
+/// sake (never after a loss of control); a lost plant state (realtime) holds the last command,
+/// then ramps the thrust down.
 class AgentFailsafe {
  public:
   AgentFailsafe(const control::Params& params, int uav_id, bool realtime);
@@ -117,11 +120,13 @@ class AgentFailsafe {
   control::FailsafeParams fs_;
   AgentStage stage_;
   EmergencyController local_;
+  int uav_count_;
   control::LossOfControlWatchdog watchdog_;
   InputLiveness allocation_live_;
   std::optional<msg::PlantState> state_;
   FollowedWrench wrench_;
-  std::optional<msg::HumanWrench> followed_;   // the person's wrench of state_'s step, if followed
+  std::optional<msg::Allocation> local_slice_;   // the local controller's, of state_'s step
+  bool provisional_anchor_ = false;               // engaged on a state with control_mode 0
   std::optional<msg::RotorCmd> last_cmd_;
   msg::RotorCmd state_lost_cmd_{};
   AgentMode mode_ = AgentMode::normal, before_state_loss_ = AgentMode::normal;

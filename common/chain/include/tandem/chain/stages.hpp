@@ -36,8 +36,13 @@ inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z
 
 /// Rotor command modes (RotorCmd.mode).
 // handback: blending from the local controller to the chain's allocation (the admittance
-// follows the vehicle until the chain flies alone again).
-enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3, handback = 4 };
+// follows the vehicle until the chain flies alone again); ready: the local controller flies,
+// this agent's allocation is back and it waits for the other agents to hand back together.
+enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3, handback = 4, ready = 5 };
+
+/// Who flew the step (for the next PlantState): control_mode, the highest mode applied, and
+/// uav_mode, each UAV's.
+void stamp_applied_modes(msg::PlantState& state, const std::vector<msg::RotorCmd>& applied);
 
 /// The plant: integrates the dynamics from all agents' rotor commands, applies the scenario's
 /// human force, and produces the state and every force-torque sensor's raw reading.
