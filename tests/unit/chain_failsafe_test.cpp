@@ -2,7 +2,10 @@
 // flies them with faults (chain::simulate with a FaultSchedule).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "tandem/chain/failsafe.hpp"
 #include "tandem/chain/simulate.hpp"
@@ -74,6 +77,77 @@ TEST(AgentFailsafe, LosesAndHandsBackTheAllocation) {
     agent.command(hover_allocation(k, 1), k);
   }
   EXPECT_EQ(agent.mode(), chain::AgentMode::normal);
+}
+
+// The agents fly one vehicle: when agent 1 loses its allocation, agent 2 (whose allocation is
+// fine) joins its local controller at the next state; both anchor it at the same state (the
+// first that shows a UAV off the chain), so each applies its slice of one and the same
+// controller's allocation, bit for bit; once agent 1's allocation is back both hand back, and
+// the local controller disengages when the whole vehicle is on the chain again.
+TEST(AgentFailsafe, AgentsJoinOneLocalControllerAndHandBackTogether) {
+  const control::Params p = defaults();
+  std::vector<chain::AgentFailsafe> agents{chain::AgentFailsafe(p, 1, false), chain::AgentFailsafe(p, 2, false)};
+  std::vector<msg::RotorCmd> applied(2);
+  const auto moving_state = [&](long long k) {
+    msg::PlantState s = hover_state(k);
+    s.position_m[1] = 0.001 * static_cast<double>(k);   // moving along y at 1 m/s
+    s.velocity_mps[1] = 1.0;
+    chain::stamp_applied_modes(s, applied);              // who flew the step before
+    return s;
+  };
+  const long long lost_from = 20, back_from = 400;
+  std::optional<long long> anchor;
+  std::vector<chain::EmergencyController> one{chain::EmergencyController(p, 1), chain::EmergencyController(p, 2)};
+  std::vector<std::vector<chain::Transition>> events(2);
+  long long compared = 0, k = 0;
+  for (; k < 3000; ++k) {
+    const msg::PlantState s = moving_state(k);
+    if (!anchor && s.control_mode != 0) {
+      anchor = k;
+      for (auto& c : one) c.engage(s);
+    }
+    for (int i = 0; i < 2; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      chain::AgentFailsafe& agent = agents[u];
+      const bool has = i == 1 || k < lost_from || k >= back_from;
+      if (has) agent.saw_allocation(k);
+      if (const auto local = agent.decide(s, nullptr)) {
+        applied[u] = *local;
+      } else {
+        applied[u] = has ? agent.command(hover_allocation(k, i + 1), k) : agent.hold(k);
+      }
+      if (anchor && agent.local_slice()) {
+        const msg::Allocation expected = one[u].step(s, nullptr);
+        ASSERT_EQ(agent.local_slice()->thrust_n, expected.thrust_n) << "agent " << i + 1 << " step " << k;
+        ASSERT_EQ(agent.local_slice()->moment_nm, expected.moment_nm) << "agent " << i + 1 << " step " << k;
+        ++compared;
+      }
+      for (auto& t : agent.transitions().take()) events[u].push_back(t);
+    }
+  }
+  const int stale = p.control.failsafe.stale_after_periods;
+  ASSERT_FALSE(events[0].empty());
+  ASSERT_FALSE(events[1].empty());
+  EXPECT_EQ(events[0][0].to, "emergency");
+  EXPECT_EQ(events[0][0].step, lost_from + stale - 1);
+  EXPECT_EQ(events[1][0].to, "ready");
+  EXPECT_EQ(events[1][0].step, lost_from + stale) << "joined at the next state";
+  EXPECT_NE(events[1][0].reason.find("UAV 1 flies its local controller"), std::string::npos) << events[1][0].reason;
+  ASSERT_TRUE(anchor.has_value());
+  EXPECT_EQ(*anchor, lost_from + stale) << "the common anchor: the first state with a UAV off the chain";
+  EXPECT_GT(compared, 2 * (back_from - *anchor) - 10) << "both agents ran the one controller";
+  // Handed back together: each went to handback, within one step of the other, then normal.
+  std::vector<long long> handback(2, -1);
+  for (int i = 0; i < 2; ++i) {
+    for (const auto& t : events[static_cast<std::size_t>(i)]) {
+      if (t.to == "handback") handback[static_cast<std::size_t>(i)] = t.step;
+    }
+    EXPECT_EQ(agents[static_cast<std::size_t>(i)].mode(), chain::AgentMode::normal);
+    EXPECT_FALSE(agents[static_cast<std::size_t>(i)].local_slice().has_value()) << "disengaged once all were back";
+  }
+  ASSERT_GE(handback[0], back_from);
+  ASSERT_GE(handback[1], back_from);
+  EXPECT_LE(std::abs(handback[0] - handback[1]), 1);
 }
 
 // The watchdog latches: after a loss of control the chain is not handed back.

@@ -111,6 +111,8 @@ class AgentFailsafe {
   void state_returned(long long step);
 
   const std::optional<msg::RotorCmd>& last_command() const { return last_cmd_; }
+  /// The local controller's slice of the last decided step, while it is engaged.
+  const std::optional<msg::Allocation>& local_slice() const { return local_slice_; }
   TransitionLog& transitions() { return transitions_; }
 
  private:
