@@ -166,7 +166,7 @@ class KillAndRestart(FailsafeCase):
         self.restart_case("fastdds", "admittance", ["position-ctrl"], "follow-person")
 
     def test_force_bridge_cyclonedds(self):
-        summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "zero-force")
+        summary, _ = self.restart_case("cyclonedds", "force-bridge", ["admittance"], "read-sensors")
 
     def test_agent_cyclonedds(self):
         summary, traj, _ = self.fly("cyclonedds", f"kill:agent-1@{FAULT_T}", restart=["agent-1"], pace=True,
@@ -187,34 +187,37 @@ class KillAndRestart(FailsafeCase):
 class KillWithoutRestart(FailsafeCase):
     """The upstream stages' failsafes hold the vehicle where it is (lockstep, exact)."""
 
-    def test_force_bridge_lost_means_zero_force_and_hold(self):
+    def test_force_bridge_lost_means_the_admittance_reads_the_sensors(self):
         summary, traj, _ = self.fly("fastdds", f"kill:force-bridge@{FAULT_T}")
         fired = self.fired(summary)
-        lost = events_of(summary, "admittance", "zero-force")
+        lost = events_of(summary, "admittance", "read-sensors")
         self.assertEqual(len(lost), 1, summary["failsafe_events"])
         self.assertIn("no sample for 3 periods", lost[0]["reason"])
         self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
         self.assert_no_crash(summary)
-        # Zero force from the loss on: the rest of the push (4 N until t = 6 s, 5.2 m in all
-        # with C = 1.54) no longer moves the reference, which comes to rest and holds.
+        # The admittance estimates the wrench from the sensors itself (the bridge's estimator,
+        # with the bridge's tare): the whole push (4 N for 2 s, 4 * 2 / 1.54 = 5.19 m with
+        # C = 1.54) still moves the reference, which comes to rest; a zero-force failsafe
+        # would have stopped it at about half of that.
         xr, vxr = traj["x_ref_m"], traj["vx_ref_mps"]
-        self.assertLess(xr[-1], 0.5 * 4.0 * 2.0 / 1.54)
+        self.assertLess(abs(xr[-1] - 4.0 * 2.0 / 1.54), 0.1, xr[-1])
         self.assertLess(abs(vxr[-1]), 0.01)
         self.assertLess(abs(summary["final_position_m"][0] - xr[-1]), 0.05)
 
-    def test_admittance_lost_means_hold_the_last_reference(self):
+    def test_admittance_lost_means_the_position_controller_follows_the_person(self):
         summary, traj, _ = self.fly("cyclonedds", f"kill:admittance@{FAULT_T}")
         fired = self.fired(summary)
         lost = events_of(summary, "position-ctrl", "follow-person")
         self.assertEqual(len(lost), 1, summary["failsafe_events"])
         self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
         self.assert_no_crash(summary)
-        # The controller's reference coasts to rest (the plant's record keeps the last
-        # reference it received, so the recorded error is not the controller's): the vehicle
-        # comes to rest, smoothly, holds, and after emergency_hold_s (2 s) descends at the
-        # bounded speed (the admittance, which generates the landing, is gone).
-        # (The push goes on until 6 s against the held reference; by the end the payload is
-        # at rest horizontally while it descends.)
+        # The controller's reference goes on with the admittance's model and the person's
+        # wrench (the plant's record keeps the last reference it received, so the recorded
+        # error is not the controller's): the vehicle follows the rest of the push (5.19 m in
+        # all, as without the fault) and comes to rest; it holds the height, and once nobody
+        # pushes it descends at the bounded speed (the admittance, which generates the
+        # landing, is gone).
+        self.assertLess(abs(summary["final_position_m"][0] - 4.0 * 2.0 / 1.54), 0.15, summary["final_position_m"])
         self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.05)
         descent = [v for tt, v in zip(traj["t_s"], traj["vz_mps"]) if tt > lost[0]["t_s"] + 2.0]
         self.assertLess(min(descent), -0.2, "the reference did not descend after the hold")

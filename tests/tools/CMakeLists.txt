@@ -14,15 +14,13 @@ foreach(src ${tool_tests})
                        ENVIRONMENT "TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
 
-# Fault campaigns in process (tandem campaign): campaign_chain_test, 300 paper missions with
-# the chain's stages faulted; campaign_reduced_test, the issue's reduced campaign (every stage
-# incl. an agent x kill, stop 0.2 s, delay 5 ms x 20 times, all safe to 1 m). The latter does
-# not hold yet (an agent's loss, the stopping distance in mid-push: docs/failsafe.md, "Fault
-# campaign") and is DISABLED, so that CTest lists it as not run instead of hiding it.
+# Fault campaigns in process (tandem campaign), every cell safe: campaign_reduced_test, the
+# issue's reduced campaign (every stage incl. an agent x kill, stop 0.2 s, delay 5 ms x 20
+# times, lockstep and realtime: 720 paper missions); campaign_chain_test, the other kinds
+# (kill+restart, stop 2 s, delay 20 ms, drop 50 %, corrupt) x 10 times, lockstep: 300.
 foreach(name ${tool_fault_tests})
   add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES LABELS fault TIMEOUT 3600
                        ENVIRONMENT "TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
-set_tests_properties(campaign_reduced_test PROPERTIES DISABLED TRUE)

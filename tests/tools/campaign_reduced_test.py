@@ -1,7 +1,7 @@
 """The reduced fault campaign (CTest `campaign_reduced_test`, label fault): every stage x
 {kill, stop0.2, delay5} x 20 fault times spread over scenarios/paper-mission.yaml, in-process
-(tandem-sim --mode lockstep --fault SPEC), and every cell must be safe (docs/failsafe.md,
-"Fault campaign").
+(tandem-sim --mode lockstep|realtime --fault SPEC), in both modes, and every cell must be safe
+(docs/failsafe.md, "Fault campaign").
 
 It needs tandem-sim's in-process fault simulation (--mode, --fault); without it the
 campaign's own check fails with exit code 2 and so does this test."""
@@ -31,13 +31,14 @@ class CampaignReducedTest(unittest.TestCase):
         jobs = os.environ.get("TANDEM_CAMPAIGN_JOBS", "2")
         done = subprocess.run(
             [TANDEM, "campaign", "--scenario", SCENARIO, "--out", out, "--stages", STAGES,
-             "--kinds", KINDS, "--times", TIMES, "--modes", "lockstep", "--jobs", jobs,
+             "--kinds", KINDS, "--times", TIMES, "--modes", "lockstep,realtime", "--jobs", jobs,
              "--quiet"], capture_output=True, text=True, timeout=LIMIT_S, check=False)
         print(done.stdout[-4000:], done.stderr[-4000:], f"(cells in {out})")
         self.assertNotEqual(done.returncode, 2, done.stderr)
         with open(os.path.join(out, "campaign.json")) as handle:
             document = json.load(handle)
-        self.assertEqual(len(document["cells"]), 6 * 3 * 20)
+        self.assertEqual(len(document["cells"]), 6 * 3 * 20 * 2)
+        self.assertEqual({cell["mode"] for cell in document["cells"]}, {"lockstep", "realtime"})
         self.assertEqual(len({cell["requested_t_s"] for cell in document["cells"]}), 20)
         unsafe = [f"{cell['spec']}: {'; '.join(cell['reasons'])}"
                   for cell in document["cells"] if not cell["safe"]]
