@@ -126,6 +126,11 @@ struct Plant {
   msg::PlantState publish_step() {
     msg::PlantState s = stage.state_message();
     s.control_mode = applied_mode;
+    // A UAV whose agent is lost flies its held command: the state says so, with its wrench
+    // (the same chain::PlantStage::mark_held as tandem-sim).
+    for (int i = 0; i < n; ++i) {
+      if (held[static_cast<std::size_t>(i)]) stage.mark_held(s, i);
+    }
     for (msg::FtRaw& f : stage.sensor_messages(s)) ft_out.publish(f);
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
@@ -228,6 +233,7 @@ struct Plant {
           ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
                                 t->now_live ? "normal" : "hold-command", t->reason);
         }
+        held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
         // A missing rotor command holds that UAV's last command.
         cmds[i] = last[i].value_or(msg::RotorCmd{});
         cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
@@ -341,6 +347,7 @@ struct Plant {
           ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
                                 t->now_live ? "normal" : "hold-command", t->reason);
         }
+        held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
       }
       record_step({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
@@ -385,6 +392,7 @@ struct Plant {
   std::array<std::vector<int64_t>, 5> hop_ns;
   uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
   std::uint8_t applied_mode = 0;
+  std::vector<bool> held = std::vector<bool>(static_cast<std::size_t>(n), false);   // per UAV: its command is lost (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
   std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
   KeptState<msg::PositionCtrlState> kept_position;

@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
+#include "tandem/chain/lost_uav.hpp"
 #include "tandem/runtime/hot_path.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/standby.hpp"
@@ -21,7 +22,7 @@ struct Position {
       : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
         // Tolerance 1 in both modes: during the failsafe a step is decided without waiting, so
         // the returning input of that step arrives just after it (as for the agents).
-        stage(ctx.params()), reference_fs(ctx.params(), !lockstep),
+        stage(ctx.params()), reference_fs(ctx.params(), !lockstep), lost_uav(ctx.params()),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
         deadline(fs.lockstep_input_timeout_ms) {}
@@ -73,7 +74,9 @@ struct Position {
     const auto selected = reference_fs.select(k, of_step ? &*of_step : nullptr, latest_reference ? &*latest_reference : nullptr);
     for (const chain::Transition& t : reference_fs.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
     if (!selected) return;   // nothing to track yet
-    const msg::Reference& r = *selected;
+    // A lost agent: the reference comes to rest, descends and lands (chain::LostUavLanding).
+    const msg::Reference r = lost_uav.step(*selected, *latest_state);
+    for (const chain::Transition& t : lost_uav.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
     // Hot standby: a backup continues from the primary's state after the previous step.
     if (ctx.backup()) if (const auto primary = primary_state.of_step(k - 1)) stage.restore(*primary);
     msg::AttitudeSetpoint sp = stage.step(r, *latest_state);
@@ -102,6 +105,7 @@ struct Position {
   std::mutex mutex;
   chain::PositionStage stage;
   chain::ReferenceFailsafe reference_fs;   // coast while the admittance is lost, blend it back
+  chain::LostUavLanding lost_uav;          // a lost agent: come to rest, descend, land
   runtime::StepInbox<msg::Reference> references;
   std::optional<msg::Reference> latest_reference;
   std::optional<msg::PlantState> latest_state;

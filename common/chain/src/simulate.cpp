@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 
+#include "tandem/chain/lost_uav.hpp"
 #include "tandem/chain/stages.hpp"
 
 namespace tandem::chain {
@@ -123,6 +124,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   auto admittance = std::make_unique<AdmittanceFailsafe>(params, scenario, rt);
   auto position = std::make_unique<PositionStage>(params);
   auto reference_fs = std::make_unique<ReferenceFailsafe>(params, rt);
+  auto lost_uav = std::make_unique<LostUavLanding>(params);
   const AttitudeStage attitude(params);
   const AllocatorStage allocator(params);
   std::vector<std::unique_ptr<AgentFailsafe>> agents;
@@ -176,6 +178,10 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   for (long long k = 0; k < steps; ++k) {
     msg::PlantState state = plant.state_message();
     state.control_mode = hold.applied_mode();
+    // A UAV whose agent is lost flies its held command: the state says so, with its wrench.
+    for (int i = 0; i < n; ++i) {
+      if (hold.established(i) && !hold.live(i)) plant.mark_held(state, i);
+    }
     const std::vector<msg::FtRaw> readings = plant.sensor_messages(state);
 
     // Force bridge.
@@ -225,6 +231,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     if (position_out.restarts_at(k)) {
       position = std::make_unique<PositionStage>(params);
       reference_fs = std::make_unique<ReferenceFailsafe>(params, rt);
+      lost_uav = std::make_unique<LostUavLanding>(params);
       position_in = {};
       if (kept_kv) {
         control::PositionControllerState c;
@@ -248,7 +255,9 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       const auto r = reference_fs->select(k, of_step, position_in.newest ? &*position_in.newest : nullptr);
       report("position-ctrl", reference_fs->transitions());
       if (r) {
-        setpoint_link.publish(position->step(*r, state), k);
+        const msg::Reference flown = lost_uav->step(*r, state);
+        report("position-ctrl", lost_uav->transitions());
+        setpoint_link.publish(position->step(flown, state), k);
         kept_kv = position->controller_state().kv_hat;
         position_answered = k;
       }

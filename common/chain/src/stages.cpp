@@ -112,9 +112,24 @@ void PlantStage::apply(const std::vector<msg::RotorCmd>& commands) {
     }
   }
   applied_wrench_ = dynamics_.wrench_from_rotor_speeds(speeds);
+  applied_uav_wrench_.resize(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) applied_uav_wrench_[static_cast<std::size_t>(i)] = dynamics_.uav_wrench_from_rotor_speeds(speeds[i]);
   dynamics_.step(state_, input_for_step(applied_wrench_), dt_, params_.plant.integrator_substeps);
   ++step_;
   human_force_ = scenario_.human_force_at_step(step_, dt_);
+}
+
+void PlantStage::mark_held(msg::PlantState& state, int uav_index) const {
+  if (uav_index < 0 || uav_index >= params_.plant.vehicle.uav_count() || uav_index >= control::kMaxUavs) {
+    throw std::invalid_argument("mark_held: uav index " + std::to_string(uav_index) + " is out of range: expected 0.." +
+                                std::to_string(params_.plant.vehicle.uav_count() - 1));
+  }
+  const auto i = static_cast<std::size_t>(uav_index);
+  // Before the first step nothing was applied: the rotors stand still.
+  const Vec4 w = i < applied_uav_wrench_.size() ? applied_uav_wrench_[i] : Vec4::Zero();
+  state.command_held[i] = true;
+  state.held_thrust_n[i] = w(0);
+  for (int a = 0; a < 3; ++a) state.held_moment_nm[3 * i + a] = w(1 + a);
 }
 
 // ---------------------------------------------------------------- force bridge
@@ -297,7 +312,37 @@ control::CommandLimits command_limits(const control::Params& params) {
   return limits;
 }
 
+control::CommandLimits command_limits_held(const control::Params& params) {
+  control::CommandLimits limits = command_limits(params);
+  const control::CommandFilterParams& f = params.control.command_filter;
+  if (!(f.accel_authority_fraction > 0.0)) return limits;
+  const control::VehicleParams& model = params.controller_model;
+  const control::Allocator allocator(model, params.control.allocation);
+  const int n = model.uav_count();
+  const double weight = model.total_mass_kg() * model.gravity_mps2;
+  // Any one UAV frozen at its hover share: the smallest authority left over the N cases.
+  Vec3 authority = Vec3::Constant(std::numeric_limits<double>::infinity());
+  for (int i = 0; i < n && i < control::kMaxUavs; ++i) {
+    control::FixedUavs fixed;
+    fixed.fixed[static_cast<std::size_t>(i)] = true;
+    fixed.u_d[static_cast<std::size_t>(i)] = Vec4(weight / n, 0.0, 0.0, 0.0);
+    authority = authority.cwiseMin(allocator.moment_authority_around(weight, fixed));
+  }
+  const Vec3 accel = f.accel_authority_fraction * authority.cwiseQuotient(model.total_inertia_kgm2());
+  for (int i = 0; i < 3; ++i) {
+    if (accel[i] > 0.0) limits.max_accel_radps2[i] = std::min(limits.max_accel_radps2[i], accel[i]);
+  }
+  return limits;
+}
+
 namespace {
+bool any_held(const msg::PlantState& state) {
+  for (bool held : state.command_held) {
+    if (held) return true;
+  }
+  return false;
+}
+
 control::ThrustRange thrust_range(const control::Params& params) {
   const control::Allocator allocator(params.controller_model, params.control.allocation);
   return {allocator.min_thrust_n(), allocator.max_thrust_n()};
@@ -307,6 +352,7 @@ control::ThrustRange thrust_range(const control::Params& params) {
 PositionStage::PositionStage(const control::Params& params)
     : controller_(params.control.position, params.controller_model, params.control.dt_s(), thrust_range(params)),
       filter_(params.control.command_filter, params.control.dt_s(), command_limits(params)),
+      held_filter_(params.control.command_filter, params.control.dt_s(), command_limits_held(params)),
       freeze_when_not_in_control_(params.control.position.adaptation_law == control::AdaptationLaw::robust),
       controller_state_(controller_.initial_state()) {}
 
@@ -325,6 +371,8 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
   msg::AttitudeSetpoint out;
   out.header.step = state.header.step;
 
+  // Around a held UAV (a lost agent) the attitude follows only as fast as the authority left.
+  const control::CommandFilter& filter = any_held(state) ? held_filter_ : filter_;
   control::PositionControlOutput pc;
   // Once the mission has landed and the system rests on the ground, the rotors idle: zero
   // thrust and a level attitude (the mixer then gives every rotor its minimum speed).
@@ -335,14 +383,14 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
     // output does not reach the rotors, so its error is not the law's to integrate.
     const bool in_control = state.control_mode == 0;
     if (in_control || !freeze_when_not_in_control_) {
-      controller_.adapt(controller_state_, pc, filter_.limiting(filter_state_, pc.attitude_des_rad));
+      controller_.adapt(controller_state_, pc, filter.limiting(filter_state_, pc.attitude_des_rad));
     }
   }
-  const control::FilteredCommand cmd = filter_.output(filter_state_, pc.attitude_des_rad);
+  const control::FilteredCommand cmd = filter.output(filter_state_, pc.attitude_des_rad);
   // Command-filter compensation (robust law): what the clamp and the limited filter did not
   // deliver of U_v this step, in x and y.
   if (!idle && freeze_when_not_in_control_) {
-    const bool limited = pc.saturated || filter_.limiting(filter_state_, pc.attitude_des_rad);
+    const bool limited = pc.saturated || filter.limiting(filter_state_, pc.attitude_des_rad);
     control::Vec3 unachieved = control::Vec3::Zero();
     if (limited) {
       unachieved = controller_.virtual_control_of(cmd.value, pc.virtual_control_mps2.z()) - pc.virtual_control_mps2;
@@ -352,7 +400,7 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
       controller_.compensate(controller_state_, unachieved);
     }
   }
-  filter_.advance(filter_state_, pc.attitude_des_rad);
+  filter.advance(filter_state_, pc.attitude_des_rad);
 
   out.thrust_n = pc.thrust_n;
   out.attitude_cmd_rad = to_array(cmd.value);
@@ -375,8 +423,11 @@ msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const 
   cmd.value = vec(setpoint.attitude_cmd_rad);
   cmd.rate = vec(setpoint.attitude_rate_cmd_radps);
   cmd.accel = vec(setpoint.attitude_accel_cmd_radps2);
-  const Vec3 limit = controller_.params().saturation_aware ? allocation_.moment_authority(setpoint.thrust_n)
-                                                            : Vec3::Constant(std::numeric_limits<double>::infinity());
+  // Around held UAVs (a lost agent) the allocator's achievable set is the one left.
+  const control::FixedUavs held = held_uavs(state, allocation_.uav_count());
+  const Vec3 limit = !controller_.params().saturation_aware ? Vec3::Constant(std::numeric_limits<double>::infinity())
+                     : held.count(allocation_.uav_count()) > 0 ? allocation_.moment_authority_around(setpoint.thrust_n, held)
+                                                               : allocation_.moment_authority(setpoint.thrust_n);
   const control::AttitudeControlOutput a =
       controller_.compute(cmd, vec(state.attitude_rad), vec(state.euler_rate_radps), limit);
   msg::WrenchCmd out;
@@ -385,6 +436,10 @@ msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const 
   // With zero thrust (idle on the ground) there is nothing to steer with.
   out.moment_nm = setpoint.thrust_n > 0.0 ? to_array(a.moment_nm) : std::array<double, 3>{0.0, 0.0, 0.0};
   out.sliding_surface = to_array(a.sliding_surface);
+  // The allocator allocates around the UAVs this state reports held.
+  out.command_held = state.command_held;
+  out.held_thrust_n = state.held_thrust_n;
+  out.held_moment_nm = state.held_moment_nm;
   return out;
 }
 
@@ -393,10 +448,35 @@ msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const 
 AllocatorStage::AllocatorStage(const control::Params& params)
     : allocator_(params.controller_model, params.control.allocation) {}
 
+namespace {
+template <class Msg>
+control::FixedUavs held_of(const Msg& m, int uav_count) {
+  control::FixedUavs fixed;
+  for (int i = 0; i < uav_count && i < control::kMaxUavs; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (!m.command_held[u]) continue;
+    fixed.fixed[u] = true;
+    fixed.u_d[u] = Vec4(m.held_thrust_n[u], m.held_moment_nm[3 * u], m.held_moment_nm[3 * u + 1], m.held_moment_nm[3 * u + 2]);
+  }
+  return fixed;
+}
+}  // namespace
+
+control::FixedUavs held_uavs(const msg::PlantState& state, int uav_count) { return held_of(state, uav_count); }
+control::FixedUavs held_uavs(const msg::WrenchCmd& wrench, int uav_count) { return held_of(wrench, uav_count); }
+
 std::vector<msg::Allocation> AllocatorStage::step(const msg::WrenchCmd& wrench) const {
   const Vec4 w(wrench.thrust_n, wrench.moment_nm[0], wrench.moment_nm[1], wrench.moment_nm[2]);
-  const control::AllocationResult r = allocator_.allocate(w);
   const int n = allocator_.uav_count();
+  const control::FixedUavs fixed = held_uavs(wrench, n);
+  control::AllocationResult r = allocator_.allocate_around(w, fixed);
+  if (fixed.count(n) > 0 && !(wrench.thrust_n > 0.0)) {
+    // Idle (landed, on the ground): the free UAVs idle their rotors; on the ground the held
+    // UAVs' offset moment tilts nothing (the plant rests while the thrust is below the weight).
+    for (int i = 0; i < n; ++i) {
+      if (!fixed.fixed[static_cast<std::size_t>(i)]) r.u_d.segment<4>(4 * i).setZero();
+    }
+  }
   // Each UAV's share of what could not be allocated: its slice of the unsaturated solution
   // minus what it was given.
   const control::PerUavVector missing = r.u_d_unsaturated - r.u_d;

@@ -204,4 +204,186 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
   return result;
 }
 
+int FixedUavs::count(int uav_count) const {
+  int c = 0;
+  for (int i = 0; i < uav_count && i < kMaxUavs; ++i) c += fixed[static_cast<std::size_t>(i)] ? 1 : 0;
+  return c;
+}
+
+Allocator::Around Allocator::around(const FixedUavs& fixed) const {
+  const int n = uav_count_;
+  Around a;
+  a.u_fixed = PerUavVector::Zero(4 * n);
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (fixed.fixed[u]) {
+      if (!fixed.u_d[u].allFinite()) {
+        throw std::invalid_argument("Allocator::allocate_around: u_d of fixed UAV " + std::to_string(i + 1) +
+                                    " is not finite");
+      }
+      a.u_fixed.segment<4>(4 * i) = fixed.u_d[u];
+    } else {
+      a.free_uav[static_cast<std::size_t>(a.free_count++)] = i;
+    }
+  }
+  // eq. contro_input: what the fixed UAVs contribute to [U_th, U_m].
+  a.w_fixed = lambda_ * a.u_fixed;
+  const int m = a.free_count;
+  if (m == 0) return a;
+  // eq. optim_cont_final over the free columns: u_free = G^-2 L^T (L G^-2 L^T)^-1 (w - w_fixed).
+  // Every UAV's own 4x4 block of Lambda is invertible, so the Gram matrix is positive definite
+  // for any m >= 1.
+  using FreeMatrix = Eigen::Matrix<double, Eigen::Dynamic, 4, 0, 4 * kMaxUavs, 4>;
+  FreeMatrix weighted_lt(4 * m, 4);
+  Eigen::Matrix4d gram = Eigen::Matrix4d::Zero();
+  for (int j = 0; j < m; ++j) {
+    const int i = a.free_uav[static_cast<std::size_t>(j)];
+    for (int r = 0; r < 4; ++r) weighted_lt.row(4 * j + r) = lambda_.col(4 * i + r).transpose() / sigma_(4 * i + r);
+    gram += lambda_.middleCols<4>(4 * i) * weighted_lt.middleRows<4>(4 * j);
+  }
+  a.pinv = weighted_lt * gram.llt().solve(Eigen::Matrix4d::Identity());
+  // The free rotor thrusts, linear in the residual request.
+  a.rotor_thrusts = FreeMatrix(4 * m, 4);
+  for (int j = 0; j < m; ++j) {
+    for (int c = 0; c < 4; ++c) {
+      a.rotor_thrusts.block<4, 1>(4 * j, c) = mixer_.rotor_thrusts(a.pinv(4 * j, c), a.pinv.block<3, 1>(4 * j + 1, c));
+    }
+  }
+  a.f_base = -(a.rotor_thrusts * a.w_fixed);
+  return a;
+}
+
+std::pair<double, double> Allocator::thrust_range_around(const Around& a, const PerUavVector& f_moment) const {
+  const RotorParams& rotor = mixer_.rotor();
+  const double k_f = rotor.thrust_coeff_n_per_radps2;
+  const double f_max = k_f * rotor.speed_max_radps * rotor.speed_max_radps;
+  const double tol = kFeasibilityTolerance * f_max;
+  const double lower = k_f * rotor.speed_min_radps * rotor.speed_min_radps - tol, upper = f_max + tol;
+  double lo = min_thrust_n_, hi = thrust_cap_n_;
+  for (Eigen::Index k = 0; k < a.f_base.size(); ++k) {
+    const double base = a.f_base(k) + f_moment(k);
+    const double slope = a.rotor_thrusts(k, 0);
+    if (std::abs(slope) < 1e-12) {
+      if (base < lower || base > upper) return {1.0, 0.0};
+      continue;
+    }
+    double from = (lower - base) / slope, to = (upper - base) / slope;
+    if (slope < 0.0) std::swap(from, to);
+    lo = std::max(lo, from);
+    hi = std::min(hi, to);
+  }
+  return {lo, hi};
+}
+
+namespace {
+/// The largest s in [0, 1] with feasible(s), given feasible(0) and a convex feasible set.
+template <class Feasible>
+double largest_feasible(Feasible&& feasible) {
+  if (feasible(1.0)) return 1.0;
+  double ok = 0.0, bad = 1.0;
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (ok + bad);
+    (feasible(mid) ? ok : bad) = mid;
+  }
+  return ok;
+}
+}  // namespace
+
+AllocationResult Allocator::allocate_around(const Vec4& wrench, const FixedUavs& fixed) const {
+  const int n = uav_count_;
+  if (fixed.count(n) == 0) return allocate(wrench);
+  const RotorParams& rotor = mixer_.rotor();
+  const double k_f = rotor.thrust_coeff_n_per_radps2;
+  const double f_min = k_f * rotor.speed_min_radps * rotor.speed_min_radps;
+  const double f_max = k_f * rotor.speed_max_radps * rotor.speed_max_radps;
+  const double tol = kFeasibilityTolerance * f_max;
+
+  const Around s = around(fixed);
+  const int m = s.free_count;
+  AllocationResult result;
+  result.requested = wrench;
+  result.rotor_saturated.assign(static_cast<std::size_t>(n), {});
+  if (m == 0) {
+    result.u_d = result.u_d_unsaturated = s.u_fixed;
+    result.allocated = s.w_fixed;
+    result.unallocated = wrench - s.w_fixed;
+    result.rollpitch_scale = result.yaw_scale = 0.0;
+    result.thrust_capped = true;
+    return result;
+  }
+  const auto& t = s.rotor_thrusts;
+  const PerUavVector f_unsat = s.f_base + t * wrench;
+  for (int j = 0; j < m; ++j) {
+    for (int r = 0; r < 4; ++r) {
+      const double f = f_unsat(4 * j + r);
+      result.rotor_saturated[static_cast<std::size_t>(s.free_uav[static_cast<std::size_t>(j)])][static_cast<std::size_t>(r)] =
+          f < f_min - tol || f > f_max + tol;
+    }
+  }
+
+  // Desaturation, moments first. Free rotor k's thrust: f_base + t_k0 U_th + a f_rp,k + b f_yaw,k.
+  const PerUavVector f_rollpitch = t.col(1) * wrench(1) + t.col(2) * wrench(2);
+  const PerUavVector f_yaw = t.col(3) * wrench(3);
+  const auto feasible_at = [&](double a) {
+    const auto [lo, hi] = thrust_range_around(s, a * f_rollpitch);
+    return lo <= hi;
+  };
+  const bool balanced = feasible_at(0.0);
+  // The feasible (U_th, a) set is convex, so its a-range is an interval that contains 0.
+  const double a = balanced ? largest_feasible(feasible_at) : 0.0;
+  const auto [lo, hi] = thrust_range_around(s, a * f_rollpitch);
+  const double thrust = balanced ? std::clamp(wrench(0), lo, hi) : 0.5 * (lo + hi);
+  result.thrust_capped = thrust != wrench(0);
+  const double b =
+      balanced ? largest_feasible_scale(s.f_base + t.col(0) * thrust + a * f_rollpitch, f_yaw, f_min - tol, f_max + tol) : 0.0;
+  result.rollpitch_scale = a;
+  result.yaw_scale = b;
+
+  const Vec4 feasible(thrust, a * wrench(1), a * wrench(2), b * wrench(3));
+  const PerUavVector u_free = s.pinv * (feasible - s.w_fixed);
+  const PerUavVector u_free_unsat = s.pinv * (wrench - s.w_fixed);
+  result.u_d = s.u_fixed;
+  result.u_d_unsaturated = s.u_fixed;
+  for (int j = 0; j < m; ++j) {
+    const int i = s.free_uav[static_cast<std::size_t>(j)];
+    result.u_d.segment<4>(4 * i) = u_free.segment<4>(4 * j);
+    result.u_d_unsaturated.segment<4>(4 * i) = u_free_unsat.segment<4>(4 * j);
+  }
+  result.allocated = lambda_ * result.u_d;
+  result.unallocated = result.requested - result.allocated;
+  return result;
+}
+
+Vec3 Allocator::moment_authority_around(double thrust_n, const FixedUavs& fixed) const {
+  if (fixed.count(uav_count_) == 0) return moment_authority(thrust_n);
+  const Around s = around(fixed);
+  Vec3 authority = Vec3::Zero();
+  if (s.free_count == 0) return authority;
+  const auto [lo, hi] = thrust_range_around(s, PerUavVector::Zero(s.f_base.size()));
+  if (lo > hi) return authority;
+  // In the middle of the thrust range left: at its ends one direction of the moment that
+  // balances the fixed UAVs is gone (for the beam's roll the two directions are equal there).
+  const RotorParams& rotor = mixer_.rotor();
+  const double k_f = rotor.thrust_coeff_n_per_radps2;
+  const double f_min = k_f * rotor.speed_min_radps * rotor.speed_min_radps;
+  const double f_max = k_f * rotor.speed_max_radps * rotor.speed_max_radps;
+  const PerUavVector f0 = s.f_base + s.rotor_thrusts.col(0) * (0.5 * (lo + hi));
+  constexpr double kLarge = 1e9;
+  for (int axis = 0; axis < 3; ++axis) {
+    const PerUavVector slope = s.rotor_thrusts.col(1 + axis);
+    double up = kLarge, down = kLarge;
+    for (Eigen::Index k = 0; k < slope.size(); ++k) {
+      if (slope(k) > 0.0) {
+        up = std::min(up, (f_max - f0(k)) / slope(k));
+        down = std::min(down, (f0(k) - f_min) / slope(k));
+      } else if (slope(k) < 0.0) {
+        up = std::min(up, (f_min - f0(k)) / slope(k));
+        down = std::min(down, (f0(k) - f_max) / slope(k));
+      }
+    }
+    authority[axis] = std::max(0.0, std::min(up, down));
+  }
+  return authority;
+}
+
 }  // namespace tandem::control

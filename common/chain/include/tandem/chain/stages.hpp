@@ -59,6 +59,11 @@ class PlantStage {
   void apply(const std::vector<msg::RotorCmd>& commands);
   const control::RigidBodyState& rigid_state() const { return state_; }
   const control::PlantDynamics& dynamics() const { return dynamics_; }
+  /// Reports in `state` (PlantState.command_held, held_thrust_n, held_moment_nm) that UAV
+  /// `uav_index` (0-based) flies a held command, with the wrench its rotor speeds applied in
+  /// the last step produce (the world's rotor model, after its speed clamp). The plant service
+  /// and chain::simulate call this for every UAV whose command is lost (hold-command).
+  void mark_held(msg::PlantState& state, int uav_index) const;
 
  private:
   control::PlantInput input_for_step(const Vec4& wrench) const;
@@ -70,6 +75,7 @@ class PlantStage {
   control::RigidBodyState state_;
   long long step_ = 0;
   Vec4 applied_wrench_ = Vec4::Zero();   // wrench of the previous step, still acting at t_k
+  std::vector<Vec4> applied_uav_wrench_;   // per UAV [F_qi, tau_qi] of the previous step
   Vec3 human_force_ = Vec3::Zero();      // of the current step
   std::mt19937_64 noise_rng_;
   std::normal_distribution<double> unit_normal_{0.0, 1.0};
@@ -142,6 +148,10 @@ class ReferenceCoast {
 /// What the vehicle can follow: the command filter's rate and acceleration limits from the
 /// controllers' model (control.command_filter, docs/control.md "Saturation").
 control::CommandLimits command_limits(const control::Params& params);
+/// The same with the acceleration limits of the authority left around one UAV frozen at its
+/// hover share (Allocator::moment_authority_around, the smallest over the UAVs): what the
+/// position stage's command filter uses while the state reports a held UAV.
+control::CommandLimits command_limits_held(const control::Params& params);
 
 /// Adaptive backstepping position controller plus the attitude command filter.
 class PositionStage {
@@ -166,6 +176,7 @@ class PositionStage {
  private:
   control::PositionController controller_;
   control::CommandFilter filter_;
+  control::CommandFilter held_filter_;   // while a UAV flies a held command
   bool freeze_when_not_in_control_;
   control::PositionControllerState controller_state_;
   control::CommandFilterState filter_state_;
@@ -182,7 +193,14 @@ class AttitudeStage {
   control::Allocator allocation_;   // its achievable set bounds the moments asked for
 };
 
-/// Weighted pseudo-inverse allocation: one Allocation sample per UAV.
+/// The held UAVs a state reports, as the allocator takes them (control::FixedUavs).
+control::FixedUavs held_uavs(const msg::PlantState& state, int uav_count);
+control::FixedUavs held_uavs(const msg::WrenchCmd& wrench, int uav_count);
+
+/// Weighted pseudo-inverse allocation: one Allocation sample per UAV. When the wrench command
+/// says that some UAVs fly a held command (their agent is lost: WrenchCmd.command_held, from
+/// the plant state), the others are allocated around them (Allocator::allocate_around); a held
+/// UAV's sample carries its held wrench.
 class AllocatorStage {
  public:
   explicit AllocatorStage(const control::Params& params);
