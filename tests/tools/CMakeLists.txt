@@ -2,7 +2,7 @@
 # fly real faulted missions are registered below with label fault. None of their cases skips
 # when CTest runs them (what they need is the build's: a missing piece fails).
 file(GLOB tool_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
-set(tool_fault_tests campaign_reduced_test campaign_chain_test)
+set(tool_fault_tests campaign_reduced_test campaign_chain_test campaign_agent_test)
 foreach(src ${tool_tests})
   get_filename_component(name ${src} NAME_WE)
   if(name IN_LIST tool_fault_tests)

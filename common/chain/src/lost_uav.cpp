@@ -1,6 +1,7 @@
 #include "tandem/chain/lost_uav.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -10,10 +11,19 @@ namespace {
 // The descent ends this far below the ground so that the system really touches down (as the
 // mission's landing and the agents' local controller do).
 constexpr double kBelowGroundM = 0.05;
-// The descent speed is reached with a constant acceleration over this time: a velocity step
-// would ask for a thrust step, and around a held UAV the thrust range left is a few newtons
-// (docs/failsafe.md): 0.4 m/s over 1 s is 0.4 m/s^2.
+// The descent speed is reached (and left) with a constant acceleration over this time: a
+// velocity step would ask for a thrust step, and around a held UAV the thrust range left is a
+// few newtons (docs/failsafe.md): 0.4 m/s over 1 s is 0.4 m/s^2.
 constexpr double kDescentRampS = 1.0;
+// An axis is compliant below this tilt acceleration left (rad/s^2): the paper's beam keeps
+// about 17 rad/s^2 of pitch and 0.26 of roll around a frozen UAV.
+constexpr double kCompliantBelowRadps2 = 1.0;
+// A compliant axis is pulled back to where the landing engaged as a critically damped system of
+// this time constant: a = -2 v / tau - (p - p_rest) / tau^2. The roll left follows a tilt of a
+// few degrees in about a second; this loop is kept slower than that.
+constexpr double kHoldTimeConstantS = 0.7;
+constexpr double kSlowDescentBelowM = 0.6;
+constexpr double kTouchdownMaxHorizontalMps = 0.25;
 }  // namespace
 
 std::string held_uav_names(const msg::PlantState& state) {
@@ -30,7 +40,12 @@ LostUavLanding::LostUavLanding(const control::Params& params)
     : coast_(params),
       dt_(params.control.dt_s()),
       descent_mps_(params.control.failsafe.emergency_descent_speed_mps),
-      ramp_s_(kDescentRampS) {}
+      ramp_s_(kDescentRampS) {
+  // Tilt about body x (roll) moves the payload along y, about body y (pitch) along x.
+  const control::CommandLimits held = command_limits_held(params);
+  compliant_[0] = held.max_accel_radps2[1] < kCompliantBelowRadps2;
+  compliant_[1] = held.max_accel_radps2[0] < kCompliantBelowRadps2;
+}
 
 msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::PlantState& state) {
   const long long k = state.header.step;
@@ -39,27 +54,39 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     if (held.empty()) return reference;
     engaged_step_ = k;
     coast_.start(reference);
+    engaged_at_m_ = {state.position_m[0], state.position_m[1]};
     char reason[160];
     std::snprintf(reason, sizeof reason, "%s flies a held command (agent lost): come to rest, descend at %.2f m/s and land",
                   held.c_str(), descent_mps_);
     transitions_.add({k, "tandem/state", "normal", "land-lost-uav", reason});
   }
   msg::Reference r = coast_.next(k);
-  const double t = static_cast<double>(k - *engaged_step_) * dt_;
-  // Descent offset: constant acceleration to the descent speed over ramp_s_, then constant.
-  const double accel = descent_mps_ / ramp_s_;
-  double drop, speed, drop_accel;
-  if (t < ramp_s_) {
-    drop = 0.5 * accel * t * t;
-    speed = accel * t;
-    drop_accel = accel;
-  } else {
-    drop = descent_mps_ * (t - 0.5 * ramp_s_);
-    speed = descent_mps_;
-    drop_accel = 0.0;
+  for (int a = 0; a < 2; ++a) {
+    if (!compliant_[static_cast<std::size_t>(a)]) continue;
+    const double rest = engaged_at_m_[static_cast<std::size_t>(a)], p = state.position_m[a], v = state.velocity_mps[a];
+    constexpr double tau = kHoldTimeConstantS;
+    r.position_m[a] = p;
+    r.velocity_mps[a] = v;
+    r.accel_mps2[a] = -2.0 * v / tau - (p - rest) / (tau * tau);
   }
+  // The descent: its speed ramps to the descent speed (or to zero while it waits near the
+  // ground for the horizontal speed to settle).
+  const double z_now = r.position_m[2] - descended_m_;
+  const bool wait = z_now < kSlowDescentBelowM &&
+                    std::hypot(state.velocity_mps[0], state.velocity_mps[1]) > kTouchdownMaxHorizontalMps;
+  const double target = wait ? 0.0 : descent_mps_;
+  const double step_accel = descent_mps_ / ramp_s_ * dt_;
+  double accel = 0.0;
+  if (descent_speed_mps_ < target) {
+    descent_speed_mps_ = std::min(target, descent_speed_mps_ + step_accel);
+    accel = descent_mps_ / ramp_s_;
+  } else if (descent_speed_mps_ > target) {
+    descent_speed_mps_ = std::max(target, descent_speed_mps_ - step_accel);
+    accel = -descent_mps_ / ramp_s_;
+  }
+  descended_m_ += descent_speed_mps_ * dt_;
   const double target_z = -kBelowGroundM;
-  const double z = r.position_m[2] - drop;
+  const double z = r.position_m[2] - descended_m_;
   if (z <= target_z) {
     r.position_m[2] = target_z;
     r.velocity_mps[2] = 0.0;
@@ -67,8 +94,8 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     r.phase = static_cast<std::uint8_t>(control::MissionPhase::landed);
   } else {
     r.position_m[2] = z;
-    r.velocity_mps[2] -= speed;
-    r.accel_mps2[2] -= drop_accel;
+    r.velocity_mps[2] -= descent_speed_mps_;
+    r.accel_mps2[2] -= accel;
     r.phase = static_cast<std::uint8_t>(control::MissionPhase::landing);
   }
   return r;

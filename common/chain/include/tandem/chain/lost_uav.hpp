@@ -6,8 +6,18 @@
 // control.failsafe.emergency_descent_speed_mps to below the ground and lands (phase landed:
 // on the ground the position stage idles the rotors). Latched: a UAV that was lost once is not
 // trusted again in that flight. Pure and step-driven: no DDS, no clocks.
+//
+// A horizontal axis whose tilt has almost no authority left (for N = 2 the beam's roll, which
+// moves the payload along y: command_limits_held's acceleration limit below
+// kCompliantBelowRadps2) is not held against the person's pushes, which would ask for a roll
+// the remaining UAV cannot give (a +-6 m roll limit cycle, measured): there the reference
+// follows the vehicle, and its acceleration pulls it back to where it engaged slowly, as a
+// critically damped system of time constant kHoldTimeConstantS. Near the ground (below
+// kSlowDescentBelowM) the descent waits while the horizontal speed exceeds
+// kTouchdownMaxHorizontalMps: a touchdown while sliding is a crash.
 #pragma once
 
+#include <array>
 #include <optional>
 
 #include "tandem/chain/failsafe.hpp"
@@ -27,7 +37,10 @@ class LostUavLanding {
  private:
   ReferenceCoast coast_;
   double dt_, descent_mps_, ramp_s_;
+  std::array<bool, 2> compliant_{};   // x, y: follow the vehicle and brake it, not hold
   std::optional<long long> engaged_step_;
+  double descended_m_ = 0.0, descent_speed_mps_ = 0.0;
+  std::array<double, 2> engaged_at_m_{};   // x, y of the vehicle when it engaged
   TransitionLog transitions_;
 };
 
