@@ -13,7 +13,8 @@ range left (about 2 F +- 1.6 N: the remaining UAV's own roll moment balances the
 offset thrust, docs/failsafe.md) holds the weight with margin to descend and to brake — every
 criterion of the verdict except the 1 m fly-away bound, and a stop within the failsafe's own
 stopping distance (as campaign_chain_test). The other cells (held during the take-off's or the
-landing's acceleration) are the analysis's, not asserted."""
+landing's acceleration) are the analysis's, not asserted; a kill after the touchdown (rotors
+idle) is asserted as well."""
 
 import csv
 import json
@@ -31,6 +32,7 @@ TIMES = "1.5:58:2.9"
 WEIGHT_N = (2 * 1.4 + 0.45) * 9.81
 K_F = 1.0e-5
 HOVER_MARGIN_N = 0.5
+IDLE_THRUST_N = 1.0   # 4 rotors at w_min = 100 rad/s give 0.4 N
 # The failsafe's stopping distance from the mission's top speed (campaign_chain_test).
 MASS_KG, DAMPING_NSPM, LARGEST_PUSH_N = 0.95, 1.54, 4.0
 STOP_ALLOWANCE_M = 2.0 * (LARGEST_PUSH_N / DAMPING_NSPM) * (MASS_KG / DAMPING_NSPM)
@@ -75,7 +77,9 @@ class CampaignAgentTest(unittest.TestCase):
             if not any(e["to"] == "land-lost-uav" for e in events):
                 wrong.append(f"{cell['spec']}: no land-lost-uav transition")
             held = held_thrust_n(cell)
-            if not abs(2.0 * held - WEIGHT_N) <= 2.0 * HOVER_MARGIN_N:
+            # Idle rotors (the kill after the touchdown) hold nothing up: asserted as well.
+            idle = held < IDLE_THRUST_N
+            if not idle and not abs(2.0 * held - WEIGHT_N) <= 2.0 * HOVER_MARGIN_N:
                 analysis.append(f"{cell['spec']}: held {held:.2f} N, {'safe' if cell['safe'] else '; '.join(reasons)}")
                 continue
             others = [r for c, r in zip(cell["failed"], reasons) if c != "fly-away"]

@@ -16,12 +16,13 @@ constexpr double kBelowGroundM = 0.05;
 // few newtons (docs/failsafe.md): 0.4 m/s over 1 s is 0.4 m/s^2.
 constexpr double kDescentRampS = 1.0;
 // An axis is compliant below this tilt acceleration left (rad/s^2): the paper's beam keeps
-// about 17 rad/s^2 of pitch and 0.26 of roll around a frozen UAV.
+// about 35 rad/s^2 of pitch and 0.52 of roll around a frozen UAV.
 constexpr double kCompliantBelowRadps2 = 1.0;
 // A compliant axis is pulled back to where the landing engaged as a critically damped system of
 // this time constant: a = -2 v / tau - (p - p_rest) / tau^2. The roll left follows a tilt of a
-// few degrees in about a second; this loop is kept slower than that.
-constexpr double kHoldTimeConstantS = 0.7;
+// few degrees in about a second; this loop is kept slower than that (0.7 s made a +-16 deg
+// roll limit cycle after a kill in mid-push along y, 0.5 s oscillated).
+constexpr double kHoldTimeConstantS = 0.8;
 constexpr double kSlowDescentBelowM = 0.6;
 constexpr double kTouchdownMaxHorizontalMps = 0.25;
 }  // namespace

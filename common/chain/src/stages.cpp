@@ -328,7 +328,10 @@ control::CommandLimits command_limits_held(const control::Params& params) {
     fixed.u_d[static_cast<std::size_t>(i)] = Vec4(weight / n, 0.0, 0.0, 0.0);
     authority = authority.cwiseMin(allocator.moment_authority_around(weight, fixed));
   }
-  const Vec3 accel = f.accel_authority_fraction * authority.cwiseQuotient(model.total_inertia_kgm2());
+  // The whole authority left, not accel_authority_fraction of it: allocate_around puts the
+  // moments first and moves the thrust for them. With half of it the beam's roll followed so
+  // slowly that 3.5 N pushes along y drifted the landing 1.0 m; with all of it 0.74 m.
+  const Vec3 accel = authority.cwiseQuotient(model.total_inertia_kgm2());
   for (int i = 0; i < 3; ++i) {
     if (accel[i] > 0.0) limits.max_accel_radps2[i] = std::min(limits.max_accel_radps2[i], accel[i]);
   }

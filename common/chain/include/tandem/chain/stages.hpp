@@ -148,9 +148,9 @@ class ReferenceCoast {
 /// What the vehicle can follow: the command filter's rate and acceleration limits from the
 /// controllers' model (control.command_filter, docs/control.md "Saturation").
 control::CommandLimits command_limits(const control::Params& params);
-/// The same with the acceleration limits of the authority left around one UAV frozen at its
-/// hover share (Allocator::moment_authority_around, the smallest over the UAVs): what the
-/// position stage's command filter uses while the state reports a held UAV.
+/// The same with the acceleration limits of the whole authority left around one UAV frozen at
+/// its hover share (Allocator::moment_authority_around, the smallest over the UAVs) where that
+/// is lower: what the position stage's command filter uses while the state reports a held UAV.
 control::CommandLimits command_limits_held(const control::Params& params);
 
 /// Adaptive backstepping position controller plus the attitude command filter.
