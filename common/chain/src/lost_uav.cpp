@@ -41,7 +41,8 @@ LostUavLanding::LostUavLanding(const control::Params& params)
     : coast_(params),
       dt_(params.control.dt_s()),
       descent_mps_(params.control.failsafe.emergency_descent_speed_mps),
-      ramp_s_(kDescentRampS) {
+      ramp_s_(kDescentRampS),
+      blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {
   // Tilt about body x (roll) moves the payload along y, about body y (pitch) along x.
   const control::CommandLimits held = command_limits_held(params);
   compliant_[0] = held.max_accel_radps2[1] < kCompliantBelowRadps2;
@@ -50,10 +51,40 @@ LostUavLanding::LostUavLanding(const control::Params& params)
 
 msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::PlantState& state) {
   const long long k = state.header.step;
+  const std::string held = held_uav_names(state);
+  if (blend_step_ && !held.empty()) blend_step_.reset();   // lost again during the hand-back
+  if (blend_step_) {
+    // The agent is back (its commands fresh again, the plant's hold-command handed back): fade
+    // the landing's difference from the person's reference out (smoothstep), as the reference
+    // coast's hand-back does, so that neither the tilt nor its rate steps.
+    const double alpha = static_cast<double>(++*blend_step_) / blend_steps_;
+    const double keep = 1.0 - alpha * alpha * alpha * (10.0 - 15.0 * alpha + 6.0 * alpha * alpha);
+    msg::Reference r = reference;
+    for (int a = 0; a < 3; ++a) {
+      r.position_m[a] += keep * offset_[0][a];
+      r.velocity_mps[a] += keep * offset_[1][a];
+      r.accel_mps2[a] += keep * offset_[2][a];
+    }
+    if (*blend_step_ >= blend_steps_) {
+      blend_step_.reset();
+      engaged_step_.reset();
+    }
+    return r;
+  }
+  if (engaged_step_ && held.empty()) {
+    for (int a = 0; a < 3; ++a) {
+      offset_[0][a] = last_.position_m[a] - reference.position_m[a];
+      offset_[1][a] = last_.velocity_mps[a] - reference.velocity_mps[a];
+      offset_[2][a] = last_.accel_mps2[a] - reference.accel_mps2[a];
+    }
+    blend_step_ = 0;
+    transitions_.add({k, "tandem/state", "land-lost-uav", "normal", "no UAV flies a held command: the person's reference, blended in"});
+    return step(reference, state);
+  }
   if (!engaged_step_) {
-    const std::string held = held_uav_names(state);
     if (held.empty()) return reference;
     engaged_step_ = k;
+    descended_m_ = descent_speed_mps_ = 0.0;
     coast_.start(reference);
     engaged_at_m_ = {state.position_m[0], state.position_m[1]};
     char reason[160];
@@ -99,6 +130,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     r.accel_mps2[2] -= accel;
     r.phase = static_cast<std::uint8_t>(control::MissionPhase::landing);
   }
+  last_ = r;
   return r;
 }
 

@@ -4,8 +4,11 @@
 // controller no longer flies the person's reference: the reference comes to rest from where it
 // was (the admittance with zero force, as the reference coast does), descends at
 // control.failsafe.emergency_descent_speed_mps to below the ground and lands (phase landed:
-// on the ground the position stage idles the rotors). Latched: a UAV that was lost once is not
-// trusted again in that flight. Pure and step-driven: no DDS, no clocks.
+// on the ground the position stage idles the rotors). When no UAV is held any more (a restarted
+// agent whose commands are fresh again: the plant's hold-command handed back), the person's
+// reference is blended back in over handback_blend_steps (the landing's difference fades out
+// with a smoothstep), reported as land-lost-uav -> normal. Pure and step-driven: no DDS, no
+// clocks.
 //
 // A horizontal axis whose tilt has almost no authority left (for N = 2 the beam's roll, which
 // moves the payload along y: command_limits_held's acceleration limit below
@@ -41,6 +44,10 @@ class LostUavLanding {
   std::optional<long long> engaged_step_;
   double descended_m_ = 0.0, descent_speed_mps_ = 0.0;
   std::array<double, 2> engaged_at_m_{};   // x, y of the vehicle when it engaged
+  int blend_steps_;
+  std::optional<int> blend_step_;          // handing back to the person's reference
+  msg::Reference last_;                    // the landing's last reference
+  std::array<std::array<double, 3>, 3> offset_{};   // its difference at the hand-back: p, v, a
   TransitionLog transitions_;
 };
 
