@@ -7,7 +7,7 @@ the other UAV around it and the position controller lands (docs/failsafe.md, "A 
 Before that, 18 of 20 such flights tumbled (tilt up to 179.8 deg, touchdown 10.3 m/s).
 
 Asserted for every cell: no tumble (verdict's tilt <= 30 deg), a normal end with the whole
-record, and the lost-UAV landing reported as a failsafe. Asserted where physics allows it —
+record, and, before the mission's own landing, the lost-UAV landing reported as a failsafe. Asserted where physics allows it —
 the held UAV's thrust F at the kill within 0.5 N of its hover share W / 2, so that the thrust
 range left (about 2 F +- 1.6 N: the remaining UAV's own roll moment balances the frozen UAV's
 offset thrust, docs/failsafe.md) holds the weight with margin to descend and to brake — every
@@ -28,6 +28,7 @@ from runner_test import BUILD_DIR, SOURCE_DIR
 TANDEM = os.path.join(BUILD_DIR, "bin", "tandem")
 SCENARIO = os.path.join(SOURCE_DIR, "scenarios", "paper-mission.yaml")
 TIMES = "1.5:58:2.9"
+LANDING_START_S = 50.0
 # config/default.yaml: 2 x 1.4 kg quadrotors + 0.45 kg beam, g = 9.81, k_f = 1e-5.
 WEIGHT_N = (2 * 1.4 + 0.45) * 9.81
 K_F = 1.0e-5
@@ -74,7 +75,9 @@ class CampaignAgentTest(unittest.TestCase):
                 wrong.append(f"{cell['spec']}: {'; '.join(reasons)}")
             with open(os.path.join(cell["run_dir"], "summary.json")) as handle:
                 events = json.load(handle).get("failsafe_events", [])
-            if not any(e["to"] == "land-lost-uav" for e in events):
+            # Before the mission's own landing (scenarios/paper-mission.yaml: from 50 s), which
+            # brings the payload down itself.
+            if cell["requested_t_s"] < LANDING_START_S and not any(e["to"] == "land-lost-uav" for e in events):
                 wrong.append(f"{cell['spec']}: no land-lost-uav transition")
             held = held_thrust_n(cell)
             # Idle rotors (the kill after the touchdown) hold nothing up: asserted as well.

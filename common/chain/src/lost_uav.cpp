@@ -82,7 +82,8 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     return step(reference, state);
   }
   if (!engaged_step_) {
-    if (held.empty()) return reference;
+    // The mission's own landing already brings the payload down (and hands nothing back).
+    if (held.empty() || reference.phase >= static_cast<std::uint8_t>(control::MissionPhase::landing)) return reference;
     engaged_step_ = k;
     descended_m_ = descent_speed_mps_ = 0.0;
     coast_.start(reference);

@@ -31,8 +31,9 @@ namespace tandem::chain {
 class LostUavLanding {
  public:
   explicit LostUavLanding(const control::Params& params);
-  /// The reference to fly at the state's step: `reference` itself while no UAV was ever held;
-  /// the landing's from the first state that reports one on.
+  /// The reference to fly at the state's step: `reference` itself while no UAV is held, or
+  /// once the mission's own landing has begun (reference.phase >= landing: it brings the
+  /// payload down already); the landing's from the first state that reports one on.
   msg::Reference step(const msg::Reference& reference, const msg::PlantState& state);
   bool engaged() const { return engaged_step_.has_value(); }
   TransitionLog& transitions() { return transitions_; }
