@@ -2,7 +2,7 @@
 # fly real faulted missions are registered below with label fault. None of their cases skips
 # when CTest runs them (what they need is the build's: a missing piece fails).
 file(GLOB tool_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
-set(tool_fault_tests campaign_reduced_test campaign_chain_test)
+set(tool_fault_tests campaign_reduced_test campaign_chain_test campaign_agent_test)
 foreach(src ${tool_tests})
   get_filename_component(name ${src} NAME_WE)
   if(name IN_LIST tool_fault_tests)
@@ -14,10 +14,11 @@ foreach(src ${tool_tests})
                        ENVIRONMENT "TANDEM_BUILD_DIR=${CMAKE_BINARY_DIR};TANDEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
 
-# Fault campaigns in process (tandem campaign), every cell safe: campaign_reduced_test, the
-# issue's reduced campaign (every stage incl. an agent x kill, stop 0.2 s, delay 5 ms x 20
-# times, lockstep and realtime: 720 paper missions); campaign_chain_test, the other kinds
-# (kill+restart, stop 2 s, delay 20 ms, drop 50 %, corrupt) x 10 times, lockstep: 300.
+# Fault campaigns in process (tandem campaign): campaign_reduced_test, the issue's reduced
+# campaign (every stage x kill, stop 0.2 s, delay 5 ms x 20 times, lockstep and realtime, but
+# the agent's kill: 680 paper missions, every one safe); campaign_chain_test, the other kinds
+# (kill+restart, stop 2 s, delay 20 ms, drop 50 %, corrupt) x 10 times, lockstep: 300, every one
+# safe; campaign_agent_test, the agents' kill (40), asserted where physics allows a landing.
 foreach(name ${tool_fault_tests})
   add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

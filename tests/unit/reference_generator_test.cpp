@@ -210,38 +210,34 @@ TEST(ReferenceGenerator, ReanchorFollowsTheMeasuredMotionOnlyInTheAdmittancePhas
   for (; k < takeoff_steps + 500; ++k) gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   ASSERT_GT(st.admittance.filtered_force_n.x(), 1.0);
   const tc::Vec3 hold = st.admittance.hold_point_m;
+  const tc::Vec3 filtered_before = st.admittance.filtered_force_n;
   gen.reanchor(st, k, tc::Vec3(0.3, -0.2, 1.4), tc::Vec3(0.0, 0.0, 0.0));
   EXPECT_EQ(st.admittance.position_m, tc::Vec3(0.3, -0.2, 1.4));
   EXPECT_EQ(st.admittance.velocity_mps, tc::Vec3::Zero());
-  // The push's force restarts from zero, so that the returning chain is not asked for the
-  // whole push's acceleration at once (a tilt step at the hand-back).
-  EXPECT_EQ(st.admittance.filtered_force_n, tc::Vec3::Zero());
+  // The push's filtered force is kept: the failsafes followed the person with the same force,
+  // and the returning chain continues that push.
+  EXPECT_EQ(st.admittance.filtered_force_n, filtered_before);
   EXPECT_EQ(st.admittance.hold_point_m, hold);
-  // The next reference starts exactly there, at rest, with no acceleration: no jump at the
-  // hand-back, although the person still pushes.
+  // The next reference starts exactly there, with the push's acceleration going on.
   const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3(6.0, 0.0, 0.0));
   EXPECT_EQ(r.position_m, tc::Vec3(0.3, -0.2, 1.4));
   EXPECT_EQ(r.velocity_mps, tc::Vec3::Zero());
-  EXPECT_EQ(r.accel_mps2, tc::Vec3::Zero());
-  // ... and the push takes hold again through the low-pass, as at the start of a push.
-  const tc::ReferenceOutput next = gen.step(st, k + 1, tc::Vec3(6.0, 0.0, 0.0));
-  EXPECT_GT(next.accel_mps2.x(), 0.0);
-  EXPECT_LT(next.accel_mps2.x(), 0.1 * 6.0 / tc::AdmittanceParams{}.virtual_mass_kg.x());
+  EXPECT_NEAR(r.accel_mps2.x(), filtered_before.x() / tc::AdmittanceParams{}.virtual_mass_kg.x(), 1e-12);
   // A non-finite measurement keeps the last good state.
   const tc::ReferenceState before = st;
   gen.reanchor(st, k, tc::Vec3(std::nan(""), 0, 0), tc::Vec3::Zero());
   EXPECT_EQ(st.admittance.position_m, before.admittance.position_m);
 }
 
-// While landing, re-anchoring re-bases the landing's height profile on the measured height
-// (a failsafe that held the height hands back a vehicle above the mission's profile): the
-// next reference starts there, and the landing still ends on time at its target.
-TEST(ReferenceGenerator, ReanchorWhileLandingRebasesTheHeightProfile) {
+// While landing, re-anchoring starts the landing's height profile again from the measured
+// height (a failsafe that held the height hands back a vehicle above the mission's profile):
+// the next reference starts there at rest, and descends with the landing's whole duration.
+TEST(ReferenceGenerator, ReanchorWhileLandingReplansTheHeightProfile) {
   tc::Scenario sc = basic_scenario();
   sc.landing = tc::LandingSpec{10.0, 3.0};
   const tc::ReferenceGenerator gen(sc, tc::AdmittanceParams{}, kDt);
   tc::ReferenceState st = gen.initial_state();
-  const long long landing_start = std::llround(10.0 / kDt), landing_end = std::llround(13.0 / kDt);
+  const long long landing_start = std::llround(10.0 / kDt), landing_steps = std::llround(3.0 / kDt);
   long long k = 0;
   for (; k < landing_start + 1000; ++k) gen.step(st, k, tc::Vec3::Zero());
   ASSERT_EQ(st.phase, tc::MissionPhase::landing);
@@ -249,18 +245,21 @@ TEST(ReferenceGenerator, ReanchorWhileLandingRebasesTheHeightProfile) {
   const double nominal_z = gen.step(copy, k, tc::Vec3::Zero()).position_m.z();
   ASSERT_LT(nominal_z, 1.4) << "a third into the landing, the profile has come down";
   gen.reanchor(st, k, tc::Vec3(0.5, -0.3, 1.5), tc::Vec3::Zero());
+  const long long replanned = k;
   const tc::ReferenceOutput r = gen.step(st, k, tc::Vec3::Zero());
-  EXPECT_NEAR(r.position_m.z(), 1.5, 1e-9);
-  EXPECT_LT(r.velocity_mps.z(), 0.0);
+  EXPECT_NEAR(r.position_m.z(), 1.5, 1e-12);
+  EXPECT_NEAR(r.velocity_mps.z(), 0.0, 1e-12);
   tc::ReferenceOutput last;
-  for (++k; k <= landing_end; ++k) last = gen.step(st, k, tc::Vec3::Zero());
+  double fastest = 0.0;
+  for (++k; k < replanned + landing_steps; ++k) {
+    last = gen.step(st, k, tc::Vec3::Zero());
+    fastest = std::max(fastest, -last.velocity_mps.z());
+    ASSERT_EQ(last.phase, tc::MissionPhase::landing) << k;
+  }
+  // The mission's own landing speed for this height: 1.875 dz / T at the quintic's middle.
+  const double target_z = -sc.landing->target_below_ground_m;
+  EXPECT_NEAR(fastest, 1.875 * (1.5 - target_z) / 3.0, 1e-3);
+  last = gen.step(st, k, tc::Vec3::Zero());
   EXPECT_EQ(last.phase, tc::MissionPhase::landed);
-  EXPECT_EQ(last.position_m.z(), -sc.landing->target_below_ground_m);
-  // In the last tenth of the landing the profile is kept (re-basing would need an unbounded
-  // start height).
-  tc::ReferenceState late = gen.initial_state();
-  for (k = 0; k < landing_end - 50; ++k) gen.step(late, k, tc::Vec3::Zero());
-  const tc::Vec3 kept = late.landing_start_m;
-  gen.reanchor(late, k, tc::Vec3(0.5, -0.3, 1.5), tc::Vec3::Zero());
-  EXPECT_EQ(late.landing_start_m, kept);
+  EXPECT_EQ(last.position_m.z(), target_z);
 }

@@ -100,9 +100,11 @@ ReferenceOutput ReferenceGenerator::step(ReferenceState& state, long long step,
     // z descends to a target slightly below the ground, so that the system really touches down
     // (the overdamped altitude loop would otherwise only approach z = 0) while still slow.
     const double target_z = ground_z - scenario_.landing->target_below_ground_m;
-    if (step < landing_end_step_) {
-      const ProfilePoint z = quintic(static_cast<double>(step - landing_start_step_) * dt_,
-                                     static_cast<double>(landing_end_step_ - landing_start_step_) * dt_,
+    const long long start = state.landing_replanned_step >= 0 ? state.landing_replanned_step : landing_start_step_;
+    const long long end = start + (landing_end_step_ - landing_start_step_);
+    if (step < end) {
+      const ProfilePoint z = quintic(static_cast<double>(step - start) * dt_,
+                                     static_cast<double>(end - start) * dt_,
                                      state.landing_start_m.z(), target_z);
       state.phase = MissionPhase::landing;
       out.position_m.z() = z.value;
@@ -139,20 +141,15 @@ void ReferenceGenerator::reanchor(ReferenceState& state, long long step, const V
   if (!position_m.allFinite() || !velocity_mps.allFinite()) return;   // keep the last good state
   state.admittance.position_m = position_m;
   state.admittance.velocity_mps = velocity_mps;
-  if (state.phase == MissionPhase::landing && step >= landing_start_step_ && step < landing_end_step_) {
-    // z(s) = z0 + (target - z0) s with the quintic's s in [0, 1]: the z0 that puts the
-    // profile at the measured height at this step.
-    const double target_z = scenario_.initial_position_m.z() - scenario_.landing->target_below_ground_m;
-    const double s = quintic(static_cast<double>(step - landing_start_step_) * dt_,
-                             static_cast<double>(landing_end_step_ - landing_start_step_) * dt_, 0.0, 1.0)
-                         .value;
-    if (s < 0.9) state.landing_start_m.z() = (position_m.z() - target_z * s) / (1.0 - s);
+  // The filtered force is kept: the failsafes follow the person with the admittance's model
+  // and the same force, so the returning chain continues the push they flew. (While the local
+  // controller held against the person, a kept force asked the returning chain for the whole
+  // push's acceleration at once, and it restarted from zero.)
+  if (state.phase == MissionPhase::landing) {
+    // The landing's height profile again from here, at rest at the measured height.
+    state.landing_start_m.z() = position_m.z();
+    state.landing_replanned_step = step;
   }
-  // The filtered force restarts from zero. The local controller brought the vehicle to rest
-  // while the person may still push: a kept force would ask the returning chain for the whole
-  // push's acceleration at once (4 N on M = 0.95 kg is 0.4 rad of tilt, past the watchdog),
-  // whereas from zero it rises with the low-pass time constant, as at the start of any push.
-  state.admittance.filtered_force_n = Vec3::Zero();
 }
 
 }  // namespace tandem::control

@@ -16,6 +16,7 @@ struct ReferenceState {
   MissionPhase phase = MissionPhase::ground;
   AdmittanceState admittance{};
   Vec3 landing_start_m = Vec3::Zero();   // reference position when landing began
+  long long landing_replanned_step = -1; // the landing's height profile starts here (re-anchored), -1: the scenario's
 };
 
 struct ReferenceOutput {
@@ -39,12 +40,12 @@ class ReferenceGenerator {
   /// local emergency controllers are), the admittance follows the measured motion instead of
   /// integrating a force nobody acts on, so that the chain's reference equals the vehicle's
   /// state when control is handed back. The admittance part is re-anchored (interactive
-  /// phase; x and y while landing), and while landing at `step` the landing's z profile is
-  /// re-based so that it passes through the measured height now and still ends on time (a
-  /// failsafe that held the height meanwhile would otherwise hand back a reference far below
-  /// the vehicle); in the last tenth of the landing the profile is kept. Take-off runs on the
-  /// clock. The hold point R_d is kept; the filtered force restarts from zero, so that a push
-  /// going on is taken up again through the low-pass rather than as an acceleration step.
+  /// phase; x and y while landing), and while landing the landing's height profile starts
+  /// again at `step` from the measured height, with the landing's whole duration (a failsafe
+  /// that held the height meanwhile would otherwise hand back a reference far below the
+  /// vehicle, or a steeper one). Take-off runs on the clock. The hold point R_d and the
+  /// filtered force are kept: the failsafes follow the person with the same force, so the
+  /// returning chain continues the push they flew.
   void reanchor(ReferenceState& state, long long step, const Vec3& position_m, const Vec3& velocity_mps) const;
 
  private:
