@@ -16,9 +16,10 @@ endforeach()
 
 # Fault campaigns in process (tandem campaign): campaign_reduced_test, the issue's reduced
 # campaign (every stage x kill, stop 0.2 s, delay 5 ms x 20 times, lockstep and realtime, but
-# the agent's kill: 680 paper missions, every one safe); campaign_chain_test, the other kinds
-# (kill+restart, stop 2 s, delay 20 ms, drop 50 %, corrupt) x 10 times, lockstep: 300, every one
-# safe; campaign_agent_test, the agents' kill (40), asserted where physics allows a landing.
+# the agent's kill: 680 paper missions, every one safe); campaign_chain_test, the other kinds x
+# 10 times, lockstep (every stage x kill+restart, delay 20 ms; the chain's stages x stop 2 s,
+# drop 50 %, corrupt: 270, every one safe); campaign_agent_test, the agents' kill (40),
+# asserted where physics allows a landing.
 foreach(name ${tool_fault_tests})
   add_test(NAME ${name} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

@@ -73,22 +73,33 @@ def _number(value):
     return float(value) if _finite(value) else None
 
 
+def failsafe_periods(summary):
+    """Each failsafe of summary `failsafe_events` as (start t_s, end t_s, state): from a
+    service's transition to anything but "normal" until its next transition (to the next
+    state, or back to "normal"); open-ended if none follows."""
+    events = sorted((e for e in (summary.get("failsafe_events") or [])
+                     if isinstance(e, dict) and _finite(e.get("t_s"))), key=lambda e: e["t_s"])
+    current, periods = {}, []
+    for event in events:
+        service, state = str(event.get("service", "?")), str(event.get("to", ""))
+        if service in current:
+            start, previous = current.pop(service)
+            periods.append((start, event["t_s"], previous))
+        if state != "normal":
+            current[service] = (event["t_s"], state)
+    periods += [(start, math.inf, state) for start, state in current.values()]
+    return periods
+
+
 def following_interval(columns, summary, first, last):
-    """True if every failsafe flying in rows first..last follows the person: each
-    transition of summary `failsafe_events` in that time is to a FOLLOWING state or back to
-    "normal", and at least one is."""
+    """True if every failsafe flying during rows first..last follows the person: each
+    failsafe period of summary `failsafe_events` that overlaps that time (also one that began
+    before it) is in a FOLLOWING state, and there is at least one."""
     t = columns["t_s"]
     start, end = t[first], t[last]
-    states = [str(e.get("to", "")) for e in (summary.get("failsafe_events") or [])
-              if isinstance(e, dict) and _finite(e.get("t_s")) and start <= e["t_s"] <= end
-              and str(e.get("to", "")) != "normal"]
-    # A span may open just before its first event's row (control_mode of the state of the
-    # step after the transition): look at the transition that opened it too.
-    opening = [str(e.get("to", "")) for e in (summary.get("failsafe_events") or [])
-               if isinstance(e, dict) and _finite(e.get("t_s")) and e["t_s"] <= start
-               and str(e.get("to", "")) != "normal"]
-    if opening and not states:
-        states = opening[-1:]
+    # A period that began up to one row before the span opens it (the row after a transition).
+    states = [state for (a, b, state) in failsafe_periods(summary)
+              if a <= end and b >= start - END_TOLERANCE_S]
     return bool(states) and all(state in FOLLOWING for state in states)
 
 

@@ -123,8 +123,9 @@ msg::Allocation EmergencyController::step(const msg::PlantState& state, const ms
   control::Vec3 force = control::Vec3::Zero();
   if (wrench && wrench->tared) force = control::Vec3(wrench->force_n[0], wrench->force_n[1], 0.0);
   const long long k = state.header.step;
-  // Landed: nobody guides a vehicle on the ground.
-  if (reference(k).phase == static_cast<std::uint8_t>(control::MissionPhase::landed)) force.setZero();
+  // Landed: nobody guides a vehicle on the ground. A UAV held (its agent lost): the authority
+  // left is for the landing, not for following (docs/failsafe.md, "A lost agent").
+  if (reference(k).phase == static_cast<std::uint8_t>(control::MissionPhase::landed) || any_held(state)) force.setZero();
   if (k - follow_step_ > kMaxCatchUpSteps) follow_step_ = k - kMaxCatchUpSteps;
   const double hold_s = params_.control.failsafe.emergency_hold_s;
   while (follow_step_ < k) {

@@ -356,13 +356,14 @@ control::CommandLimits command_limits_held(const control::Params& params) {
   return limits;
 }
 
-namespace {
 bool any_held(const msg::PlantState& state) {
   for (bool held : state.command_held) {
     if (held) return true;
   }
   return false;
 }
+
+namespace {
 
 control::ThrustRange thrust_range(const control::Params& params) {
   const control::Allocator allocator(params.controller_model, params.control.allocation);

@@ -40,6 +40,9 @@ inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z
 // this agent's allocation is back and it waits for the other agents to hand back together.
 enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3, handback = 4, ready = 5 };
 
+/// The state reports a UAV flying a held command (its agent is lost).
+bool any_held(const msg::PlantState& state);
+
 /// Who flew the step (for the next PlantState): control_mode, the highest mode applied, and
 /// uav_mode, each UAV's.
 void stamp_applied_modes(msg::PlantState& state, const std::vector<msg::RotorCmd>& applied);
