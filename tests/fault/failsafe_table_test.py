@@ -196,13 +196,16 @@ class KillWithoutRestart(FailsafeCase):
         self.assertLess(lost[0]["t_s"] - fired, 0.02 + 3 * PERIOD_S)
         self.assert_no_crash(summary)
         # The admittance estimates the wrench from the sensors itself (the bridge's estimator,
-        # with the bridge's tare): the whole push (4 N for 2 s, 4 * 2 / 1.54 = 5.19 m with
-        # C = 1.54) still moves the reference, which comes to rest; a zero-force failsafe
-        # would have stopped it at about half of that.
-        xr, vxr = traj["x_ref_m"], traj["vx_ref_mps"]
-        self.assertLess(abs(xr[-1] - 4.0 * 2.0 / 1.54), 0.1, xr[-1])
-        self.assertLess(abs(vxr[-1]), 0.01)
-        self.assertLess(abs(summary["final_position_m"][0] - xr[-1]), 0.05)
+        # with the bridge's tare): the same wrench, step by step, so the flight is the
+        # fault-free one, bit for bit (a zero-force failsafe would have stopped the reference
+        # at about half of the push's 5.19 m).
+        with t.tempdir() as tmp:
+            scenario = t.write_scenario(Path(tmp), PUSH.format(duration=9.0))
+            sim = t.tandem_sim(scenario, Path(tmp) / "sim")
+            self.assertEqual(sim.returncode, 0, sim.stderr)
+            fault_free = t.read_csv(Path(tmp) / "sim" / "trajectory.csv")
+        self.assertEqual(traj["x_ref_m"], dict(zip(fault_free[0], zip(*fault_free[1])))["x_ref_m"])
+        self.assertLess(abs(traj["x_ref_m"][-1] - 4.0 * 2.0 / 1.54), 0.1)
 
     def test_admittance_lost_means_the_position_controller_follows_the_person(self):
         summary, traj, _ = self.fly("cyclonedds", f"kill:admittance@{FAULT_T}")
@@ -218,7 +221,9 @@ class KillWithoutRestart(FailsafeCase):
         # pushes it descends at the bounded speed (the admittance, which generates the
         # landing, is gone).
         self.assertLess(abs(summary["final_position_m"][0] - 4.0 * 2.0 / 1.54), 0.15, summary["final_position_m"])
-        self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.05)
+        # Coming to rest with the admittance's time constants (M/C 0.62 s, the force's
+        # low-pass 0.3 s) from the push's end at 6 s.
+        self.assertLess(max(abs(v) for v in traj["vx_mps"][-50:]), 0.1)
         descent = [v for tt, v in zip(traj["t_s"], traj["vz_mps"]) if tt > lost[0]["t_s"] + 2.0]
         self.assertLess(min(descent), -0.2, "the reference did not descend after the hold")
         self.assertGreaterEqual(min(descent), -0.5 - 0.05)
@@ -271,8 +276,10 @@ class ActuatorDelay(FailsafeCase):
         print(f"{self.vendor} delay 5 ms: max error {summary['max_position_error_m'] * 100:.2f} cm ({load})")
 
     def test_20_ms_is_detected_and_the_agents_land(self):
+        # 14 s: the local controller follows the push (until 6 s) and descends once it has
+        # come to rest, from 1.5 m at 0.4 m/s.
         summary, _, logs = self.fly("cyclonedds", "delay:tandem/allocation@3.5=20", mode="realtime",
-                                    duration=11.0, extra=["--set", "control.failsafe.emergency_hold_s=0.5"])
+                                    duration=14.0, extra=["--set", "control.failsafe.emergency_hold_s=0.5"])
         lost = events_of(summary, to="emergency")
         self.assertEqual(sorted(e["service"] for e in lost), ["agent-1", "agent-2"], summary["failsafe_events"])
         for e in lost:

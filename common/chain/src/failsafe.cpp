@@ -313,7 +313,10 @@ msg::Reference AdmittanceFailsafe::produce(const msg::HumanWrench* wrench, const
 }
 
 void AdmittanceFailsafe::resume(msg::AdmittanceState state) {
-  state.velocity_mps = state.filtered_force_n = {0.0, 0.0, 0.0};
+  // The predecessor's filtered force is kept: the position controller followed the person
+  // meanwhile with the same model, and a push going on is closer to it than to none. The
+  // position and velocity re-anchor to the vehicle at the first step.
+  state.velocity_mps = {0.0, 0.0, 0.0};
   stage_.restore(state);
   resumed_ = true;
 }
