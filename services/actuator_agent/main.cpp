@@ -66,16 +66,22 @@ struct Agent {
     report();
   }
 
-  // Lockstep: step k is decided once its allocation and the person's wrench are in (the
-  // allocation comes after the wrench it was made from: waiting for both costs nothing), or,
-  // if one is lost or late beyond the timeout, without it.
+  // Lockstep: step k is decided once its allocation is in (and, while the local controller
+  // flies or the allocation is lost, the person's wrench of the step), or, if one is lost or
+  // late beyond the timeout, without it.
   void try_lockstep_step(bool timed_out) {
     if (!have_state || state_step <= done_step) return;
     const long long k = state_step;
     const bool have = allocations.complete(k);
     const bool have_wrench = wrenches.complete(k);
     if (!have && failsafe.allocation_live() && !timed_out) return;   // wait for it
-    if (!have_wrench && failsafe.wrench_live() && failsafe.wrench_established() && !timed_out) return;
+    // The wrench is followed only by the local controller (engaged, or about to be: the
+    // allocation lost): only then is it waited for.
+    const bool local = failsafe.mode() == chain::AgentMode::emergency || failsafe.mode() == chain::AgentMode::ready;
+    if (!have_wrench && (local || !failsafe.allocation_live()) && failsafe.wrench_live() && failsafe.wrench_established() &&
+        !timed_out) {
+      return;
+    }
     std::optional<msg::HumanWrench> wrench;
     if (have_wrench) wrench = wrenches.take(k).front();
     wrenches.drop_before(k + 1);

@@ -66,16 +66,20 @@ struct Admittance {
     if (!failsafe.live()) produce(nullptr, s);   // realtime: bridge lost, own estimate or zero force
   }
 
-  // Lockstep: step k once its force and its readings are in (the plant sends the readings with
-  // the state), or without the force (the own estimate, or zero force) once the bridge is lost
-  // or the force is late beyond the input timeout.
+  // Lockstep: step k once its force is in, or without it (the own estimate from the step's
+  // readings, or zero force) once the bridge is lost or the force is late beyond the input
+  // timeout. The readings are waited for only when the force is missing and readings have come
+  // before (the plant sends them with the state; a reader that joined late missed the first).
   void try_step(bool timed_out) {
     if (!latest_state || latest_state->header.step <= failsafe.done_step()) return;
     const long long k = latest_state->header.step;
     const bool have = wrenches.complete(k);
     if (!have && failsafe.live() && !timed_out) return;
-    if (!readings.complete(k) && !timed_out) return;
-    if (readings.complete(k)) failsafe.observe(readings.take(k), *latest_state);
+    if (!have && readings_seen && !readings.complete(k) && !timed_out) return;
+    if (readings.complete(k)) {
+      failsafe.observe(readings.take(k), *latest_state);
+      readings_seen = true;
+    }
     readings.drop_before(k + 1);
     failsafe.evaluate(k);
     report();
@@ -125,6 +129,7 @@ struct Admittance {
   chain::AdmittanceFailsafe failsafe;
   runtime::StepInbox<msg::HumanWrench> wrenches;
   runtime::StepInbox<msg::FtRaw> readings;
+  bool readings_seen = false;   // a complete step of readings arrived once
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::Reference> out;
   runtime::Publisher<msg::AdmittanceState> state_out;

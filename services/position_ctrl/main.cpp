@@ -70,16 +70,20 @@ struct Position {
         [this] { try_step(true); });
   }
 
-  // Lockstep: step k from reference k, wrench k and state k (waiting for each while it is live;
-  // the reference comes after the wrench it was made from). Realtime: on every state, with the
-  // newest reference and wrench.
+  // Lockstep: step k from reference k and state k (waiting for the reference while it is live,
+  // and for wrench k while the reference is lost and the wrench live). Realtime: on every
+  // state, with the newest reference and wrench.
   void try_step(bool timed_out) {
     if (!latest_state || latest_state->header.step <= done_step) return;
     const long long k = latest_state->header.step;
     const bool have = lockstep && references.complete(k);
     const bool have_wrench = lockstep && wrenches.complete(k);
     if (lockstep && !have && reference_fs.live() && !timed_out) return;
-    if (lockstep && !have_wrench && reference_fs.wrench_live() && reference_fs.wrench_established() && !timed_out) return;
+    // The wrench is followed only while the reference is lost: only then is it waited for.
+    if (lockstep && !have_wrench && !reference_fs.live() && reference_fs.wrench_live() && reference_fs.wrench_established() &&
+        !timed_out) {
+      return;
+    }
     std::optional<msg::Reference> of_step;
     if (have) of_step = references.take(k).front();
     references.drop_before(k);

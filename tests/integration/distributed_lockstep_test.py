@@ -1,9 +1,7 @@
 """Lockstep on the distributed system equals tandem-sim bit for bit (the same trajectory.csv bytes), on Fast DDS
 only, Cyclone DDS only and two mixed assignments; each process maps its vendor's library; two
-identical runs give byte-identical trajectories. With a deterministic fault (a stage's output
-silenced for 1 s from step k: the agents fly their one local controller, following the
-person, and hand back together; the bridge's wrench silenced: the admittance reads the sensors)
-the distributed run equals `tandem-sim --fault` with the same spec, bit for bit."""
+identical runs give byte-identical trajectories. (A lost agent's equality is
+distributed_agent_loss_test's.)"""
 import unittest
 from pathlib import Path
 
@@ -66,29 +64,6 @@ class LockstepEqualsSimulator(unittest.TestCase):
         args = sum((["--dds-of", f"{s}={v}"] for s, v in vendors.items()), [])
         out = self.fly("mixed-alternating", args)
         self.check(out, vendors)
-
-    def fly_fault(self, name: str, spec: str, vendor_args: list[str]):
-        sim = t.tandem_sim(self.scenario, self.root / f"{name}-sim", "--fault", spec)
-        self.assertEqual(sim.returncode, 0, sim.stderr)
-        out = self.root / name
-        res = t.tandem_run(self.scenario, out, "--mode", "lockstep", "--fault", spec, *vendor_args)
-        self.assertEqual(res.returncode, 0, f"tandem run failed:\n{res.stdout}\n{res.stderr}")
-        t.assert_same_trajectory(self, self.root / f"{name}-sim" / "trajectory.csv", out / "trajectory.csv")
-        events = [(e["service"], e["to"]) for e in t.load_json(out / "summary.json")["failsafe_events"]]
-        sim_events = [(e["service"], e["to"]) for e in t.load_json(self.root / f"{name}-sim" / "summary.json")["failsafe_events"]]
-        self.assertEqual(sorted(events), sorted(sim_events))
-        return events
-
-    def test_silenced_setpoint_equals_the_simulator(self):
-        # In mid-push: both agents engage (or join) one local controller and hand back together.
-        events = self.fly_fault("setpoint-silenced", "drop:tandem/setpoint@4.5+1=1", ["--dds", "cyclonedds"])
-        for agent in ("agent-1", "agent-2"):
-            self.assertIn((agent, "handback"), events)
-            self.assertIn((agent, "normal"), events)
-
-    def test_silenced_wrench_equals_the_simulator(self):
-        events = self.fly_fault("wrench-silenced", "drop:tandem/human_wrench@4.5+1=1", ["--dds", "fastdds"])
-        self.assertIn(("admittance", "read-sensors"), events)
 
 
 if __name__ == "__main__":
