@@ -18,7 +18,10 @@ struct Bridge {
       : ctx(ctx),
         stage(ctx.params()),
         readings(ctx.params().controller_model.uav_count()),
-        out(ctx.publisher<msg::HumanWrench>(human_wrench, 1)),
+        // Its readers: the admittance, and the failsafes that follow the person (the position
+        // controller, every agent). Ready only once all are matched: a reader still unmatched
+        // at step 0 would miss the wrench it waits for.
+        out(ctx.publisher<msg::HumanWrench>(human_wrench, 2 + ctx.params().controller_model.uav_count())),
         tare_out(ctx.publisher<msg::BridgeState>(runtime::topics::bridge_state, 0)) {}
 
   // Both inputs of a step come from the plant's same tick; compute once both are complete.

@@ -69,7 +69,8 @@ struct Plant {
       : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), log(ctx.params(), ctx.scenario()), rotors(n),
         // The state's readers: force bridge, admittance, position and attitude controllers, n agents.
         latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 4 + n)),
-        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 1)), publish_ns(kRing, 0), arrivals(kRing, 0),
+        // The readings' readers: the bridge and the admittance (its own estimate).
+        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), publish_ns(kRing, 0), arrivals(kRing, 0),
         kept_position(ctx, topics::position_ctrl_state), kept_admittance(ctx, topics::admittance_state),
         kept_bridge(ctx, topics::bridge_state) {}
 
