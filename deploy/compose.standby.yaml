@@ -52,7 +52,7 @@ services:
     x-tandem:
       role: controller
       publishes: [tandem/reference, tandem/admittance_state]
-      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state]
+      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state, tandem/ft_raw, tandem/bridge_state]
 
   position-ctrl:
     <<: *service
@@ -62,7 +62,7 @@ services:
     x-tandem:
       role: controller
       publishes: [tandem/setpoint, tandem/position_ctrl_state]
-      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state, tandem/human_wrench]
 
   attitude-ctrl:
     <<: *service
@@ -90,7 +90,7 @@ services:
       role: agent
       uav: 1
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state]
+      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
 
   agent-2:
     <<: *service
@@ -101,7 +101,7 @@ services:
       role: agent
       uav: 2
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state]
+      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
 
   # Hot standby: the backups. They take the primaries' inputs and publish the same topics.
   position-ctrl-backup:
@@ -112,7 +112,7 @@ services:
     x-tandem:
       role: controller
       publishes: [tandem/setpoint, tandem/position_ctrl_state]
-      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state, tandem/human_wrench]
       standby_of: position-ctrl
 
   attitude-ctrl-backup:

@@ -51,7 +51,7 @@ services:
     x-tandem:
       role: controller
       publishes: [tandem/reference, tandem/admittance_state]
-      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state]
+      subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state, tandem/ft_raw, tandem/bridge_state]
 
   position-ctrl:
     <<: *service
@@ -61,7 +61,7 @@ services:
     x-tandem:
       role: controller
       publishes: [tandem/setpoint, tandem/position_ctrl_state]
-      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state]
+      subscribes: [tandem/reference, tandem/state, tandem/position_ctrl_state, tandem/human_wrench]
 
   attitude-ctrl:
     <<: *service
@@ -92,7 +92,7 @@ services:
       role: agent
       uav: 1
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state]
+      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
 
   agent-2:
     <<: *service
@@ -103,7 +103,7 @@ services:
       role: agent
       uav: 2
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state]
+      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
 
   # The plant starts last and begins the lockstep once every other service is ready; a run
   # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.
