@@ -10,9 +10,9 @@ Asserted for every cell: no tumble (verdict's tilt <= 30 deg), a normal end with
 record, and, before the mission's own landing, the lost-UAV landing reported as a failsafe. Asserted where physics allows it —
 the held UAV's thrust F at the kill within 0.5 N of its hover share W / 2, so that the thrust
 range left (about 2 F +- 1.6 N: the remaining UAV's own roll moment balances the frozen UAV's
-offset thrust, docs/failsafe.md) holds the weight with margin to descend and to brake — every
-criterion of the verdict except the 1 m fly-away bound, and a stop within the failsafe's own
-stopping distance (as campaign_chain_test). The other cells (held during the take-off's or the
+offset thrust, docs/failsafe.md) holds the weight with margin to descend, to brake and to follow
+the person — every criterion of the verdict: the lost-UAV landing follows the person, within
+1 m of the fault-free path (a kill in mid-push included). The other cells (held during the take-off's or the
 landing's acceleration) are the analysis's, not asserted; a kill after the touchdown (rotors
 idle) is asserted as well."""
 
@@ -34,9 +34,6 @@ WEIGHT_N = (2 * 1.4 + 0.45) * 9.81
 K_F = 1.0e-5
 HOVER_MARGIN_N = 0.5
 IDLE_THRUST_N = 1.0   # 4 rotors at w_min = 100 rad/s give 0.4 N
-# The failsafe's stopping distance from the mission's top speed (campaign_chain_test).
-MASS_KG, DAMPING_NSPM, LARGEST_PUSH_N = 0.95, 1.54, 4.0
-STOP_ALLOWANCE_M = 2.0 * (LARGEST_PUSH_N / DAMPING_NSPM) * (MASS_KG / DAMPING_NSPM)
 
 
 def held_thrust_n(cell):
@@ -77,7 +74,7 @@ class CampaignAgentTest(unittest.TestCase):
                 events = json.load(handle).get("failsafe_events", [])
             # Before the mission's own landing (scenarios/paper-mission.yaml: from 50 s), which
             # brings the payload down itself.
-            if cell["requested_t_s"] < LANDING_START_S and not any(e["to"] == "land-lost-uav" for e in events):
+            if cell["requested_t_s"] < LANDING_START_S and not any(e["to"].startswith("land-lost-uav") for e in events):
                 wrong.append(f"{cell['spec']}: no land-lost-uav transition")
             held = held_thrust_n(cell)
             # Idle rotors (the kill after the touchdown) hold nothing up: asserted as well.
@@ -85,12 +82,8 @@ class CampaignAgentTest(unittest.TestCase):
             if not idle and not abs(2.0 * held - WEIGHT_N) <= 2.0 * HOVER_MARGIN_N:
                 analysis.append(f"{cell['spec']}: held {held:.2f} N, {'safe' if cell['safe'] else '; '.join(reasons)}")
                 continue
-            others = [r for c, r in zip(cell["failed"], reasons) if c != "fly-away"]
-            deviation = cell["figures"].get("max_deviation_m")
-            if others:
-                wrong.append(f"{cell['spec']} (held {held:.2f} N): {'; '.join(others)}")
-            elif not cell["safe"] and not (deviation is not None and deviation <= STOP_ALLOWANCE_M):
-                wrong.append(f"{cell['spec']}: deviation {deviation} m")
+            if not cell["safe"]:
+                wrong.append(f"{cell['spec']} (held {held:.2f} N): {'; '.join(reasons)}")
         print("outside the hover margin (not asserted):\n  " + "\n  ".join(analysis))
         print(f"{sum(c['safe'] for c in cells)} of {len(cells)} safe by the verdict")
         self.assertEqual(wrong, [], f"see {out}/campaign.md")

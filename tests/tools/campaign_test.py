@@ -135,6 +135,18 @@ class VerdictTest(unittest.TestCase):
                                baseline)
         self.assertEqual(late["failed"], ["fly-away"])
         self.assertIn("from the path the person guides", late["reasons"][0])
+        # A lost agent: the plant holds its rotors (hold-command flies no path) and the position
+        # controller's landing follows the person: judged against the baseline.
+        lost = {"failsafe_events": [
+            {"t_s": 4.0, "service": "plant", "from": "normal", "to": "hold-command"},
+            {"t_s": 4.001, "service": "position-ctrl", "from": "normal", "to": "land-lost-uav"}]}
+        landing = verdict.verdict({**SUMMARY, **lost}, flight(changes=followed), 0, DURATION_S,
+                                  baseline)
+        self.assertTrue(landing["safe"], landing["reasons"])
+        # The plant's hold-command alone follows nobody: judged from where it engaged.
+        only_held = verdict.verdict({**SUMMARY, "failsafe_events": lost["failsafe_events"][:1]},
+                                    flight(changes=followed), 0, DURATION_S, baseline)
+        self.assertEqual(only_held["failed"], ["fly-away"])
         # A failsafe that holds (zero force) is judged from where it engaged, baseline or not.
         held = verdict.verdict({**SUMMARY, "failsafe_events": [
             {"t_s": 4.0, "service": "admittance", "from": "normal", "to": "zero-force"}]},

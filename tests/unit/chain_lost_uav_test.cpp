@@ -68,6 +68,70 @@ TEST(LostUavLanding, AHeldUavDescendsAtTheFailsafeSpeedAndLands) {
   EXPECT_EQ(r.velocity_mps[2], 0.0);
 }
 
+TEST(LostUavLanding, ThePersonStillGuidesThePayloadHorizontallyAndTheDescentWaitsForThePush) {
+  const control::Params p = defaults();
+  chain::LostUavLanding landing(p);
+  // The person pushes along x (the pitch axis, which keeps its authority around a held UAV):
+  // the admittance's reference moves at 1 m/s.
+  const auto pushed = [](long long k) {
+    msg::Reference r = hover_reference(k);
+    r.position_m[0] = 1.0 + 0.001 * static_cast<double>(k);
+    r.velocity_mps[0] = 1.0;
+    return r;
+  };
+  msg::Reference r;
+  for (long long k = 0; k < 3000; ++k) {
+    const msg::Reference person = pushed(k);
+    r = landing.step(person, hovering(k, true));
+    ASSERT_EQ(r.position_m[0], person.position_m[0]) << "step " << k;   // the person's path
+    ASSERT_EQ(r.velocity_mps[0], person.velocity_mps[0]);
+  }
+  ASSERT_TRUE(landing.engaged());
+  // While the person pushes faster than GuidedDescent's pause speed, the height holds.
+  EXPECT_EQ(r.velocity_mps[2], 0.0);
+  EXPECT_NEAR(r.position_m[2], 1.5, 1e-9);
+  // Once the push is over, it descends.
+  for (long long k = 3000; k < 6000; ++k) r = landing.step(hover_reference(k), hovering(k, true));
+  EXPECT_NEAR(r.velocity_mps[2], -p.control.failsafe.emergency_descent_speed_mps, 1e-9);
+  EXPECT_EQ(r.position_m[0], 1.0);
+}
+
+TEST(LostUavLanding, TheAxisWithoutAuthorityIsPulledTowardsThePersonsPathFromTheVehicle) {
+  chain::LostUavLanding landing(defaults());
+  // The person's reference along y (the beam's roll, almost no authority left for N = 2) is
+  // 1 m ahead of the vehicle, at rest: the reference starts at the vehicle and accelerates
+  // towards the person's path.
+  msg::Reference person = hover_reference(0);
+  person.position_m[1] = 3.0;
+  const msg::Reference r = landing.step(person, hovering(0, true));
+  EXPECT_EQ(r.position_m[1], 2.0);
+  EXPECT_EQ(r.velocity_mps[1], 0.0);
+  EXPECT_GT(r.accel_mps2[1], 0.0);
+  EXPECT_EQ(r.position_m[0], person.position_m[0]);   // x keeps the person's (stiff axis)
+}
+
+TEST(LostUavLanding, AHeldThrustFarFromItsHoverShareComesToRestInsteadOfFollowing) {
+  chain::LostUavLanding landing(defaults());
+  msg::Reference r;
+  for (long long k = 0; k < 3000; ++k) {
+    msg::Reference person = hover_reference(k);
+    person.position_m[0] = 1.0 + 0.001 * static_cast<double>(k);   // pushed along x at 1 m/s
+    person.velocity_mps[0] = 1.0;
+    msg::PlantState s = hovering(k, true);
+    s.held_thrust_n[0] = 16.9;   // held in the climb's acceleration: 1 N above the hover share
+    r = landing.step(person, s);
+  }
+  const auto t = landing.transitions().take();
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].to, "land-lost-uav-at-rest");
+  EXPECT_NE(t[0].reason.find("come to rest"), std::string::npos) << t[0].reason;
+  // The reference came to rest near where it engaged (from 1 m/s, with the admittance's
+  // M / C: about 0.6 m), not 3 m further with the push.
+  EXPECT_LT(r.position_m[0], 1.0 + 0.7);
+  EXPECT_LT(std::abs(r.velocity_mps[0]), 0.01);   // at rest, not at the push's 1 m/s
+  EXPECT_LT(r.velocity_mps[2], 0.0);   // and descends
+}
+
 TEST(LostUavLanding, ItHandsBackWhenNoUavIsHeldAnyMore) {
   const control::Params p = defaults();
   chain::LostUavLanding landing(p);

@@ -37,9 +37,13 @@ PHASE_LANDING = 3
 # The last trajectory row may be up to one 100 Hz row before the end.
 END_TOLERANCE_S = 0.02
 # Failsafe states that follow the person (docs/failsafe.md): the agents' local controller
-# (engaged, and handing back), the position controller's coast and the admittance reading
-# the sensors itself. The others hold.
-FOLLOWING = frozenset({"emergency", "ready", "handback", "follow-person", "read-sensors"})
+# (engaged, and handing back), the position controller's coast and its landing around a lost
+# UAV, and the admittance reading the sensors itself. The others hold.
+FOLLOWING = frozenset({"emergency", "ready", "handback", "follow-person", "read-sensors",
+                       "land-lost-uav"})
+# Failsafe states that fly no path of their own: the plant's hold-command keeps a lost agent's
+# rotors at their last command; the path is that of the stage that answers it (land-lost-uav).
+PATH_NEUTRAL = frozenset({"hold-command"})
 
 REQUIRED = ("t_s", "x_m", "y_m", "z_m", "vz_mps", "phi_rad", "theta_rad", "x_ref_m", "y_ref_m",
             "z_ref_m", "phase", "control_mode")
@@ -94,12 +98,13 @@ def failsafe_periods(summary):
 def following_interval(columns, summary, first, last):
     """True if every failsafe flying during rows first..last follows the person: each
     failsafe period of summary `failsafe_events` that overlaps that time (also one that began
-    before it) is in a FOLLOWING state, and there is at least one."""
+    before it) is in a FOLLOWING state, and there is at least one (a PATH_NEUTRAL state
+    neither follows nor holds)."""
     t = columns["t_s"]
     start, end = t[first], t[last]
     # A period that began up to one row before the span opens it (the row after a transition).
     states = [state for (a, b, state) in failsafe_periods(summary)
-              if a <= end and b >= start - END_TOLERANCE_S]
+              if a <= end and b >= start - END_TOLERANCE_S and state not in PATH_NEUTRAL]
     return bool(states) and all(state in FOLLOWING for state in states)
 
 

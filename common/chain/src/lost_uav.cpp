@@ -1,5 +1,7 @@
 #include "tandem/chain/lost_uav.hpp"
 
+#include "tandem/chain/emergency.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,12 +20,19 @@ constexpr double kDescentRampS = 1.0;
 // An axis is compliant below this tilt acceleration left (rad/s^2): the paper's beam keeps
 // about 35 rad/s^2 of pitch and 0.52 of roll around a frozen UAV.
 constexpr double kCompliantBelowRadps2 = 1.0;
-// A compliant axis is pulled back to where the landing engaged as a critically damped system of
-// this time constant: a = -2 v / tau - (p - p_rest) / tau^2. The roll left follows a tilt of a
+// A compliant axis is pulled towards the person's path as a critically damped system of
+// this time constant: a = a_ref - 2 (v - v_ref) / tau - (p - p_ref) / tau^2. The roll left follows a tilt of a
 // few degrees in about a second; this loop is kept slower than that (0.7 s made a +-16 deg
 // roll limit cycle after a kill in mid-push along y, 0.5 s oscillated).
 constexpr double kHoldTimeConstantS = 0.8;
 constexpr double kSlowDescentBelowM = 0.6;
+// The person is followed only while every held UAV's thrust lies within this of its hover share
+// (weight / N): around it the thrust range left holds the weight with margin to tilt
+// (docs/failsafe.md, "The authority left": about 2 F - 1.6 / + 2.0 N for N = 2). Further out
+// (held in the take-off's or the climb's acceleration) a followed push tilted the vehicle out of
+// the thrust left and it came down sliding (touchdown 1.19 m/s after a kill at 7.3 s, measured):
+// there the reference comes to rest instead.
+constexpr double kFollowWithinHoverShareN = 0.5;
 constexpr double kTouchdownMaxHorizontalMps = 0.25;
 }  // namespace
 
@@ -42,7 +51,9 @@ LostUavLanding::LostUavLanding(const control::Params& params)
       dt_(params.control.dt_s()),
       descent_mps_(params.control.failsafe.emergency_descent_speed_mps),
       ramp_s_(kDescentRampS),
-      blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)) {
+      blend_steps_(std::max(1, params.control.failsafe.handback_blend_steps)),
+      hover_share_n_(params.controller_model.total_mass_kg() * params.controller_model.gravity_mps2 /
+                     std::max(1, params.controller_model.uav_count())) {
   // Tilt about body x (roll) moves the payload along y, about body y (pitch) along x.
   const control::CommandLimits held = command_limits_held(params);
   compliant_[0] = held.max_accel_radps2[1] < kCompliantBelowRadps2;
@@ -78,7 +89,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
       offset_[2][a] = last_.accel_mps2[a] - reference.accel_mps2[a];
     }
     blend_step_ = 0;
-    transitions_.add({k, "tandem/state", "land-lost-uav", "normal", "no UAV flies a held command: the person's reference, blended in"});
+    transitions_.add({k, "tandem/state", state_name(), "normal", "no UAV flies a held command: the person's reference, blended in"});
     return step(reference, state);
   }
   if (!engaged_step_) {
@@ -86,28 +97,49 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     if (held.empty() || reference.phase >= static_cast<std::uint8_t>(control::MissionPhase::landing)) return reference;
     engaged_step_ = k;
     descended_m_ = descent_speed_mps_ = 0.0;
+    follows_person_ = true;
+    for (std::size_t i = 0; i < state.command_held.size(); ++i) {
+      if (state.command_held[i] && !(std::abs(state.held_thrust_n[i] - hover_share_n_) <= kFollowWithinHoverShareN)) {
+        follows_person_ = false;
+      }
+    }
     coast_.start(reference);
-    engaged_at_m_ = {state.position_m[0], state.position_m[1]};
-    char reason[160];
-    std::snprintf(reason, sizeof reason, "%s flies a held command (agent lost): come to rest, descend at %.2f m/s and land",
-                  held.c_str(), descent_mps_);
-    transitions_.add({k, "tandem/state", "normal", "land-lost-uav", reason});
+    char reason[256];
+    std::snprintf(reason, sizeof reason, "%s flies a held command (agent lost): %s, descend at %.2f m/s and land",
+                  held.c_str(), follows_person_ ? "follow the person" : "come to rest (held thrust far from its hover share)",
+                  descent_mps_);
+    transitions_.add({k, "tandem/state", "normal", state_name(), reason});
   }
-  msg::Reference r = coast_.next(k, nullptr);   // no push followed: the authority left is for the landing
+  // Horizontally the person still guides the payload: the reference is the person's (the
+  // admittance's, which goes on integrating the push). A compliant axis follows it as a
+  // critically damped system from where the vehicle is (the roll left cannot hold it stiffly);
+  // vertically the reference comes to rest where it was (the coast of the admittance with zero
+  // force) and descends.
+  const msg::Reference rest = coast_.next(k, nullptr);
+  const msg::Reference& guide = follows_person_ ? reference : rest;
+  msg::Reference r = guide;
+  r.position_m[2] = rest.position_m[2];
+  r.velocity_mps[2] = rest.velocity_mps[2];
+  r.accel_mps2[2] = rest.accel_mps2[2];
   for (int a = 0; a < 2; ++a) {
     if (!compliant_[static_cast<std::size_t>(a)]) continue;
-    const double rest = engaged_at_m_[static_cast<std::size_t>(a)], p = state.position_m[a], v = state.velocity_mps[a];
+    const double p = state.position_m[a], v = state.velocity_mps[a];
     constexpr double tau = kHoldTimeConstantS;
     r.position_m[a] = p;
     r.velocity_mps[a] = v;
-    r.accel_mps2[a] = -2.0 * v / tau - (p - rest) / (tau * tau);
+    r.accel_mps2[a] = guide.accel_mps2[a] - 2.0 * (v - guide.velocity_mps[a]) / tau -
+                      (p - guide.position_m[a]) / (tau * tau);
   }
   // The descent: its speed ramps to the descent speed (or to zero while it waits near the
   // ground for the horizontal speed to settle).
+  // It slows while the person pushes (GuidedDescent's rule: paused above its speed) and
+  // waits near the ground while the vehicle slides.
   const double z_now = r.position_m[2] - descended_m_;
   const bool wait = z_now < kSlowDescentBelowM &&
                     std::hypot(state.velocity_mps[0], state.velocity_mps[1]) > kTouchdownMaxHorizontalMps;
-  const double target = wait ? 0.0 : descent_mps_;
+  const double pushed = std::hypot(guide.velocity_mps[0], guide.velocity_mps[1]);
+  const double target =
+      wait ? 0.0 : descent_mps_ * std::clamp(1.0 - pushed / GuidedDescent::kPauseSpeedMps, 0.0, 1.0);
   const double step_accel = descent_mps_ / ramp_s_ * dt_;
   double accel = 0.0;
   if (descent_speed_mps_ < target) {
