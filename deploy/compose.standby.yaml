@@ -79,7 +79,7 @@ services:
     command: ["tandem-allocator", "--set", "control.standby.enabled=true",
               "--params", "${TANDEM_PARAMS:-/opt/tandem/config/default.yaml}",
               "--mode", "${TANDEM_MODE:-lockstep}"]
-    x-tandem: {role: allocator, publishes: [tandem/allocation], subscribes: [tandem/wrench_cmd]}
+    x-tandem: {role: allocator, publishes: [tandem/allocation/uav1, tandem/allocation/uav2], subscribes: [tandem/wrench_cmd]}
 
   agent-1:
     <<: *service
@@ -90,7 +90,7 @@ services:
       role: agent
       uav: 1
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
+      subscribes: [tandem/allocation/uav1, tandem/state, tandem/human_wrench]
 
   agent-2:
     <<: *service
@@ -101,7 +101,7 @@ services:
       role: agent
       uav: 2
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
+      subscribes: [tandem/allocation/uav2, tandem/state, tandem/human_wrench]
 
   # Hot standby: the backups. They take the primaries' inputs and publish the same topics.
   position-ctrl-backup:
@@ -133,7 +133,8 @@ services:
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem:
       role: allocator
-      publishes: [tandem/allocation]
+      # One topic per UAV: each agent is granted only its own slice.
+      publishes: [tandem/allocation/uav1, tandem/allocation/uav2]
       subscribes: [tandem/wrench_cmd]
       standby_of: allocator
 

@@ -80,7 +80,8 @@ services:
               "--mode", "${TANDEM_MODE:-lockstep}"]
     x-tandem:
       role: allocator
-      publishes: [tandem/allocation]
+      # One topic per UAV: each agent is granted only its own slice.
+      publishes: [tandem/allocation/uav1, tandem/allocation/uav2]
       subscribes: [tandem/wrench_cmd]
 
   agent-1:
@@ -92,7 +93,7 @@ services:
       role: agent
       uav: 1
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
+      subscribes: [tandem/allocation/uav1, tandem/state, tandem/human_wrench]
 
   agent-2:
     <<: *service
@@ -103,7 +104,7 @@ services:
       role: agent
       uav: 2
       publishes: [tandem/rotor_cmd]
-      subscribes: [tandem/allocation, tandem/state, tandem/human_wrench]
+      subscribes: [tandem/allocation/uav2, tandem/state, tandem/human_wrench]
 
   # The plant starts last and begins the lockstep once every other service is ready; a run
   # ends when it exits with code 0 after writing trajectory.csv and summary.json to --out.

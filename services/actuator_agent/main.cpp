@@ -1,10 +1,12 @@
-// tandem-actuator-agent --uav K: this quadrotor's slice of u_d* -> its four rotor speeds.
+// tandem-actuator-agent --uav K: this quadrotor's slice of u_d* (its own topic,
+// tandem/allocation/uavK) -> its four rotor speeds.
 // Failsafes (docs/failsafe.md): a stale allocation (position controller, attitude controller or
 // allocator lost) or a tripped loss-of-control watchdog -> the local emergency controller (it
 // follows the person's wrench, tandem/human_wrench), handed
 // back, blended, after enough fresh allocations (never after a loss of control); realtime only, a
 // lost plant state -> hold the last command, then ramp the thrust down. Wiring only: the rules
 // are chain::AgentFailsafe; this file times the lockstep wait and the realtime state loss.
+#include <atomic>
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
@@ -13,7 +15,7 @@
 #include "tandem/runtime/step_inbox.hpp"
 
 using namespace tandem;
-using runtime::topics::allocation;
+using runtime::topics::allocation_slice;
 using runtime::topics::human_wrench;
 using runtime::topics::rotor_cmd;
 using runtime::topics::state;
@@ -27,10 +29,14 @@ struct Agent {
         state_stale(std::chrono::duration<double>(ctx.params().control.stale_after_periods(true) * ctx.params().control.dt_s())) {}
 
   void on_allocation(const msg::Allocation& a) {
-    // The allocation topic carries every UAV's instance; this agent takes only its own.
-    if (a.uav_id != failsafe.uav_id()) return;
+    // This agent reads only its own UAV's slice: another UAV's sample there is a fault.
+    if (a.uav_id != failsafe.uav_id()) {
+      other_uav_allocations.fetch_add(1, std::memory_order_relaxed);
+      return ctx.reject(allocation_slice(failsafe.uav_id()), "UAV " + std::to_string(a.uav_id) + "'s allocation");
+    }
+    own_allocations.fetch_add(1, std::memory_order_relaxed);
     std::lock_guard lock(mutex);
-    if (!allocations.put(a)) return ctx.reject(allocation, "stale or repeated step " + std::to_string(a.header.step));
+    if (!allocations.put(a)) return ctx.reject(allocation_slice(failsafe.uav_id()), "stale or repeated step " + std::to_string(a.header.step));
     failsafe.saw_allocation(a.header.step);
     if (lockstep) return try_lockstep_step(false);
     // Realtime: the newest allocation is applied as it arrives, also when it is a few periods
@@ -129,6 +135,13 @@ struct Agent {
     }
   }
 
+  /// How many allocation samples reached this agent: its own UAV's and the other UAVs' (none:
+  /// it reads only its own slice).
+  void log_allocations_received() {
+    ctx.log().info("allocations received: {} of UAV {}, {} of other UAVs", own_allocations.load(), failsafe.uav_id(),
+                   other_uav_allocations.load());
+  }
+
   void report() {
     for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
   }
@@ -149,6 +162,7 @@ struct Agent {
   const std::chrono::duration<double> state_stale;
   Clock::time_point last_state_at{};
   long long done_step = -1;
+  std::atomic<uint64_t> own_allocations{0}, other_uav_allocations{0};
 };
 }  // namespace
 
@@ -161,10 +175,10 @@ int main(int argc, char** argv) {
       ->each([&svc](const std::string& id) { svc.default_name("agent-" + id); });
   return svc.run(argc, argv, [&uav](runtime::ServiceContext& ctx) {
     auto a = std::make_shared<Agent>(ctx, uav);
-    ctx.subscribe<msg::Allocation>(allocation, 1, [a](const msg::Allocation& al, const bus::SampleInfo&) { a->on_allocation(al); });
+    ctx.subscribe<msg::Allocation>(allocation_slice(uav), 1, [a](const msg::Allocation& al, const bus::SampleInfo&) { a->on_allocation(al); });
     ctx.subscribe<msg::PlantState>(state, 1, [a](const msg::PlantState& s, const bus::SampleInfo&) { a->on_state(s); });
     ctx.subscribe<msg::HumanWrench>(human_wrench, 1, [a](const msg::HumanWrench& w, const bus::SampleInfo&) { a->on_wrench(w); });
-    if (!ctx.wait_ready()) return;
-    a->run_until_stopped();
+    if (ctx.wait_ready()) a->run_until_stopped();
+    a->log_allocations_received();
   });
 }

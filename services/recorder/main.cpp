@@ -83,7 +83,8 @@ int main(int argc, char** argv) {
     record_topic<msg::Reference>(ctx, rec, topics::reference, w(1));
     record_topic<msg::AttitudeSetpoint>(ctx, rec, topics::setpoint, w(1));
     record_topic<msg::WrenchCmd>(ctx, rec, topics::wrench_cmd, w(1));
-    record_topic<msg::Allocation>(ctx, rec, topics::allocation, w(1));
+    // The allocation is one topic per UAV (its slice), each recorded under its own name.
+    for (int uav = 1; uav <= n; ++uav) record_topic<msg::Allocation>(ctx, rec, topics::allocation_slice(uav), w(1));
     record_topic<msg::RotorCmd>(ctx, rec, topics::rotor_cmd, w(n));
     record_topic<msg::PositionCtrlState>(ctx, rec, topics::position_ctrl_state, 0);
     record_topic<msg::FailsafeStatus>(ctx, rec, topics::status, 0);

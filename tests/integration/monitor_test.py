@@ -31,7 +31,8 @@ TOPIC_TYPES = {
     "tandem/reference": "tandem::Reference",
     "tandem/setpoint": "tandem::AttitudeSetpoint",
     "tandem/wrench_cmd": "tandem::WrenchCmd",
-    "tandem/allocation": "tandem::Allocation",
+    "tandem/allocation/uav1": "tandem::Allocation",
+    "tandem/allocation/uav2": "tandem::Allocation",
     "tandem/rotor_cmd": "tandem::RotorCmd",
     "tandem/state": "tandem::PlantState",
     "tandem/heartbeat": "tandem::Heartbeat",
@@ -45,7 +46,8 @@ WRITERS = {
     "tandem/reference": {"admittance"},
     "tandem/setpoint": {"position-ctrl"},
     "tandem/wrench_cmd": {"attitude-ctrl"},
-    "tandem/allocation": {"allocator"},
+    "tandem/allocation/uav1": {"allocator"},
+    "tandem/allocation/uav2": {"allocator"},
     "tandem/rotor_cmd": {"agent-1", "agent-2"},
     "tandem/state": {"plant"},
     "tandem/heartbeat": set(t.SERVICES),
@@ -153,6 +155,11 @@ class Monitor(unittest.TestCase):
         state_readers = {r["participant"] for r in topics["tandem/state"]["readers"]}
         self.assertTrue({"force-bridge", "position-ctrl", "attitude-ctrl", "agent-1", "agent-2"} <= state_readers,
                         state_readers)
+        # Each UAV's slice of the allocation has one reader: that UAV's agent.
+        for uav in (1, 2):
+            slice_readers = {r["participant"] for r in topics[f"tandem/allocation/uav{uav}"]["readers"]}
+            self.assertEqual(slice_readers, {f"agent-{uav}"}, f"tandem/allocation/uav{uav}")
+        self.assertNotIn("tandem/allocation", topics, "the allocation is one topic per UAV")
 
     def wait_for_processes_json(self, out: Path):
         deadline = time.monotonic() + 30

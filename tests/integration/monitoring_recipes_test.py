@@ -24,15 +24,15 @@ duration_s: 1.0
 takeoff: {altitude_m: 1.5, duration_s: 0.5}
 forces: []
 """
-TANDEM_TOPICS = {"tandem/state", "tandem/rotor_cmd", "tandem/allocation", "tandem/wrench_cmd", "tandem/setpoint",
+TANDEM_TOPICS = {"tandem/state", "tandem/rotor_cmd", "tandem/allocation/uav1", "tandem/allocation/uav2", "tandem/wrench_cmd", "tandem/setpoint",
                  "tandem/reference", "tandem/human_wrench", "tandem/ft_raw", "tandem/heartbeat", "tandem/status"}
 # The tshark run below: plant and allocator on Cyclone DDS, the rest on Fast DDS. The topics
 # each vendor's participants announce (RTPS vendor ids as tshark prints rtps.vendorId).
 VENDOR_TOPICS = {
-    "0x0110": {"tandem/state", "tandem/ft_raw", "tandem/rotor_cmd", "tandem/wrench_cmd", "tandem/allocation",
+    "0x0110": {"tandem/state", "tandem/ft_raw", "tandem/rotor_cmd", "tandem/wrench_cmd", "tandem/allocation/uav1", "tandem/allocation/uav2",
                "tandem/reference", "tandem/setpoint", "tandem/heartbeat"},
     "0x010f": {"tandem/state", "tandem/ft_raw", "tandem/human_wrench", "tandem/reference", "tandem/setpoint",
-               "tandem/wrench_cmd", "tandem/allocation", "tandem/rotor_cmd", "tandem/heartbeat"},
+               "tandem/wrench_cmd", "tandem/allocation/uav1", "tandem/allocation/uav2", "tandem/rotor_cmd", "tandem/heartbeat"},
 }
 
 

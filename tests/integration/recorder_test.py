@@ -1,5 +1,6 @@
 """The recorder: a lockstep run with `--record` captures every sample (count per topic = steps x
-writers or instances, each step exactly once), `tandem record export` rebuilds the plant's
+writers or instances, each step exactly once; the allocation as one topic per UAV, read back
+together under tandem/allocation), `tandem record export` rebuilds the plant's
 trajectory.csv exactly from the recorded CDR samples, and `tandem record info` reports the
 counts. On Cyclone DDS. (A Fast DDS recorder of a Cyclone system is not tested here: under load
 it falls seconds behind and loses what the writers still held when they exited, see
@@ -106,7 +107,16 @@ class RecorderCapturesEverySample(unittest.TestCase):
         self.assertEqual(described["messages"], total)
         counts = {x["name"]: x["count"] for x in described["topics"]}
         for topic, per_step in PER_STEP.items():
+            if topic == "tandem/allocation":   # recorded as its slices: each UAV's own topic
+                for uav in range(1, UAVS + 1):
+                    self.assertEqual(counts[f"tandem/allocation/uav{uav}"], steps, f"{topic}/uav{uav}")
+                self.assertNotIn(topic, counts)
+                continue
             self.assertEqual(counts[topic], steps * per_step, topic)
+        # Each slice holds its own UAV's allocations only.
+        for uav in range(1, UAVS + 1):
+            names, rows = rec.table(f"tandem/allocation/uav{uav}")
+            self.assertEqual({r[names.index("uav_id")] for r in rows}, {uav}, f"tandem/allocation/uav{uav}")
 
         csv_dir = out / "csv"
         exp = t.run([str(t.BIN / "tandem"), "record", "export", str(bag), "--csv", str(csv_dir)])

@@ -77,6 +77,13 @@ class Keystore(unittest.TestCase):
         self.assertNotIn("tandem/rotor_cmd", self.grants["force-bridge"].publishes)
         self.assertEqual(self.grants["agent-2"].publishes,
                          ["tandem/heartbeat", "tandem/rotor_cmd", "tandem/status"])
+        # Each agent reads only its own UAV's slice of the allocation; the allocator writes them all.
+        for uav, other in ((1, 2), (2, 1)):
+            subscribes = self.grants[f"agent-{uav}"].subscribes
+            self.assertIn(f"tandem/allocation/uav{uav}", subscribes)
+            self.assertNotIn(f"tandem/allocation/uav{other}", subscribes)
+            self.assertNotIn("tandem/allocation", subscribes)
+        self.assertTrue({"tandem/allocation/uav1", "tandem/allocation/uav2"} <= set(self.grants["allocator"].publishes))
 
     def test_identities_chain_to_the_ca_and_subjects_match(self):
         ca = os.path.join(self.ks, "ca.cert.pem")

@@ -230,6 +230,25 @@ TEST(FaultPlanInstall, TopicsWithoutFaultsGetNone) {
   EXPECT_EQ(bus::detail::faults_for_topic("tandem/state"), nullptr);
 }
 
+TEST(FaultPlanInstall, ATopicUnderAFaultedTopicTakesItsFaults) {
+  // The allocation's per-UAV slices take the faults of tandem/allocation: one decision rule
+  // (seeded by tandem/allocation) and one set of counters, unless the plan names the slice.
+  bus::install_fault_plan(bus::FaultPlan::parse("drop:allocation@1+1=0.5;corrupt:tandem/allocation/uav2@1+1"), 0.001);
+  const auto stream = bus::detail::faults_for_topic("tandem/allocation");
+  ASSERT_NE(stream, nullptr);
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem/allocation/uav1"), stream);
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem/allocation/uav3"), stream);
+  const auto own = bus::detail::faults_for_topic("tandem/allocation/uav2");
+  ASSERT_NE(own, nullptr);
+  EXPECT_NE(own, stream);
+  EXPECT_EQ(own->topic(), "tandem/allocation/uav2");
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem/allocations"), nullptr);   // not under it
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem/rotor_cmd"), nullptr);
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem"), nullptr);
+  bus::clear_fault_plan();
+  EXPECT_EQ(bus::detail::faults_for_topic("tandem/allocation/uav1"), nullptr);
+}
+
 // ------------------------------------------------------------------ windows
 
 // k*dt in [T, T+D) decided in exact rational arithmetic: T = t_num/rate, D = d_num/rate.

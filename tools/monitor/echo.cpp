@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <deque>
 #include <mutex>
+#include <vector>
 
 #include "monitor.hpp"
 
@@ -40,23 +41,27 @@ int run_echo(Session& session, const Options& options, const EchoOptions& echo) 
   }
   const std::string format = options.json ? "json" : echo.format;
   const auto timeout = duration_cast<nanoseconds>(duration<double>(echo.timeout_s));
-  const std::string type = session.topic_type(echo.topic, timeout);
+  // A name with topics under it (tandem/allocation) echoes them all.
+  const Session::Stream stream = session.stream(echo.topic, timeout);
+  const std::string& type = stream.type;
 
   // Samples are printed on this thread, not the middleware's: a slow terminal must not block DDS.
   std::mutex mutex;
   std::condition_variable cv;
   std::deque<Json> queue;
-  std::shared_ptr<void> reader;
+  std::vector<std::shared_ptr<void>> readers;
   const bool known = with_message_type(type, [&](auto sample) {
     using T = decltype(sample);
-    auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(echo.topic, reader_qos()));
-    r->on_sample([&](const T& s, const bus::SampleInfo&) {
-      Json j = field_json(s);
-      std::lock_guard lock(mutex);
-      if (queue.size() < 10000) queue.push_back(std::move(j));
-      cv.notify_one();
-    });
-    reader = r;
+    for (const std::string& topic : stream.topics) {
+      auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(topic, reader_qos()));
+      r->on_sample([&](const T& s, const bus::SampleInfo&) {
+        Json j = field_json(s);
+        std::lock_guard lock(mutex);
+        if (queue.size() < 10000) queue.push_back(std::move(j));
+        cv.notify_one();
+      });
+      readers.push_back(r);
+    }
   });
   if (!known) throw MonitorError("topic '" + echo.topic + "' has type " + type + ", which is not a Tandem message type");
 
@@ -86,7 +91,7 @@ int run_echo(Session& session, const Options& options, const EchoOptions& echo) 
     std::fflush(stdout);
     ++printed;
   }
-  reader.reset();
+  readers.clear();
   return session.stopped() && echo.count > 0 && printed < echo.count ? 130 : 0;
 }
 

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <vector>
 
 #include "monitor.hpp"
 
@@ -76,28 +77,32 @@ void print_line(const std::string& topic, const Json& s) {
 int run_hz(Session& session, const Options& options, const HzOptions& hz) {
   using namespace std::chrono;
   const auto timeout = duration_cast<nanoseconds>(duration<double>(hz.timeout_s));
-  const std::string type = session.topic_type(hz.topic, timeout);
+  // A name with topics under it (tandem/allocation) counts them all.
+  const Session::Stream stream = session.stream(hz.topic, timeout);
+  const std::string& type = stream.type;
 
   std::mutex mutex;
   std::vector<Arrival> all, window;
   bool keyed = false;
-  std::shared_ptr<void> reader;
+  std::vector<std::shared_ptr<void>> readers;
   const bool known = with_message_type(type, [&](auto sample) {
     using T = decltype(sample);
     keyed = T::kKeyed;
-    auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(hz.topic, reader_qos()));
-    r->on_sample([&](const T& s, const bus::SampleInfo& info) {
-      uint64_t seq = 0;
-      int64_t step = 0;
-      if constexpr (requires { s.header.seq; }) {
-        seq = s.header.seq;
-        step = s.header.step;
-      }
-      std::lock_guard lock(mutex);
-      all.push_back({info.reception_ns, info.source_timestamp_ns, seq, step});
-      window.push_back(all.back());
-    });
-    reader = r;
+    for (const std::string& topic : stream.topics) {
+      auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(topic, reader_qos()));
+      r->on_sample([&](const T& s, const bus::SampleInfo& info) {
+        uint64_t seq = 0;
+        int64_t step = 0;
+        if constexpr (requires { s.header.seq; }) {
+          seq = s.header.seq;
+          step = s.header.step;
+        }
+        std::lock_guard lock(mutex);
+        all.push_back({info.reception_ns, info.source_timestamp_ns, seq, step});
+        window.push_back(all.back());
+      });
+      readers.push_back(r);
+    }
   });
   if (!known) throw MonitorError("topic '" + hz.topic + "' has type " + type + ", which is not a Tandem message type");
 
@@ -132,7 +137,7 @@ int run_hz(Session& session, const Options& options, const HzOptions& hz) {
     }
     if (!more || done) break;
   }
-  reader.reset();  // no more callbacks
+  readers.clear();  // no more callbacks
   Json s = statistics(all, keyed);
   s["topic"] = hz.topic;
   s["type"] = type;

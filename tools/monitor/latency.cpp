@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "monitor.hpp"
+#include "tandem/control/allocation.hpp"
 #include "tandem/runtime/timing.hpp"
 #include "tandem/runtime/topics.hpp"
 
@@ -20,8 +21,8 @@ struct Hop {
   const std::string* to;
 };
 
-// The chain of docs/architecture.md. Keyed topics (ft_raw, allocation, rotor_cmd) count when
-// the last instance of the step was published: the stage after them needs all of them.
+// The chain of docs/architecture.md. Keyed topics (ft_raw, rotor_cmd) and the allocation's
+// per-UAV slices count when the last instance of the step was published: the stage after them needs all of them.
 const Hop kHops[] = {
     {"force-bridge (ft_raw -> human_wrench)", &topics::ft_raw, &topics::human_wrench},
     {"admittance (human_wrench -> reference)", &topics::human_wrench, &topics::reference},
@@ -79,11 +80,12 @@ class Stamps {
   std::map<std::string, std::vector<int64_t>> delivery_;
 };
 
+// `as`: the name the samples count under (the allocation's slices under the allocation's).
 template <class T>
-std::shared_ptr<void> listen(Session& session, const std::string& topic, Stamps& stamps) {
+std::shared_ptr<void> listen(Session& session, const std::string& topic, Stamps& stamps, const std::string& as = {}) {
   auto r = std::make_shared<bus::Reader<T>>(session.participant().reader<T>(topic, reader_qos()));
-  r->on_sample([&stamps, topic](const T& s, const bus::SampleInfo& info) {
-    stamps.add(topic, s.header.step, s.header.stamp_ns, info.reception_ns);
+  r->on_sample([&stamps, name = as.empty() ? topic : as](const T& s, const bus::SampleInfo& info) {
+    stamps.add(name, s.header.step, s.header.stamp_ns, info.reception_ns);
   });
   return r;
 }
@@ -115,7 +117,10 @@ int run_latency(Session& session, const Options& options, const LatencyOptions& 
   readers.push_back(listen<msg::PlantState>(session, topics::state, stamps));
   readers.push_back(listen<msg::AttitudeSetpoint>(session, topics::setpoint, stamps));
   readers.push_back(listen<msg::WrenchCmd>(session, topics::wrench_cmd, stamps));
-  readers.push_back(listen<msg::Allocation>(session, topics::allocation, stamps));
+  // Every UAV's slice there may be (the monitor does not know N).
+  for (int uav = 1; uav <= control::kMaxUavs; ++uav) {
+    readers.push_back(listen<msg::Allocation>(session, topics::allocation_slice(uav), stamps, topics::allocation));
+  }
   readers.push_back(listen<msg::RotorCmd>(session, topics::rotor_cmd, stamps));
 
   const auto start = steady_clock::now();

@@ -47,6 +47,15 @@ class Session {
   /// The type name the writers of `topic` announce, waiting for one up to `timeout`. Throws
   /// MonitorError if none appears or if the writers disagree.
   std::string topic_type(const std::string& topic, std::chrono::nanoseconds timeout);
+  /// The topics `name` stands for, of one type: the topic itself when a writer announces it,
+  /// else every topic under it that writers announce (tandem/allocation: its per-UAV slices
+  /// tandem/allocation/uav<i>). Waits up to `timeout` for the first; throws MonitorError like
+  /// topic_type().
+  struct Stream {
+    std::vector<std::string> topics;
+    std::string type;
+  };
+  Stream stream(const std::string& name, std::chrono::nanoseconds timeout);
 
  private:
   int domain_;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -126,6 +127,44 @@ std::string Session::topic_type(const std::string& topic, std::chrono::nanosecon
   }
   throw MonitorError("no writer of topic '" + topic + "' discovered on domain " + std::to_string(domain_) +
                      " (see 'tandem monitor list' for the topics there are)");
+}
+
+Session::Stream Session::stream(const std::string& name, std::chrono::nanoseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  const std::string prefix = name + "/";
+  std::optional<std::chrono::steady_clock::time_point> settle_until;
+  for (;;) {
+    std::map<std::string, std::set<std::string>> under;   // topic -> writer types
+    bool exact = false;
+    for (const auto& e : participant_->discovery().endpoints) {
+      if (e.kind != bus::EndpointKind::writer) continue;
+      if (e.topic == name) exact = true;
+      if (e.topic.compare(0, prefix.size(), prefix) == 0) under[e.topic].insert(e.type_name);
+    }
+    if (exact) return {{name}, topic_type(name, timeout)};
+    const auto now = std::chrono::steady_clock::now();
+    // The topics under the name come from one writer each, discovered one after the other:
+    // a moment more for the rest once the first is there.
+    if (!under.empty() && !settle_until) settle_until = now + std::chrono::milliseconds(300);
+    if (settle_until && now >= *settle_until) {
+      std::set<std::string> types;
+      Stream out;
+      for (const auto& [topic, t] : under) {
+        out.topics.push_back(topic);
+        types.insert(t.begin(), t.end());
+      }
+      if (types.size() > 1) {
+        std::string all;
+        for (const auto& t : types) all += (all.empty() ? "" : ", ") + t;
+        throw MonitorError("the topics under '" + name + "' have writers of several types (" + all + "): name one of them");
+      }
+      out.type = *types.begin();
+      return out;
+    }
+    if ((!settle_until && now >= until) || !sleep_for(std::chrono::milliseconds(50))) break;
+  }
+  throw MonitorError("no writer of topic '" + name + "' (or of a topic under it) discovered on domain " +
+                     std::to_string(domain_) + " (see 'tandem monitor list' for the topics there are)");
 }
 
 }  // namespace tandem::monitor

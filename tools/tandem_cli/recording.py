@@ -204,23 +204,41 @@ class Recording:
             "SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages "
             "GROUP BY topic_id")}
 
-    def samples(self, name):
-        """(receive_ns, source_ns, flat row) of every sample of topic `name`, in receive order."""
+    def stream(self, name):
+        """The recorded topics of `name`: the topic itself, or, when none has that name, the
+        topics under it of one type (tandem/allocation: its per-UAV slices
+        tandem/allocation/uav<i>). Empty when there is neither."""
         topic = self.topic(name)
-        if topic is None:
+        if topic is not None:
+            return [topic]
+        under = [t for t in self.topics if t.name.startswith(name + "/")]
+        types = {t.type for t in under}
+        if len(types) > 1:
+            raise RecordingError(f"topic {name}: the topics under it have several types "
+                                 f"({', '.join(sorted(types))}); name one of them")
+        return under
+
+    def samples(self, name):
+        """(receive_ns, source_ns, flat row) of every sample of topic `name` (or of the topics
+        under it, see stream()), in receive order."""
+        topics = self.stream(name)
+        if not topics:
             return
-        layout = self.layout(topic)
+        layout = self.layout(topics[0])
+        marks = ", ".join("?" * len(topics))
         query = (f"SELECT id, timestamp, {self._source_column}, data FROM messages "
-                 f"WHERE topic_id = ? ORDER BY timestamp, id")
-        for message_id, receive_ns, source_ns, data in self._db.execute(query, (topic.id,)):
+                 f"WHERE topic_id IN ({marks}) ORDER BY timestamp, id")
+        for message_id, receive_ns, source_ns, data in self._db.execute(
+                query, tuple(t.id for t in topics)):
             yield receive_ns, source_ns, layout.decode(data, f"{name} message {message_id}")
 
     def table(self, name):
-        """(column names, rows) of a topic: receive_ns, source_ns, then the decoded fields."""
-        topic = self.topic(name)
-        if topic is None:
+        """(column names, rows) of a topic (or of the topics under it, see stream()):
+        receive_ns, source_ns, then the decoded fields."""
+        topics = self.stream(name)
+        if not topics:
             return [], []
-        names = ["receive_ns", "source_ns"] + self.layout(topic).names
+        names = ["receive_ns", "source_ns"] + self.layout(topics[0]).names
         return names, [[r, s, *row] for r, s, row in self.samples(name)]
 
     def by_step(self, name, key=None):

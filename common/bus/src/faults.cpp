@@ -428,8 +428,15 @@ std::map<std::string, std::shared_ptr<const TopicFaults>> compile(const FaultPla
 std::shared_ptr<const TopicFaults> faults_for_topic(const std::string& topic) {
   auto& r = registry();
   std::lock_guard lock(r.mutex);
-  const auto it = r.installed.find(topic);
-  return it == r.installed.end() ? nullptr : it->second;
+  // The topic's own faults, else those of the nearest topic above it ("tandem/allocation" for
+  // "tandem/allocation/uav2"): one decision rule, seed and count for all the slices.
+  for (std::string name = topic;;) {
+    const auto it = r.installed.find(name);
+    if (it != r.installed.end()) return it->second;
+    const auto slash = name.rfind('/');
+    if (slash == std::string::npos || slash == 0) return nullptr;
+    name.resize(slash);
+  }
 }
 
 std::shared_ptr<const TopicFaults> compile_topic_faults(const FaultPlan& plan, const std::string& topic, double dt_s) {

@@ -325,7 +325,8 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       const msg::WrenchCmd* w = !rt ? (allocator_in.of_step ? &*allocator_in.of_step : nullptr)
                                     : (new_wrench ? &*allocator_in.newest : nullptr);
       if (w) {
-        for (const msg::Allocation& a : allocator.step(*w)) allocation_link.publish(a, k, 0, a.uav_id);
+        // Each UAV's slice has its own writer (topics tandem/allocation/uav<i>), hence its own seq.
+        for (const msg::Allocation& a : allocator.step(*w)) allocation_link.publish(a, k, a.uav_id - 1u, a.uav_id);
         allocator_answered = k;
       }
     }

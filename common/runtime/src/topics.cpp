@@ -1,5 +1,6 @@
 #include "tandem/runtime/topics.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <stdexcept>
@@ -25,8 +26,29 @@ std::atomic<bool> g_standby_ownership{false};
 void use_standby_ownership(bool on) { g_standby_ownership.store(on); }
 bool standby_ownership() { return g_standby_ownership.load(); }
 
+namespace topics {
+namespace {
+const std::string& slice_prefix() {
+  static const std::string prefix = allocation + "/uav";
+  return prefix;
+}
+}  // namespace
+
+std::string allocation_slice(int uav_id) {
+  if (uav_id < 1) throw std::invalid_argument("allocation slice of UAV " + std::to_string(uav_id) + ": expected a UAV id 1..N");
+  return slice_prefix() + std::to_string(uav_id);
+}
+
+bool is_allocation_slice(const std::string& topic) {
+  const std::string& prefix = slice_prefix();
+  if (topic.size() <= prefix.size() || topic.compare(0, prefix.size(), prefix) != 0) return false;
+  return std::all_of(topic.begin() + static_cast<std::ptrdiff_t>(prefix.size()), topic.end(),
+                     [](char c) { return c >= '0' && c <= '9'; });
+}
+}  // namespace topics
+
 bool is_standby_topic(const std::string& topic) {
-  return topic == topics::setpoint || topic == topics::wrench_cmd || topic == topics::allocation ||
+  return topic == topics::setpoint || topic == topics::wrench_cmd || topics::is_allocation_slice(topic) ||
          topic == topics::position_ctrl_state;
 }
 

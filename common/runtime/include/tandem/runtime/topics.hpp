@@ -17,6 +17,10 @@ inline const std::string human_wrench = "tandem/human_wrench";
 inline const std::string reference = "tandem/reference";
 inline const std::string setpoint = "tandem/setpoint";
 inline const std::string wrench_cmd = "tandem/wrench_cmd";
+/// The allocation is not one topic but N: each UAV's slice of u_d* on its own topic under
+/// this name, allocation_slice(i), so that agent i receives and is granted only its own. The
+/// name itself is the stream's: faults on it apply to every slice (bus/faults.hpp), the
+/// monitor and the recordings gather the slices under it, failsafe transitions name it.
 inline const std::string allocation = "tandem/allocation";
 inline const std::string rotor_cmd = "tandem/rotor_cmd";
 inline const std::string state = "tandem/state";
@@ -25,9 +29,14 @@ inline const std::string status = "tandem/status";
 inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
 inline const std::string admittance_state = "tandem/admittance_state";
 inline const std::string bridge_state = "tandem/bridge_state";
+
+/// UAV `uav_id`'s slice of the allocation: "tandem/allocation/uav<uav_id>" (uav_id 1..N).
+std::string allocation_slice(int uav_id);
+/// True for every slice topic of the allocation.
+bool is_allocation_slice(const std::string& topic);
 }  // namespace topics
 
-/// The topics a hot-standby pair publishes (setpoint, wrench_cmd, allocation and
+/// The topics a hot-standby pair publishes (setpoint, wrench_cmd, every allocation slice and
 /// position_ctrl_state): with hot standby on, EXCLUSIVE ownership for every reader and writer,
 /// so that a consumer takes only the strongest live writer's samples (docs/failsafe.md).
 bool is_standby_topic(const std::string& topic);
