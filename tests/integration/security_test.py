@@ -9,7 +9,9 @@
   are unchanged) and the trajectory is bitwise that of the secure run without them;
 - an expired identity certificate and a permissions grant whose validity ended are refused
   with a message saying so, and a grant missing a topic the service uses stops it naming the
-  topic (least privilege is checked against the services' real endpoints).
+  topic (least privilege is checked against the services' real endpoints);
+- each agent is granted only its own UAV's allocation topic: agent-1's identity gets a reader on
+  tandem/allocation/uav1 and is refused one on tandem/allocation/uav2.
 The control case: the same intruder program, listening only, does see the services'
 heartbeats in the insecure run."""
 import json
@@ -92,7 +94,8 @@ class Security(unittest.TestCase):
 
     @staticmethod
     def allocator_grant():
-        return ["--publishes", "tandem/allocation", "--publishes", "tandem/heartbeat",
+        return ["--publishes", "tandem/allocation/uav1", "--publishes", "tandem/allocation/uav2",
+                "--publishes", "tandem/heartbeat",
                 "--publishes", "tandem/status", "--subscribes", "tandem/wrench_cmd"]
 
     @classmethod
@@ -198,6 +201,25 @@ class Security(unittest.TestCase):
         self.assertTrue(rejections, "no service logged the rejected participant")
         print(f"{vendor}: services that logged the rejection: {', '.join(rejections)}")
 
+    def check_own_slice_only(self, vendor: str):
+        # Each agent is granted only its own UAV's allocation topic: agent-1's identity of the
+        # keystore made from deploy/compose.yaml may read tandem/allocation/uav1, and the
+        # vendor's access control refuses it a reader on agent-2's tandem/allocation/uav2.
+        res = t.run([str(INTRUDER), "--dds", vendor, "--name", "agent-1", "--duration-s", "0.5", "--listen-only",
+                     "--enclave", str(self.ks / "enclaves" / "agent-1"),
+                     "--read", "tandem/allocation/uav1", "--read", "tandem/allocation/uav2"], timeout=120)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        report = json.loads(res.stdout.strip().splitlines()[-1])
+        print(f"{vendor} agent-1 readers: {report['readers']}")
+        mapped = " ".join(report["dds_libraries_mapped"])
+        other = "cyclonedds" if vendor == "fastdds" else "fastdds"
+        self.assertIn(t.VENDOR_LIBRARY[vendor], mapped, report)
+        self.assertNotIn(t.VENDOR_LIBRARY[other], mapped, report)
+        self.assertEqual(report["participant"], "ok", report)
+        self.assertTrue(report["security_active"], report)
+        self.assertEqual(report["readers"]["tandem/allocation/uav1"], "created", report)
+        self.assertTrue(report["readers"]["tandem/allocation/uav2"].startswith("refused:"), report)
+
     def check_refusals(self, vendor: str):
         # Refused by the vendor's plugins themselves ("DDS Security refused"), explained by Tandem.
         res = self.service("tandem-allocator", vendor, "expired-cert")
@@ -221,10 +243,12 @@ class Security(unittest.TestCase):
     def test_fastdds(self):
         self.check_vendor("fastdds")
         self.check_refusals("fastdds")
+        self.check_own_slice_only("fastdds")
 
     def test_cyclonedds(self):
         self.check_vendor("cyclonedds")
         self.check_refusals("cyclonedds")
+        self.check_own_slice_only("cyclonedds")
 
     def test_mixed_vendors_refused(self):
         res = t.tandem_run(self.scenario, self.root / "mixed", "--secure", str(self.ks), "--dds", "cyclonedds",
