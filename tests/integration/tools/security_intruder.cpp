@@ -10,10 +10,14 @@
 //   --duration-s S  stop after S seconds, or earlier on SIGTERM/SIGINT
 //   --listen-only   create no writers: only count heartbeats (the control case showing that
 //                   this program does reach the services when nothing keeps it out)
+//   --read TOPIC    also try to create a tandem::Allocation reader on TOPIC (repeatable): the
+//                   outcome is under "readers" ("created" or "refused: ...")
 //
 // Prints one JSON object on stdout at the end:
 //   {"participant": "ok"|"refused: ...", "security_active": bool, "writers": {topic: "created"|"refused: ..."},
-//    "written": N, "max_matched_readers": {topic: N}, "heartbeats": N, "heartbeat_writers": N}
+//    "readers": {topic: "created"|"refused: ..."},
+//    "written": N, "max_matched_readers": {topic: N}, "heartbeats": N, "heartbeat_writers": N,
+//    "dds_libraries_mapped": [path]}   (the vendor libraries in /proc/self/maps)
 // A writer with zero matched readers delivered its samples to nobody. Exits 0 whatever DDS
 // Security did to it (refusals are the expected outcome); 2 on a bad command line.
 #include <atomic>
@@ -21,10 +25,13 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "tandem/bus/bus.hpp"
 #include "tandem/msg/messages.hpp"
@@ -48,9 +55,22 @@ std::string json_string(const std::string& text) {
   return out + "\"";
 }
 
+// The vendor libraries this process has mapped (/proc/self/maps): which vendor it really ran on.
+std::set<std::string> mapped_dds_libraries() {
+  std::set<std::string> out;
+  std::ifstream maps("/proc/self/maps");
+  for (std::string line; std::getline(maps, line);) {
+    const auto path = line.find('/');
+    if (path == std::string::npos) continue;
+    const std::string file = line.substr(path);
+    if (file.find("libfastrtps") != std::string::npos || file.find("libddsc") != std::string::npos) out.insert(file);
+  }
+  return out;
+}
+
 int usage(const char* why) {
   std::fprintf(stderr, "security_intruder: %s\nusage: security_intruder --dds VENDOR --duration-s S "
-                       "[--enclave DIR] [--listen-only] [--name NAME]\n", why);
+                       "[--enclave DIR] [--listen-only] [--read TOPIC]... [--name NAME]\n", why);
   return 2;
 }
 
@@ -61,6 +81,7 @@ int main(int argc, char** argv) {
   std::string enclave, name = "intruder";
   double duration_s = 0;
   bool listen_only = false;
+  std::vector<std::string> read_topics;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -72,6 +93,7 @@ int main(int argc, char** argv) {
     else if (arg == "--name") name = value();
     else if (arg == "--duration-s") duration_s = std::atof(value().c_str());
     else if (arg == "--listen-only") listen_only = true;
+    else if (arg == "--read") read_topics.push_back(value());
     else if (arg == "--help" || arg == "-h") {
       usage("a rogue participant for the DDS Security tests");
       return 0;
@@ -87,7 +109,7 @@ int main(int argc, char** argv) {
   pc.name = name;
   pc.security_dir = enclave;
   std::string participant_status = "ok";
-  std::map<std::string, std::string> writer_status;
+  std::map<std::string, std::string> writer_status, reader_status;
   std::map<std::string, int> max_matched;
   long long written = 0, heartbeats = 0;
   int heartbeat_writers = 0;
@@ -122,6 +144,15 @@ int main(int argc, char** argv) {
       attempt("tandem/human_wrench", wrench, tandem::msg::HumanWrench{});
       attempt("tandem/ft_raw", ft, tandem::msg::FtRaw{});
       attempt("tandem/rotor_cmd", rotor, tandem::msg::RotorCmd{});
+    }
+    std::vector<tandem::bus::Reader<tandem::msg::Allocation>> readers;
+    for (const std::string& topic : read_topics) {
+      try {
+        readers.push_back(participant.reader<tandem::msg::Allocation>(topic, qos));
+        reader_status[topic] = "created";
+      } catch (const tandem::bus::BusError& e) {
+        reader_status[topic] = std::string("refused: ") + e.what();
+      }
     }
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
     long long step = 0;
@@ -176,6 +207,12 @@ int main(int argc, char** argv) {
     out += std::string(first ? "" : ", ") + json_string(topic) + ": " + json_string(status);
     first = false;
   }
+  out += "}, \"readers\": {";
+  first = true;
+  for (const auto& [topic, status] : reader_status) {
+    out += std::string(first ? "" : ", ") + json_string(topic) + ": " + json_string(status);
+    first = false;
+  }
   out += "}, \"written\": " + std::to_string(written) + ", \"max_matched_readers\": {";
   first = true;
   for (const auto& [topic, n] : max_matched) {
@@ -183,7 +220,13 @@ int main(int argc, char** argv) {
     first = false;
   }
   out += "}, \"heartbeats\": " + std::to_string(heartbeats) +
-         ", \"heartbeat_writers\": " + std::to_string(heartbeat_writers) + "}";
+         ", \"heartbeat_writers\": " + std::to_string(heartbeat_writers) + ", \"dds_libraries_mapped\": [";
+  first = true;
+  for (const std::string& library : mapped_dds_libraries()) {
+    out += std::string(first ? "" : ", ") + json_string(library);
+    first = false;
+  }
+  out += "]}";
   std::printf("%s\n", out.c_str());
   return 0;
 }
