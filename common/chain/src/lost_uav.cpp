@@ -130,10 +130,9 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     r.accel_mps2[a] = guide.accel_mps2[a] - 2.0 * (v - guide.velocity_mps[a]) / tau -
                       (p - guide.position_m[a]) / (tau * tau);
   }
-  // The descent: its speed ramps to the descent speed (or to zero while it waits near the
-  // ground for the horizontal speed to settle).
-  // It slows while the person pushes (GuidedDescent's rule: paused above its speed) and
-  // waits near the ground while the vehicle slides.
+  // The descent: its speed ramps to the descent speed, slower while the person pushes
+  // (GuidedDescent's rule: paused above its speed), and to zero while it waits near the ground
+  // for the vehicle's horizontal speed to settle.
   const double z_now = r.position_m[2] - descended_m_;
   const bool wait = z_now < kSlowDescentBelowM &&
                     std::hypot(state.velocity_mps[0], state.velocity_mps[1]) > kTouchdownMaxHorizontalMps;
