@@ -27,6 +27,7 @@ add_compile_options(
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 # Debian's interpreter: it is the one with python3-yaml, numpy and matplotlib from apt.

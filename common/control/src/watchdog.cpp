@@ -23,14 +23,17 @@ std::optional<std::string> LossOfControlWatchdog::check(const Vec3& attitude_rad
   if (!attitude_rad.allFinite() || !body_rate_radps.allFinite()) return std::string("non-finite attitude or body rate");
   // Tilt of the body z axis from the vertical: cos(tilt) = cos(roll) cos(pitch).
   const double tilt = std::acos(std::clamp(std::cos(attitude_rad.x()) * std::cos(attitude_rad.y()), -1.0, 1.0));
-  std::ostringstream why;
+  // The text is built only when the watchdog trips: check() runs every period on every agent,
+  // and a stream costs an allocation and a locale each time.
   if (tilt > max_tilt_rad_) {
+    std::ostringstream why;
     why << "loss of control: tilt " << tilt * 180.0 / std::numbers::pi << " deg > " << max_tilt_rad_ * 180.0 / std::numbers::pi
         << " deg";
     return why.str();
   }
   const double rate = std::hypot(body_rate_radps.x(), body_rate_radps.y());
   if (rate > max_rate_radps_) {
+    std::ostringstream why;
     why << "loss of control: roll/pitch rate " << rate << " rad/s > " << max_rate_radps_ << " rad/s";
     return why.str();
   }
