@@ -5,8 +5,6 @@ bit: trajectory.csv is the same bytes; every process mapped the vendor it claims
 up a killed primary with its participant, whose short lease (control.standby.participant_lease_ms)
 is what the Fast DDS cases rely on. The backups' experimental takeover (a raised ownership
 strength, docs/failsafe.md) has its own cases: hot_standby_takeover_test.py."""
-import unittest
-from pathlib import Path
 
 import tandem_testlib as t
 
@@ -26,21 +24,10 @@ FAST_CONSUMERS = dict(ALL_FAST, **{"position-ctrl": "cyclonedds", "position-ctrl
                                    "attitude-ctrl": "cyclonedds"})
 
 
-class StandbyFlights(unittest.TestCase):
+class StandbyFlights(t.AgainstTheSimulator):
     """The fault-free reference (tandem-sim) and fly(); the cases are in the subclasses."""
 
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = t.tempdir()
-        cls.root = Path(cls.tmp.name)
-        cls.scenario = t.write_scenario(cls.root, SCENARIO)
-        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
-        assert sim.returncode == 0, sim.stderr
-        cls.reference = cls.root / "sim" / "trajectory.csv"
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+    SCENARIO = SCENARIO
 
     def fly(self, name: str, vendors: dict[str, str], kills: dict[str, float], extra=()):
         out = self.root / name

@@ -14,7 +14,6 @@ import os
 import signal
 import subprocess
 import time
-import unittest
 from pathlib import Path
 
 import tandem_testlib as t
@@ -30,19 +29,8 @@ PEER_TIMEOUT_S = 1.5
 DT_S = 0.001
 
 
-class RunEnd(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = t.tempdir()
-        cls.root = Path(cls.tmp.name)
-        cls.scenario = t.write_scenario(cls.root, SCENARIO)
-        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
-        assert sim.returncode == 0, sim.stderr
-        cls.reference = cls.root / "sim" / "trajectory.csv"
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+class RunEnd(t.AgainstTheSimulator):
+    SCENARIO = SCENARIO
 
     def command(self, out: Path, *extra: str) -> list[str]:
         return [str(t.BIN / "tandem"), "run", "--scenario", str(self.scenario), "--out", str(out),

@@ -9,7 +9,6 @@ allocations in the window). The monitor's `echo tandem/allocation` shows every U
 import json
 import re
 import subprocess
-import unittest
 from pathlib import Path
 
 import tandem_testlib as t
@@ -26,19 +25,8 @@ DROP = "drop:tandem/allocation@1.5+0.1=0.5"
 RECEIVED = re.compile(r"allocations received: (\d+) of UAV (\d+), (\d+) of other UAVs")
 
 
-class EachAgentItsOwnSlice(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = t.tempdir()
-        cls.root = Path(cls.tmp.name)
-        cls.scenario = t.write_scenario(cls.root, SCENARIO)
-        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
-        assert sim.returncode == 0, sim.stderr
-        cls.reference = cls.root / "sim" / "trajectory.csv"
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+class EachAgentItsOwnSlice(t.AgainstTheSimulator):
+    SCENARIO = SCENARIO
 
     def fly(self, name: str, expected_vendor: dict[str, str], *extra: str) -> Path:
         out = self.root / name

@@ -2,7 +2,6 @@
 only, Cyclone DDS only and two mixed assignments; each process maps its vendor's library; two
 identical runs give byte-identical trajectories. (A lost agent's equality is
 distributed_agent_loss_test's.)"""
-import unittest
 from pathlib import Path
 
 import tandem_testlib as t
@@ -10,19 +9,7 @@ import tandem_testlib as t
 CONTROLLERS = ["admittance", "position-ctrl", "attitude-ctrl", "allocator"]
 
 
-class LockstepEqualsSimulator(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = t.tempdir()
-        cls.root = Path(cls.tmp.name)
-        cls.scenario = t.write_scenario(cls.root, t.PUSH_SCENARIO)
-        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
-        assert sim.returncode == 0, sim.stderr
-        cls.reference = cls.root / "sim" / "trajectory.csv"
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+class LockstepEqualsSimulator(t.AgainstTheSimulator):
 
     def fly(self, name: str, vendor_args: list[str]) -> Path:
         out = self.root / name

@@ -9,9 +9,7 @@ import csv
 import json
 import sqlite3
 import sys
-import unittest
 from collections import Counter
-from pathlib import Path
 
 import tandem_testlib as t
 
@@ -39,19 +37,8 @@ def read_rows(path):
     return rows[0], rows[1:]
 
 
-class RecorderCapturesEverySample(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = t.tempdir()
-        cls.root = Path(cls.tmp.name)
-        cls.scenario = t.write_scenario(cls.root, SHORT_SCENARIO)
-        sim = t.tandem_sim(cls.scenario, cls.root / "sim")
-        assert sim.returncode == 0, sim.stderr
-        cls.reference = cls.root / "sim" / "trajectory.csv"
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+class RecorderCapturesEverySample(t.AgainstTheSimulator):
+    SCENARIO = SHORT_SCENARIO
 
     def fly_and_check(self, name, vendor_args, recorder_vendor):
         out = self.root / name

@@ -128,6 +128,27 @@ def tempdir() -> tempfile.TemporaryDirectory:
     return tempfile.TemporaryDirectory(prefix="tandem-test-")
 
 
+class AgainstTheSimulator(unittest.TestCase):
+    """A test case class whose flights are compared with tandem-sim's: setUpClass writes the
+    class's SCENARIO into a temporary directory (cls.root, cls.scenario) and flies it in
+    process once (cls.reference: that flight's trajectory.csv)."""
+
+    SCENARIO = PUSH_SCENARIO
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempdir()
+        cls.root = Path(cls.tmp.name)
+        cls.scenario = write_scenario(cls.root, cls.SCENARIO)
+        sim = tandem_sim(cls.scenario, cls.root / "sim")
+        assert sim.returncode == 0, sim.stderr
+        cls.reference = cls.root / "sim" / "trajectory.csv"
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+
 # CTest reports a test that exits with this code as skipped (SKIP_RETURN_CODE in every
 # tests/*/CMakeLists.txt that registers these scripts).
 SKIP_RETURN_CODE = 77
