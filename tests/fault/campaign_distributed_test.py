@@ -76,11 +76,7 @@ class DistributedSampleAgrees(unittest.TestCase):
         procs = t.load_json(run_dir / "processes.json")
         vendors = {p["vendor"] for p in procs}
         self.assertEqual(vendors, {"cyclonedds", "fastdds"} if vendor == "mixed" else {vendor}, procs)
-        for p in procs:
-            other = "cyclonedds" if p["vendor"] == "fastdds" else "fastdds"
-            self.assertIn(t.VENDOR_LIBRARY[p["vendor"]], p["dds_library"] or "", p)
-            mapped = " ".join(p.get("dds_libraries_mapped") or [])
-            self.assertNotIn(t.VENDOR_LIBRARY[other], mapped, f"{p['name']} also mapped {other}")
+        t.assert_vendor_libraries(self, procs, lambda p: p["vendor"])
 
 
 if __name__ == "__main__":

@@ -32,13 +32,7 @@ class EachAgentItsOwnSlice(t.AgainstTheSimulator):
         out = self.root / name
         res = t.tandem_run(self.scenario, out, "--mode", "lockstep", "--log-level", "info", *extra)
         self.assertEqual(res.returncode, 0, f"tandem run failed:\n{res.stdout}\n{res.stderr}")
-        for p in t.load_json(out / "processes.json"):
-            vendor = expected_vendor[p["name"]]
-            other = "cyclonedds" if vendor == "fastdds" else "fastdds"
-            self.assertEqual(p["vendor"], vendor, p)
-            self.assertIn(t.VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
-            mapped = " ".join(p.get("dds_libraries_mapped") or [])
-            self.assertNotIn(t.VENDOR_LIBRARY[other], mapped, f"{p['name']} also mapped {other}")
+        t.assert_vendor_libraries(self, t.load_json(out / "processes.json"), lambda p: expected_vendor[p["name"]])
         return out
 
     def received(self, out: Path, agent: str) -> tuple[int, int, int]:

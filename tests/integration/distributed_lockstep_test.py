@@ -22,13 +22,7 @@ class LockstepEqualsSimulator(t.AgainstTheSimulator):
         procs = t.load_json(out / "processes.json")
         self.assertEqual(sorted(p["name"] for p in procs), sorted(t.SERVICES))
         self.assertEqual(len({p["pid"] for p in procs}), len(t.SERVICES), "pids are not distinct")
-        for p in procs:
-            vendor = expected_vendor[p["name"]]
-            other = "cyclonedds" if vendor == "fastdds" else "fastdds"
-            self.assertEqual(p["vendor"], vendor, p)
-            self.assertIn(t.VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
-            mapped = " ".join(p.get("dds_libraries_mapped") or [])
-            self.assertNotIn(t.VENDOR_LIBRARY[other], mapped, f"{p['name']} also mapped {other}")
+        t.assert_vendor_libraries(self, procs, lambda p: expected_vendor[p["name"]])
 
     def test_fastdds_only(self):
         out = self.fly("fast", ["--dds", "fastdds"])

@@ -128,6 +128,18 @@ def tempdir() -> tempfile.TemporaryDirectory:
     return tempfile.TemporaryDirectory(prefix="tandem-test-")
 
 
+def assert_vendor_libraries(test: unittest.TestCase, procs: list[dict], vendor_of) -> None:
+    """Every process of processes.json ran the vendor vendor_of(process) says, mapped that
+    vendor's library and not the other vendor's."""
+    for p in procs:
+        vendor = vendor_of(p)
+        other = "cyclonedds" if vendor == "fastdds" else "fastdds"
+        test.assertEqual(p["vendor"], vendor, p)
+        test.assertIn(VENDOR_LIBRARY[vendor], p["dds_library"] or "", p)
+        mapped = " ".join(p.get("dds_libraries_mapped") or [])
+        test.assertNotIn(VENDOR_LIBRARY[other], mapped, f"{p['name']} also mapped {other}")
+
+
 class AgainstTheSimulator(unittest.TestCase):
     """A test case class whose flights are compared with tandem-sim's: setUpClass writes the
     class's SCENARIO into a temporary directory (cls.root, cls.scenario) and flies it in
