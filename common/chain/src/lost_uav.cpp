@@ -62,8 +62,9 @@ LostUavLanding::LostUavLanding(const control::Params& params)
 
 msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::PlantState& state) {
   const long long k = state.header.step;
-  const std::string held = held_uav_names(state);
-  if (blend_step_ && !held.empty()) blend_step_.reset();   // lost again during the hand-back
+  // The names are built only for the transition's text: step() runs every period.
+  const bool held = any_held(state);
+  if (blend_step_ && held) blend_step_.reset();   // lost again during the hand-back
   if (blend_step_) {
     // The agent is back (its commands fresh again, the plant's hold-command handed back): fade
     // the landing's difference from the person's reference out (smoothstep), as the reference
@@ -82,7 +83,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     }
     return r;
   }
-  if (engaged_step_ && held.empty()) {
+  if (engaged_step_ && !held) {
     for (int a = 0; a < 3; ++a) {
       offset_[0][a] = last_.position_m[a] - reference.position_m[a];
       offset_[1][a] = last_.velocity_mps[a] - reference.velocity_mps[a];
@@ -94,7 +95,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
   }
   if (!engaged_step_) {
     // The mission's own landing already brings the payload down (and hands nothing back).
-    if (held.empty() || reference.phase >= static_cast<std::uint8_t>(control::MissionPhase::landing)) return reference;
+    if (!held || reference.phase >= static_cast<std::uint8_t>(control::MissionPhase::landing)) return reference;
     engaged_step_ = k;
     descended_m_ = descent_speed_mps_ = 0.0;
     follows_person_ = true;
@@ -106,7 +107,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     coast_.start(reference);
     char reason[256];
     std::snprintf(reason, sizeof reason, "%s flies a held command (agent lost): %s, descend at %.2f m/s and land",
-                  held.c_str(), follows_person_ ? "follow the person" : "come to rest (held thrust far from its hover share)",
+                  held_uav_names(state).c_str(), follows_person_ ? "follow the person" : "come to rest (held thrust far from its hover share)",
                   descent_mps_);
     transitions_.add({k, "tandem/state", "normal", state_name(), reason});
   }
