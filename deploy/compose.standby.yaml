@@ -27,6 +27,12 @@ x-service: &service
   pull_policy: never  # no registry: the image is built locally
   init: true          # so that `down` does not wait for the stop timeout
   restart: "no"
+  # Real-time scheduling (config/scheduling.yaml, docs/realtime.md): SCHED_FIFO and locked
+  # memory inside the container; without these, each service warns once and runs normally.
+  cap_add: [SYS_NICE, IPC_LOCK]
+  ulimits:
+    rtprio: 99
+    memlock: -1
   environment:
     TANDEM_DDS: "${TANDEM_DDS:-cyclonedds}"
     TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"

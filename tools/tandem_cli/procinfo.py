@@ -1,4 +1,5 @@
-"""What /proc says about a process: its mapped files, its start time, whether it lives."""
+"""What /proc says about a process: its mapped files, its start time, whether it lives, how it
+is scheduled."""
 
 import os
 import re
@@ -75,6 +76,57 @@ def is_alive(pid, ticks=None):
     if not fields or fields[0] in ("Z", "X"):
         return False
     return ticks is None or (len(fields) > 19 and int(fields[19]) == ticks)
+
+
+# /proc/PID/stat `policy` (field 41) values, as the kernel's constants name them.
+POLICY_NAMES = {0: "SCHED_OTHER", 1: "SCHED_FIFO", 2: "SCHED_RR", 3: "SCHED_BATCH", 5: "SCHED_IDLE",
+                6: "SCHED_DEADLINE"}
+
+
+def _status_value(pid, key):
+    """A line's value from /proc/PID/status ('VmLck', 'Cpus_allowed_list'), or None."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="utf-8", errors="replace") as handle:
+            for line in handle:
+                name, _, value = line.partition(":")
+                if name == key:
+                    return value.strip()
+    except OSError:
+        pass
+    return None
+
+
+def _thread_scheduling(pid, tid):
+    """(policy name, rt priority) of one thread from /proc/PID/task/TID/stat, or None."""
+    fields = _stat_fields(f"{pid}/task/{tid}")
+    if not fields or len(fields) <= 38:
+        return None
+    policy = int(fields[38])
+    return POLICY_NAMES.get(policy, f"policy {policy}"), int(fields[37])
+
+
+def scheduling(pid):
+    """How the kernel schedules pid, read back: the main thread's policy and priority, how
+    many threads run with each policy and priority, the locked memory and the CPUs it may
+    use. None when the process is gone."""
+    main = _thread_scheduling(pid, pid)
+    if main is None:
+        return None
+    threads = {}
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        tids = []
+    for tid in tids:
+        entry = _thread_scheduling(pid, tid)
+        if entry:
+            key = f"{entry[0]} {entry[1]}"
+            threads[key] = threads.get(key, 0) + 1
+    locked = _status_value(pid, "VmLck")
+    return {"policy": main[0], "priority": main[1],
+            "threads": dict(sorted(threads.items())),
+            "memory_locked_kib": int(locked.split()[0]) if locked else None,
+            "cpus": _status_value(pid, "Cpus_allowed_list")}
 
 
 def live_process_groups():

@@ -3,7 +3,7 @@
 import json
 import os
 
-_PUBLIC_FIELDS = ("name", "host", "pid", "vendor", "dds_library", "dds_libraries_mapped", "command",
+_PUBLIC_FIELDS = ("name", "host", "pid", "vendor", "dds_library", "dds_libraries_mapped", "scheduling", "command",
                   "exit_code", "signal", "restarts", "restart_policy", "log", "stopped_with")
 
 
@@ -19,6 +19,12 @@ def write_json(path, data):
 def write_processes(out_dir, records):
     write_json(os.path.join(out_dir, "processes.json"),
                [{key: record[key] for key in _PUBLIC_FIELDS} for record in records])
+
+
+def scheduling_by_service(records):
+    """summary.json `scheduling`: each service's scheduling as the kernel reported it (null for
+    a service that never got as far as its middleware)."""
+    return {record["name"]: record.get("scheduling") for record in records}
 
 
 def last_line(path, max_bytes=65536):

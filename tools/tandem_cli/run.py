@@ -92,7 +92,7 @@ def run(args):
             report.write_processes(out_dir, supervisor.records())
     _report_sigkills(killed)
     exit_code = signals.exit_code if signals.received else 1 if failure else 0
-    _record_end(out_dir, failure, signals, exit_code)
+    _record_end(out_dir, failure, signals, exit_code, report.scheduling_by_service(supervisor.records()))
     summary = _save_faults(out_dir, injector, plan) if faults else None
     if not args.quiet:
         status = "failed" if failure or signals.received else "finished"
@@ -111,7 +111,7 @@ def run(args):
     return exit_code
 
 
-def _record_end(out_dir, failure, signals, exit_code):
+def _record_end(out_dir, failure, signals, exit_code, scheduling=None):
     """summary.json `end`: how and why the run ended (run_end)."""
     if signals.received:
         reason, detail, service = "signal", f"interrupted by {signals.name}", None
@@ -121,7 +121,7 @@ def _record_end(out_dir, failure, signals, exit_code):
         reason, detail, service = failure.reason, failure.detail, failure.service
     else:
         reason, detail, service = "completed", "the plant finished the scenario", None
-    path, _ = run_end.record(out_dir, reason, detail, exit_code, service)
+    path, _ = run_end.record(out_dir, reason, detail, exit_code, service, scheduling)
     if os.path.basename(path) != fault_table.SUMMARY_FILE:
         print(f"tandem run: {os.path.join(out_dir, fault_table.SUMMARY_FILE)} is not a JSON "
               f"object; how the run ended is in {path}", file=sys.stderr)

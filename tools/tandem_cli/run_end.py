@@ -52,9 +52,10 @@ def service_entry(service):
             "signal": service.exit_signal, "restarts": service.restarts}
 
 
-def record(out_dir, reason, detail, exit_code, service=None):
+def record(out_dir, reason, detail, exit_code, service=None, scheduling=None):
     """Set summary.json `end` (creating summary.json if the plant wrote none: its flight record
-    is then missing, which `end.detail` says). Returns (the path written, the end object)."""
+    is then missing, which `end.detail` says); `scheduling` (report.scheduling_by_service), if
+    given, goes in beside it. Returns (the path written, the end object)."""
     summary = fault_table.read_summary(out_dir)
     rows = trajectory_rows(out_dir)
     end = {"reason": reason, "detail": detail, "exit_code": exit_code, "steps_flown": None,
@@ -63,7 +64,7 @@ def record(out_dir, reason, detail, exit_code, service=None):
         end["service"] = service_entry(service)
     if summary is None:
         path = os.path.join(out_dir, END_FILE)
-        write_json(path, {"end": end})
+        write_json(path, {"end": end, **({"scheduling": scheduling} if scheduling is not None else {})})
         return path, end
     plant_end = summary.get("end")
     if isinstance(plant_end, dict):
@@ -76,5 +77,14 @@ def record(out_dir, reason, detail, exit_code, service=None):
         end["detail"] = (f"{detail}; the plant wrote no flight record"
                          + (f" ({', '.join(missing)} missing)" if missing else ""))
     path = os.path.join(out_dir, fault_table.SUMMARY_FILE)
-    write_json(path, {**summary, "end": end})
+    extra = {"scheduling": scheduling} if scheduling is not None else {}
+    write_json(path, {**summary, "end": end, **extra})
     return path, end
+
+
+def merge_scheduling(out_dir, scheduling):
+    """summary.json gains `scheduling` (report.scheduling_by_service) when the plant wrote a
+    summary that is a JSON object (`tandem up`, whose end is the supervisor's stop)."""
+    summary = fault_table.read_summary(out_dir)
+    if summary:
+        write_json(os.path.join(out_dir, fault_table.SUMMARY_FILE), {**summary, "scheduling": scheduling})

@@ -6,6 +6,7 @@ with it. The supervisor is single-threaded: the caller polls it every POLL_S."""
 
 import ctypes
 import os
+import resource
 import signal
 import subprocess
 import time
@@ -27,8 +28,23 @@ except OSError:
     _LIBC = None
 
 
+def _raise_soft_limits():
+    """Real-time scheduling and locked memory as far as the hard limits allow
+    (config/scheduling.yaml): an unprivileged user whose administrator granted an rtprio or
+    memlock limit gets it without `ulimit` in every shell."""
+    for limit in (resource.RLIMIT_RTPRIO, resource.RLIMIT_MEMLOCK):
+        try:
+            soft, hard = resource.getrlimit(limit)
+            if soft != hard:
+                resource.setrlimit(limit, (hard, hard))
+        except (OSError, ValueError):
+            pass
+
+
 def _terminate_with_parent(parent_pid):
-    """In the child before exec: get SIGTERM if the runner dies without stopping us."""
+    """In the child before exec: get SIGTERM if the runner dies without stopping us; the soft
+    rtprio and memlock limits raised to the hard ones."""
+    _raise_soft_limits()
     if _LIBC is not None:
         _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
     if os.getppid() != parent_pid:  # the parent died before prctl took effect
@@ -92,6 +108,7 @@ class ServiceProcess:
         self.fault_restart = False  # the next restart is a `restart:` fault's
         self.fault_restarts = 0  # restarts done for faults; they use none of the policy's
         self.dds = DdsProbe()
+        self.scheduling = None  # procinfo.scheduling(), read once its middleware is up
 
     def start(self):
         env = {**os.environ, **self.spec.env}
@@ -112,6 +129,7 @@ class ServiceProcess:
         self.started_at, self.started_mono = time.time(), time.monotonic()
         self.status, self.exit_code, self.exit_signal, self.restart_at = "running", None, None, None
         self.dds.reset(self.started_mono)
+        self.scheduling = None
 
     def reap(self):
         """The exit status if the process has just been found exited, else None."""
@@ -140,6 +158,7 @@ class ServiceProcess:
             "status": self.status, "vendor": self.spec.vendor,
             "dds_library": self.dds.library(self.spec.vendor),
             "dds_libraries_mapped": self.dds.all_libraries(),
+            "scheduling": self.scheduling,
             "command": self.spec.argv, "exit_code": self.exit_code, "signal": self.exit_signal,
             "restarts": self.restarts, "restart_policy": self.spec.restart.describe(),
             "started_at": self.started_at, "log": self.spec.log_path,
@@ -245,6 +264,9 @@ class Supervisor:
         for service in self.services:
             if service.status == "running" and not service.dds.done:
                 service.dds.sample(service.pid, service.spec.vendor, now)
+                if service.dds.done:
+                    # Its middleware's threads exist by now (created with the participant).
+                    service.scheduling = procinfo.scheduling(service.pid)
             elif service.status != "running":
                 service.dds.done = True
         return all(service.dds.done for service in self.services)

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-from . import chaos, fault, fault_table, options, paths, procinfo, report, state
+from . import chaos, fault, fault_table, options, paths, procinfo, report, run_end, state
 from .command import Subcommand
 from .compose import project_name
 from .errors import RunFailure, UsageError
@@ -174,6 +174,7 @@ def run_supervise(args):
             if killed:
                 _log("had to kill with SIGKILL: " + ", ".join(s.spec.name for s in killed))
             report.write_processes(plan.out_dir, supervisor.records())
+            run_end.merge_scheduling(plan.out_dir, report.scheduling_by_service(supervisor.records()))
             publish("stopped")
     return 0
 

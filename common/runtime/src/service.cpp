@@ -136,6 +136,14 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
                                 "), the strength a backup raises its writers to when it takes over");
   }
 
+  // Before the participant: the middleware's threads inherit the policy, the priority, the
+  // stack size and the CPUs (docs/realtime.md).
+  const config::SchedulingConfig plan = config::load_scheduling(
+      o.sched_config_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.sched_config_file));
+  scheduling_ = apply_scheduling(scheduling_request(plan, kind_, o.sched_policy, o.sched_priority, o.cpus));
+  for (const std::string& warning : scheduling_.warnings) logger_->warn("{}", warning);
+  logger_->info("scheduling: {}", scheduling_.describe());
+
   // The recorder (its name in $TANDEM_RECORDER) reads every topic: each writer waits for it too.
   if (const char* recorder = std::getenv("TANDEM_RECORDER"); recorder && *recorder && name_ != recorder) {
     extra_readers_ = 1;
@@ -367,6 +375,19 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--secure", options_.secure_dir,
                   "DDS Security: keystore directory (tandem keystore); the service runs as its identity "
                   "enclaves/<name> and refuses to start if security is not active");
+  app_.add_option("--sched-config", options_.sched_config_file,
+                  "scheduling overlay YAML (layout: config/scheduling.yaml; default: $TANDEM_SCHED_CONFIG, else the built-in)")
+      ->envname("TANDEM_SCHED_CONFIG");
+  app_.add_option("--sched-policy", options_.sched_policy,
+                  "fifo (SCHED_FIFO where allowed) or other (default: $TANDEM_SCHED_POLICY, else the scheduling file's)")
+      ->check(CLI::IsMember({"fifo", "other"}))
+      ->envname("TANDEM_SCHED_POLICY");
+  app_.add_option("--sched-priority", options_.sched_priority,
+                  "SCHED_FIFO priority of this service, 1..98 (default: the scheduling file's for its kind)")
+      ->check(CLI::Range(1, 98));
+  app_.add_option("--cpus", options_.cpus, "CPUs this service may run on, comma-separated (default: the scheduling file's)")
+      ->delimiter(',')
+      ->check(CLI::Range(0, 1023));
   app_.add_flag("--fast-statistics", options_.fast_statistics,
                 "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
       ->envname("TANDEM_FAST_STATISTICS");

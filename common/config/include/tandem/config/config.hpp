@@ -68,6 +68,27 @@ LanConfig load_lan_config(const std::filesystem::path& file);
 /// As load_lan_config, from YAML text; `source` names it in error messages.
 LanConfig lan_config_from_yaml(std::string_view yaml_text, std::string_view source);
 
+/// How a service process is scheduled (config/scheduling.yaml, docs/realtime.md).
+struct ServiceScheduling {
+  int priority = 0;          // SCHED_FIFO priority 1..98; 0: not real-time
+  std::vector<int> cpus;     // CPUs it may run on; empty: any
+};
+struct SchedulingConfig {
+  std::string policy = "fifo";   // "fifo" or "other"
+  bool lock_memory = true;
+  int prefault_heap_mib = 0;
+  int thread_stack_kib = 0;
+  /// Service kind (plant, agent, allocator, ...) -> its scheduling; every kind of
+  /// config/scheduling.yaml is present.
+  std::vector<std::pair<std::string, ServiceScheduling>> services;
+  /// The entry of `kind`; throws ConfigError naming the kind if the file has none.
+  const ServiceScheduling& service(const std::string& kind) const;
+};
+/// config/scheduling.yaml as built in, overlaid by `file` if given.
+SchedulingConfig load_scheduling(const std::optional<std::filesystem::path>& file);
+/// As load_scheduling, overlaying YAML text; `source` names it in error messages.
+SchedulingConfig scheduling_from_yaml(std::string_view yaml_text, std::string_view source);
+
 /// Every parameter, fully written out (controller_model as a mapping), such that
 /// params_from_yaml(params_to_yaml(p)) reproduces p exactly for any p that passes validation
 /// (angles in radians are written as the degree value that loads back to the same double).

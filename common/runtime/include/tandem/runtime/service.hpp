@@ -23,6 +23,7 @@
 #include "tandem/control/params.hpp"
 #include "tandem/control/scenario.hpp"
 #include "tandem/msg/messages.hpp"
+#include "tandem/runtime/scheduling.hpp"
 #include "tandem/runtime/standby_watch.hpp"
 #include "tandem/runtime/topics.hpp"
 #include "tandem/runtime/validate.hpp"
@@ -66,6 +67,12 @@ struct ServiceOptions {
   std::optional<int32_t> ownership_strength;
   /// Set by enable_standby(): this service writes standby topics, as a primary or a backup.
   bool standby_writer = false;
+  /// Scheduling (config/scheduling.yaml, docs/realtime.md): an overlay file, and overrides of
+  /// its policy, this service's priority and CPUs.
+  std::string sched_config_file;
+  std::optional<std::string> sched_policy;
+  std::optional<int> sched_priority;
+  std::optional<std::vector<int>> cpus;
 };
 
 /// The network settings a participant gets from the options and the environment; throws
@@ -232,6 +239,8 @@ class ServiceContext {
   void set_mode_text(const std::string& text);
   void set_detail(const std::string& text);
   uint64_t samples_rejected() const { return samples_rejected_.load(); }
+  /// The scheduling this process got (read back from the kernel when it was applied).
+  const SchedulingOutcome& scheduling() const { return scheduling_; }
   uint64_t standby_repeats() const { return standby_repeats_.load(); }
 
  private:
@@ -261,6 +270,7 @@ class ServiceContext {
   int32_t strength_;
   double peer_timeout_s_;
   control::Params params_;
+  SchedulingOutcome scheduling_;
   std::optional<control::Scenario> scenario_;
   std::shared_ptr<spdlog::logger> logger_;
   std::optional<bus::Participant> participant_;
