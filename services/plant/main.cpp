@@ -508,7 +508,7 @@ int main(int argc, char** argv) {
     } else {
       std::lock_guard lock(p->mutex);
       const auto lat = runtime::summarize_latencies(p->latencies_ns);
-      timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"max", lat.max_us},
+      timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"p99_9", lat.p999_us}, {"max", lat.max_us},
                                                  {"mean", lat.mean_us}, {"samples", lat.samples},
                                                  {"percentiles", lat.percentiles_us}};
       timing["deadline_misses"] = p->deadline_misses;

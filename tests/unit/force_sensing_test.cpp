@@ -262,7 +262,7 @@ TEST(ForceSensing, WrongListSizesThrow) {
                std::invalid_argument);
   const tc::WrenchEstimator est(v, tc::SensorParams{}, tc::BridgeParams{}, 1e-3);
   tc::WrenchEstimatorState state = est.initial_state();
-  EXPECT_THROW(est.update(state, {tc::FtReading{}}, Vec3::Zero(), Vec3::Zero()),
+  EXPECT_THROW(est.update(state, std::vector<tc::FtReading>{tc::FtReading{}}, Vec3::Zero(), Vec3::Zero()),
                std::invalid_argument);
   EXPECT_THROW(tc::WrenchEstimator(v, tc::SensorParams{}, tc::BridgeParams{}, 0.0),
                std::invalid_argument);

@@ -227,7 +227,7 @@ TEST(PlantDynamics, WrenchFromHoverRotorSpeeds) {
   const double weight = v.total_mass_kg() * v.gravity_mps2;
   const double w_hover = std::sqrt(weight / (8.0 * 1.0e-5));
   const tc::Vec4 hover = tc::Vec4::Constant(w_hover);
-  const tc::Vec4 wrench = plant.wrench_from_rotor_speeds({hover, hover});
+  const tc::Vec4 wrench = plant.wrench_from_rotor_speeds(std::vector<tc::Vec4>{hover, hover});
   EXPECT_NEAR(wrench(0), weight, 1e-9);
   EXPECT_NEAR(wrench.tail<3>().norm(), 0.0, 1e-9);
 
@@ -235,13 +235,13 @@ TEST(PlantDynamics, WrenchFromHoverRotorSpeeds) {
   const double F1 = 4 * 1.0e-5 * 700.0 * 700.0;
   const double F2 = 4 * 1.0e-5 * 600.0 * 600.0;
   const tc::Vec4 uneven =
-      plant.wrench_from_rotor_speeds({tc::Vec4::Constant(700.0), tc::Vec4::Constant(600.0)});
+      plant.wrench_from_rotor_speeds(std::vector<tc::Vec4>{tc::Vec4::Constant(700.0), tc::Vec4::Constant(600.0)});
   EXPECT_NEAR(uneven(0), F1 + F2, 1e-9);
   EXPECT_NEAR(uneven(1), F1 - F2, 1e-9);
   EXPECT_NEAR(uneven(2), 0.0, 1e-12);
   EXPECT_NEAR(uneven(3), 0.0, 1e-12);
 
-  EXPECT_THROW(plant.wrench_from_rotor_speeds({hover}), std::invalid_argument);
+  EXPECT_THROW(plant.wrench_from_rotor_speeds(std::vector<tc::Vec4>{hover}), std::invalid_argument);
 }
 
 TEST(PlantDynamics, RestsOnTheGroundWithoutEnoughThrust) {

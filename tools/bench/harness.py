@@ -13,6 +13,8 @@ Sections (every one is in bench.json; a measurement that failed carries an "erro
   allocation   allocation compute time against N
   sim          tandem-sim, simulated seconds per wall second
   optimisation the same lockstep and realtime runs with the hot-path changes off and on
+  scheduling   the same realtime and lockstep runs with the normal scheduler and with the
+               runtime's SCHED_FIFO (config/scheduling.yaml), interleaved
 """
 
 import json
@@ -31,7 +33,9 @@ import yaml
 TOOLS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REPO_DIR = os.path.dirname(TOOLS_DIR)
 SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
-            "optimisation")
+            "optimisation", "scheduling")
+# The environment switch of real-time scheduling (common/runtime, docs/realtime.md).
+SCHED_ENV = "TANDEM_SCHED_POLICY"
 VENDORS = ("fastdds", "cyclonedds")
 # The critical path of a lockstep step: ft_raw, human_wrench, reference, setpoint, wrench_cmd,
 # allocation, rotor_cmd (docs/architecture.md).
@@ -64,6 +68,8 @@ class Durations:
         self.allocation_iterations = 20000 if quick else 500000
         self.sim_runs = 1 if quick else 5
         self.optimisation_repeats = 1 if quick else 2   # before/after pairs per case
+        self.scheduling_repeats = 1 if quick else 2     # other/fifo pairs per case
+        self.scheduling_realtime_s = 3.0 if quick else 30.0
 
 
 class Progress:
@@ -219,6 +225,9 @@ class Bench:
                   "dds_libraries": sorted({os.path.basename(p["dds_library"] or "?")
                                            for p in processes}),
                   "timing": timing,
+                  # What the kernel said (processes.json `scheduling`), e.g. "SCHED_FIFO 50".
+                  "policies": {f"{p['scheduling']['policy']} {p['scheduling']['priority']}"
+                               for p in processes if p.get("scheduling")},
                   # The flight itself: a benchmark of a system that fell is no benchmark.
                   "flight": {k: summary.get(k) for k in ("crashed", "diverged", "max_tilt_deg",
                                                           "rms_position_error_m")}}
@@ -501,6 +510,54 @@ class Bench:
             out["runs"][name] = entry
         return out
 
+    def scheduling(self):
+        """Realtime on each vendor and lockstep on Cyclone DDS, with the normal scheduler
+        (TANDEM_SCHED_POLICY=other) and with the runtime's plan (fifo), interleaved ABBA so that
+        a drifting load favours neither. Each variant's entry is its run with the median
+        deadline misses (realtime) or rate (lockstep); every run's figures are kept; what the
+        kernel reported for each process is checked, so that a fifo run that did not get
+        SCHED_FIFO shows."""
+        out = {"switch": f"{SCHED_ENV}=other|fifo", "runs": {}}
+        cases = [("realtime_cyclonedds", "realtime", "cyclonedds"),
+                 ("realtime_fastdds", "realtime", "fastdds"),
+                 ("lockstep_cyclonedds", "lockstep", "cyclonedds")]
+        order = ["other", "fifo", "fifo", "other"][:2 * self.d.scheduling_repeats]
+        for name, mode, vendor in cases:
+            results = {"other": [], "fifo": []}
+            duration = self.d.lockstep_s if mode == "lockstep" else self.d.scheduling_realtime_s
+            for i, variant in enumerate(order):
+                self.progress.step(f"scheduling: {name} {variant}")
+                try:
+                    run = self.tandem_run(f"sched-{name}-{variant}-{i}", duration, mode, vendor,
+                                          env={SCHED_ENV: variant}, sample_processes=True)
+                except BenchError as error:
+                    results[variant].append(self.fail(f"scheduling {name} {variant}", error))
+                    continue
+                figures = (lockstep_figures(run, None) if mode == "lockstep"
+                           else realtime_figures(run, with_percentiles=False))
+                figures["policies"] = sorted(run["policies"])
+                results[variant].append(figures)
+            entry = {}
+            for variant, runs in results.items():
+                good = [r for r in runs if "error" not in r]
+                if not good:
+                    entry[variant] = runs[0] if runs else {"error": "not run"}
+                    continue
+                key = ((lambda r: -r["steps_per_s"]) if mode == "lockstep"
+                       else (lambda r: r["deadline_miss_percent"]))
+                good.sort(key=key)
+                chosen = dict(good[len(good) // 2])
+                chosen["runs"] = len(good)
+                if mode == "lockstep":
+                    chosen["steps_per_s_each_run"] = [r["steps_per_s"] for r in good]
+                else:
+                    chosen["deadline_miss_percent_each_run"] = [r["deadline_miss_percent"] for r in good]
+                    chosen["p99_us_each_run"] = [r["latency_us"]["p99"] for r in good]
+                    chosen["max_us_each_run"] = [r["latency_us"]["max"] for r in good]
+                entry[variant] = chosen
+            out["runs"][name] = entry
+        return out
+
     # ------------------------------------------------------------------ all
 
     def steps(self):
@@ -512,6 +569,7 @@ class Bench:
         count += 9 * ("scaling" in self.sections) + ("allocation" in self.sections)
         count += self.d.sim_runs * ("sim" in self.sections)
         count += (1 if self.quick else 3) * 2 * self.d.optimisation_repeats * ("optimisation" in self.sections)
+        count += 3 * 2 * self.d.scheduling_repeats * ("scheduling" in self.sections)
         return count
 
     def run(self):
@@ -535,6 +593,8 @@ class Bench:
                     r[name] = self.fail(name, error)
         if "optimisation" in self.sections:
             r["optimisation"] = self.optimisation(baseline)
+        if "scheduling" in self.sections:
+            r["scheduling"] = self.scheduling()
         r["machine"]["load_average_at_end"] = list(os.getloadavg())
         r["failures"] = self.failures
         return r

@@ -154,6 +154,30 @@ def markdown(r):
                 lines.append(f"| {name} | {variant} | {rate} | {_f(t.get('cpu_us_per_step'))} | "
                              f"{_f(t.get('context_switches_per_step'), 2)} |")
         lines.append("")
+    sc = r.get("scheduling")
+    if sc:
+        lines += ["## Scheduling: normal / SCHED_FIFO (same run, interleaved)", "",
+                  f"Switch: {sc['switch']}; policies as the kernel reported them for every process. "
+                  "Realtime: the run with the median deadline misses of each variant, and every run's.", "",
+                  "| Run | variant | policies | deadline misses | p50 / p99 / max µs | every run: misses %, p99 µs | lockstep steps/s |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, e in sc["runs"].items():
+            for variant in ("other", "fifo"):
+                x = e.get(variant, {})
+                if _err(x) or not x:
+                    lines.append(f"| {name} | {variant} | error | | | | |")
+                    continue
+                policies = ", ".join(x.get("policies", []))
+                if "steps_per_s" in x:
+                    runs = ", ".join(_f(v, 0) for v in x.get("steps_per_s_each_run", []))
+                    lines.append(f"| {name} | {variant} | {policies} | | | | {_f(x['steps_per_s'], 0)} ({runs}) |")
+                else:
+                    lat = x["latency_us"]
+                    each = "; ".join(f"{m:.2f} %, {_f(p, 0)}" for m, p in
+                                     zip(x.get("deadline_miss_percent_each_run", []), x.get("p99_us_each_run", [])))
+                    lines.append(f"| {name} | {variant} | {policies} | {x['deadline_miss_percent']:.2f} % | "
+                                 f"{_f(lat['p50'], 0)} / {_f(lat['p99'], 0)} / {_f(lat['max'], 0)} | {each} | |")
+        lines.append("")
     if r.get("failures"):
         lines += ["## Failed measurements", ""] + [f"- {f}" for f in r["failures"]] + [""]
     return "\n".join(lines)

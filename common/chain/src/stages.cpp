@@ -3,6 +3,8 @@
 #include <limits>
 
 #include <algorithm>
+#include <array>
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -13,14 +15,16 @@ namespace {
 control::Vec3 vec(const std::array<double, 3>& a) { return to_vec3(a); }
 
 /// Orders per-UAV (or per-sensor) samples by id 1..N and checks that each id appears once.
+/// A fixed array (N <= control::kMaxUavs, which Params validation guarantees): no allocation on
+/// the step path.
 template <class Sample, class IdOf>
-std::vector<const Sample*> by_id(const std::vector<Sample>& samples, int count, IdOf id_of,
-                                 const char* what) {
-  if (static_cast<int>(samples.size()) != count) {
+std::array<const Sample*, control::kMaxUavs> by_id(const std::vector<Sample>& samples, int count, IdOf id_of,
+                                                   const char* what) {
+  if (static_cast<int>(samples.size()) != count || count > control::kMaxUavs) {
     throw std::invalid_argument(std::string(what) + ": got " + std::to_string(samples.size()) +
                                 " samples, expected " + std::to_string(count));
   }
-  std::vector<const Sample*> ordered(count, nullptr);
+  std::array<const Sample*, control::kMaxUavs> ordered{};
   for (const Sample& s : samples) {
     const int id = id_of(s);
     if (id < 1 || id > count || ordered[id - 1]) {
@@ -105,13 +109,13 @@ void PlantStage::apply(const std::vector<msg::RotorCmd>& commands) {
   const int n = params_.plant.vehicle.uav_count();
   const auto ordered = by_id(commands, n, [](const msg::RotorCmd& c) { return int(c.uav_id); }, "rotor commands");
   const auto& rotor = params_.plant.vehicle.rotor;
-  std::vector<Vec4> speeds(n);
+  std::array<Vec4, control::kMaxUavs> speeds;
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < 4; ++j) {
       speeds[i](j) = std::clamp(ordered[i]->rotor_speed_radps[j], rotor.speed_min_radps, rotor.speed_max_radps);
     }
   }
-  applied_wrench_ = dynamics_.wrench_from_rotor_speeds(speeds);
+  applied_wrench_ = dynamics_.wrench_from_rotor_speeds(std::span<const Vec4>(speeds.data(), static_cast<std::size_t>(n)));
   applied_uav_wrench_.resize(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) applied_uav_wrench_[static_cast<std::size_t>(i)] = dynamics_.uav_wrench_from_rotor_speeds(speeds[i]);
   dynamics_.step(state_, input_for_step(applied_wrench_), dt_, params_.plant.integrator_substeps);
@@ -141,13 +145,14 @@ ForceBridgeStage::ForceBridgeStage(const control::Params& params)
 
 msg::HumanWrench ForceBridgeStage::step(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state) {
   const auto ordered = by_id(readings, sensor_count_, [](const msg::FtRaw& r) { return int(r.sensor_id); }, "force-torque readings");
-  std::vector<control::FtReading> ft(sensor_count_);
+  std::array<control::FtReading, control::kMaxUavs> ft;
   for (int i = 0; i < sensor_count_; ++i) {
     ft[i].force_n = vec(ordered[i]->force_n);
     ft[i].torque_nm = vec(ordered[i]->torque_nm);
   }
   const control::WrenchEstimate est =
-      estimator_.update(estimator_state_, ft, vec(state.attitude_rad), vec(state.accel_mps2));
+      estimator_.update(estimator_state_, std::span<const control::FtReading>(ft.data(), static_cast<std::size_t>(sensor_count_)),
+                        vec(state.attitude_rad), vec(state.accel_mps2));
   msg::HumanWrench out;
   out.header.step = state.header.step;
   out.force_n = to_array(est.force_n);

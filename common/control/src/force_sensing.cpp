@@ -122,7 +122,7 @@ WrenchEstimatorState WrenchEstimator::initial_state() const {
 }
 
 WrenchEstimate WrenchEstimator::update(WrenchEstimatorState& state,
-                                       const std::vector<FtReading>& readings,
+                                       std::span<const FtReading> readings,
                                        const Vec3& attitude_rad, const Vec3& accel_mps2) const {
   constexpr const char* where = "WrenchEstimator::update";
   const int n = model_.uav_count();

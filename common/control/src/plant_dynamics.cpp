@@ -57,7 +57,7 @@ PlantDynamics::PlantDynamics(const VehicleParams& vehicle, PlantModel model)
       mass_(vehicle.total_mass_kg()),
       inertia_(vehicle.total_inertia_kgm2()) {}
 
-Vec4 PlantDynamics::wrench_from_rotor_speeds(const std::vector<Vec4>& speeds) const {
+Vec4 PlantDynamics::wrench_from_rotor_speeds(std::span<const Vec4> speeds) const {
   if (static_cast<int>(speeds.size()) != vehicle_.uav_count()) {
     fail("speeds.size()", static_cast<double>(speeds.size()),
          "one entry per quadrotor (attachment_points_m.size())");

@@ -10,6 +10,7 @@
 // sensor frame, plus bias and noise.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "tandem/control/params.hpp"
@@ -65,7 +66,7 @@ class WrenchEstimator {
   WrenchEstimator(const VehicleParams& model, const SensorParams& sensor_geometry,
                   const BridgeParams& params, double dt_s);
   WrenchEstimatorState initial_state() const;
-  WrenchEstimate update(WrenchEstimatorState& state, const std::vector<FtReading>& readings,
+  WrenchEstimate update(WrenchEstimatorState& state, std::span<const FtReading> readings,
                         const Vec3& attitude_rad, const Vec3& accel_mps2) const;
 
  private:

@@ -3,6 +3,7 @@
 // RK4 with sub-steps; rotor model via the mixer and Lambda; ground contact.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "tandem/control/mixer.hpp"
@@ -39,7 +40,7 @@ class PlantDynamics {
 
   /// Total wrench [U_th, U_m] of all rotors (eq. total_i_thrust_moments and contro_input):
   /// speeds holds one Vec4 per UAV.
-  Vec4 wrench_from_rotor_speeds(const std::vector<Vec4>& speeds) const;
+  Vec4 wrench_from_rotor_speeds(std::span<const Vec4> speeds) const;
   /// One UAV's own wrench [F_qi, tau_qi] from its rotor speeds (eq. total_i_thrust_moments):
   /// the term wrench_from_rotor_speeds() sums for it.
   Vec4 uav_wrench_from_rotor_speeds(const Vec4& speeds) const { return mixer_.wrench_from_speeds(speeds); }

@@ -8,7 +8,7 @@
 namespace tandem::runtime {
 
 struct LatencySummary {
-  double p50_us = 0.0, p99_us = 0.0, max_us = 0.0, mean_us = 0.0;
+  double p50_us = 0.0, p99_us = 0.0, p999_us = 0.0, max_us = 0.0, mean_us = 0.0;
   std::size_t samples = 0;
   /// The 0th, 1st, ... 100th percentile (101 values; empty without samples): a CDF that
   /// tandem bench plots.
@@ -27,6 +27,7 @@ inline LatencySummary summarize_latencies(std::vector<int64_t> ns) {
   };
   s.p50_us = at(0.50);
   s.p99_us = at(0.99);
+  s.p999_us = at(0.999);   // what loss detection must stay above (docs/failsafe.md)
   s.max_us = static_cast<double>(ns.back()) / 1000.0;
   double sum = 0.0;
   for (int64_t v : ns) sum += static_cast<double>(v);
