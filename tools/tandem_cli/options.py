@@ -36,6 +36,9 @@ def add_system_options(parser, out_required):
                              f"(default: $TANDEM_DDS, else cyclonedds)")
     parser.add_argument("--dds-of", metavar="SERVICE=VENDOR", action="append", default=[],
                         help="DDS vendor of one service (repeatable; overrides --dds)")
+    parser.add_argument("--transport", choices=("udp", "shm"),
+                        help="udp, or shm: Fast DDS's same-host shared memory as well (Cyclone DDS "
+                             "processes stay on UDP loopback) (default: $TANDEM_TRANSPORT, else udp)")
     parser.add_argument("--mode", metavar="MODE",
                         help=f"{' or '.join(MODES)} (default: $TANDEM_MODE, else lockstep)")
     parser.add_argument("--params", metavar="FILE",

@@ -69,6 +69,8 @@ def build_plan(args, out_dir):
                              f"{RECORDER!r}")
         # Every service learns the recorder's name: its writers and the plant wait for it.
         run_env["TANDEM_RECORDER"] = RECORDER
+    if getattr(args, "transport", None):
+        run_env["TANDEM_TRANSPORT"] = args.transport
     vendors = options.vendors_of(args.dds_of, list(compose.services) + ([RECORDER] if record
                                                                         else []))
     secure_dir = _secure_dir(args, compose, vendors, default_vendor, domain)

@@ -121,6 +121,9 @@ std::unique_ptr<RawParticipant> create_secure(Backend& backend, Vendor vendor, P
 }  // namespace
 
 Participant Participant::create(Vendor vendor, const ParticipantConfig& config) {
+  if (config.transport != "udp" && config.transport != "shm") {
+    throw BusError("transport '" + config.transport + "': expected udp or shm");
+  }
   if (config.participant_lease_ms < 0) {
     throw BusError("participant_lease_ms " + std::to_string(config.participant_lease_ms) +
                    ": expected 0 (the profile's) or a lease > 0 ms");

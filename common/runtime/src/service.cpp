@@ -166,6 +166,20 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   pc.lan_interface = network.lan_interface;
   pc.lan_peers = network.lan_peers;
   pc.profile_file = o.dds_profile_file;
+  pc.transport = o.transport;
+  if (pc.transport.empty()) {
+    const char* env = std::getenv("TANDEM_TRANSPORT");
+    pc.transport = env && *env ? env : "udp";
+  }
+  if (pc.transport != "udp" && pc.transport != "shm") {
+    throw std::invalid_argument("transport '" + pc.transport + "' (--transport or $TANDEM_TRANSPORT): expected udp or shm");
+  }
+  if (pc.transport == "shm" && vendor == bus::Vendor::cyclonedds) {
+    // A mixed system asks every process for shm; Cyclone's (iceoryx) is not integrated yet.
+    logger_->warn("transport shm: Cyclone DDS's shared memory (iceoryx) is not integrated yet: this process uses UDP "
+                  "loopback; its Fast DDS peers reach it over UDP");
+    pc.transport = "udp";
+  }
   // Hot standby: a Fast DDS reader gives up a dead EXCLUSIVE owner only with its participant,
   // so a writer of the standby topics announces a short participant lease. Only those: the
   // announcements cost CPU in every participant, and the loss of any other participant is a
@@ -188,8 +202,8 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
                   bus::to_string(vendor));
   }
   participant_.emplace(bus::Participant::create(vendor, pc));
-  logger_->info("{} on {} (domain {}, {} mode, network {}{}, {} with ownership strength {})", name_,
-                participant_->library_version(), pc.domain_id, to_string(mode_), network.describe(),
+  logger_->info("{} on {} (domain {}, {} mode, network {}, transport {}{}, {} with ownership strength {})", name_,
+                participant_->library_version(), pc.domain_id, to_string(mode_), network.describe(), pc.transport,
                 participant_->security_active() ? ", DDS Security active" : "", backup_ ? "backup" : "primary", strength_);
 
   heartbeat_writer_.emplace(participant_->writer<msg::Heartbeat>(topics::heartbeat, qos_for(topics::heartbeat, mode_, params_.control.rate_hz)));
@@ -388,6 +402,9 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_option("--cpus", options_.cpus, "CPUs this service may run on, comma-separated (default: the scheduling file's)")
       ->delimiter(',')
       ->check(CLI::Range(0, 1023));
+  app_.add_option("--transport", options_.transport,
+                  "udp, or shm: Fast DDS's same-host shared memory as well (default: $TANDEM_TRANSPORT, else udp)")
+      ->check(CLI::IsMember({"udp", "shm"}));
   app_.add_flag("--fast-statistics", options_.fast_statistics,
                 "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
       ->envname("TANDEM_FAST_STATISTICS");

@@ -131,6 +131,10 @@ std::string base_config_xml(const ParticipantConfig& config, int domain_id, std:
 }  // namespace
 
 std::string build_config_xml(const ParticipantConfig& config, int domain_id, std::string* source) {
+  if (config.transport == "shm") {
+    throw BusError("transport shm: Cyclone DDS's shared memory (iceoryx and its iox-roudi daemon) is not integrated "
+                   "yet: expected udp");
+  }
   std::string xml = base_config_xml(config, domain_id, source);
   return with_participant_lease(std::move(xml), config.participant_lease_ms, *source);
 }

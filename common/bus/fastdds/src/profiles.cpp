@@ -5,8 +5,11 @@
 #include <net/if.h>
 #include <netinet/in.h>
 
+#include <algorithm>
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -19,6 +22,7 @@
 namespace tandem::bus::fastdds {
 
 namespace dds = eprosima::fastdds::dds;
+using eprosima::fastdds::rtps::SharedMemTransportDescriptor;
 using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
 using eprosima::fastrtps::rtps::IPLocator;
 using eprosima::fastrtps::rtps::Locator_t;
@@ -185,6 +189,8 @@ void require_only_interface(const dds::DomainParticipantQos& qos, const std::str
     throw BusError(what + " defines no transport: expected one UDPv4 transport for " + address);
   }
   for (const auto& descriptor : transport.user_transports) {
+    // Shared memory reaches only processes on this host.
+    if (std::dynamic_pointer_cast<SharedMemTransportDescriptor>(descriptor)) continue;
     auto udp = std::dynamic_pointer_cast<UDPv4TransportDescriptor>(descriptor);
     if (!udp) {
       throw BusError(what + " uses a transport other than UDPv4: expected only UDPv4 on " + address);
@@ -216,16 +222,28 @@ dds::DomainParticipantQos participant_qos(const ParticipantConfig& config) {
     throw BusError("unknown network_profile '" + config.network_profile +
                    "': expected localhost or lan");
   }
+  dds::DomainParticipantQos qos;
   if (!config.profile_file.empty()) {
-    dds::DomainParticipantQos qos = file_qos(config.profile_file);
+    qos = file_qos(config.profile_file);
     // Asking for localhost with a custom file still means loopback only.
     if (config.network_profile == "localhost") {
       require_only_interface(qos, "127.0.0.1", "profile file '" + config.profile_file + "'");
     }
-    return qos;
+  } else {
+    qos = config.network_profile == "localhost" ? localhost_qos() : lan_qos(config);
   }
-  if (config.network_profile == "localhost") return localhost_qos();
-  return lan_qos(config);
+  const bool has_shm = std::any_of(qos.transport().user_transports.begin(), qos.transport().user_transports.end(),
+                                   [](const auto& d) { return std::dynamic_pointer_cast<SharedMemTransportDescriptor>(d) != nullptr; });
+  if (config.transport == "shm" && !has_shm) {
+    // First, so that a peer that has both is reached through shared memory; UDP stays for the
+    // peers that have not (another vendor, another host).
+    auto& transports = qos.transport().user_transports;
+    transports.insert(transports.begin(), std::make_shared<SharedMemTransportDescriptor>());
+    // A pinned user-data locator list holds UDP only; without one, every transport announces
+    // its own default locators (shared memory, and UDP on the whitelisted interface only).
+    qos.wire_protocol().default_unicast_locator_list.clear();
+  }
+  return qos;
 }
 
 }  // namespace tandem::bus::fastdds

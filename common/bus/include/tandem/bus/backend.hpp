@@ -72,6 +72,11 @@ struct ParticipantConfig {
   /// Hot standby sets it (control.standby.participant_lease_ms); otherwise 0. Participant::create
   /// refuses a negative one.
   int participant_lease_ms = 0;
+  /// "udp" (default): UDP on the profile's interface only. "shm": the vendor's same-host
+  /// shared-memory transport as well (host-local, nothing more leaves the machine), for the
+  /// peers that share it; the others (another vendor) still meet over UDP. A backend without
+  /// one refuses "shm" (BusError), and Participant::create refuses any other value.
+  std::string transport = "udp";
 };
 
 /// The announcement period for a participant lease (ParticipantConfig::participant_lease_ms):

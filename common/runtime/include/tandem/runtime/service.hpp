@@ -73,6 +73,8 @@ struct ServiceOptions {
   std::optional<std::string> sched_policy;
   std::optional<int> sched_priority;
   std::optional<std::vector<int>> cpus;
+  /// udp or shm (bus::ParticipantConfig::transport); empty: $TANDEM_TRANSPORT, else udp.
+  std::string transport;
 };
 
 /// The network settings a participant gets from the options and the environment; throws
