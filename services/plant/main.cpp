@@ -132,7 +132,7 @@ struct Plant {
     for (int i = 0; i < n; ++i) {
       if (held[static_cast<std::size_t>(i)]) stage.mark_held(s, i);
     }
-    for (msg::FtRaw& f : stage.sensor_messages(s)) ft_out.publish(f);
+    for (msg::FtRaw f : stage.sensor_messages(s)) ft_out.publish(f);   // a copy: publish stamps it
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
       std::lock_guard lock(mutex);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -182,8 +183,7 @@ TEST(Allocator, FeasibleRequestIsUntouched) {
   EXPECT_LT(r.unallocated.norm(), 1e-12);
   EXPECT_LT((r.allocated - w).norm(), 1e-12);
   EXPECT_LT((r.u_d - r.u_d_unsaturated).norm(), 1e-12);
-  ASSERT_EQ(r.rotor_saturated.size(), 2u);
-  for (const auto& uav : r.rotor_saturated)
+  for (const auto& uav : std::span(r.rotor_saturated.data(), 2))
     for (bool s : uav) EXPECT_FALSE(s);
 }
 

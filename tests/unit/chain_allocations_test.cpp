@@ -52,9 +52,9 @@ TEST(StepAllocations, PerStageOverAPushedFlight) {
   for (int i = 1; i <= allocator.uav_count(); ++i) agents.emplace_back(params, i);
 
   std::map<std::string, long> counted;
-  const auto count = [&](const char* stage, auto&& body) {
+  const auto count = [&](const char* stage, auto&& body) -> decltype(auto) {
     const long before = g_allocations;
-    auto result = body();
+    decltype(auto) result = body();   // a reference stays one: the stage's buffer, no copy
     const long n = g_allocations - before;   // before counted[] (its key may allocate)
     counted[stage] += n;
     return result;
@@ -63,12 +63,12 @@ TEST(StepAllocations, PerStageOverAPushedFlight) {
   for (long k = 0; k < warmup + steps; ++k) {
     if (k == warmup) counted.clear();
     const msg::PlantState state = count("plant.state_message", [&] { return plant.state_message(); });
-    const auto readings = count("plant.sensor_messages", [&] { return plant.sensor_messages(state); });
+    const auto& readings = count("plant.sensor_messages", [&]() -> const auto& { return plant.sensor_messages(state); });
     const msg::HumanWrench wrench = count("force-bridge", [&] { return bridge.step(readings, state); });
     const msg::Reference reference = count("admittance", [&] { return admittance.step(wrench); });
     const msg::AttitudeSetpoint setpoint = count("position-ctrl", [&] { return position.step(reference, state); });
     const msg::WrenchCmd command = count("attitude-ctrl", [&] { return attitude.step(setpoint, state); });
-    const auto slices = count("allocator", [&] { return allocator.step(command); });
+    const auto& slices = count("allocator", [&]() -> const auto& { return allocator.step(command); });
     std::vector<msg::RotorCmd> rotors;
     rotors.reserve(agents.size());
     for (std::size_t i = 0; i < agents.size(); ++i) {
@@ -79,11 +79,10 @@ TEST(StepAllocations, PerStageOverAPushedFlight) {
   for (const auto& [stage, n] : counted) {
     std::printf("%-24s %8.3f allocations per step\n", stage.c_str(), static_cast<double>(n) / steps);
   }
-  // The control stages compute on fixed-size Eigen types and arrays of at most kMaxUavs: none
-  // of them allocates. What still does is a message with a variable-length member (the
-  // sensors' readings, the allocator's slices): docs/realtime.md.
-  for (const char* stage : {"plant.state_message", "force-bridge", "admittance", "position-ctrl", "attitude-ctrl",
-                            "agent", "plant.apply"}) {
+  // Every stage computes on fixed-size Eigen types and arrays of at most kMaxUavs, and hands
+  // out its per-UAV messages in a buffer of its own: none of them allocates (docs/realtime.md).
+  for (const char* stage : {"plant.state_message", "plant.sensor_messages", "force-bridge", "admittance",
+                            "position-ctrl", "attitude-ctrl", "allocator", "agent", "plant.apply"}) {
     EXPECT_EQ(counted[stage], 0) << stage;
   }
 }

@@ -258,7 +258,7 @@ TEST(ForceSensing, WrongListSizesThrow) {
   EXPECT_THROW(tc::WrenchEstimator(v, s, tc::BridgeParams{}, 1e-3), std::invalid_argument);
 
   const tc::ForceSensorModel model(v, tc::SensorParams{});
-  EXPECT_THROW(model.readings(Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), {Vec3::Zero()}, {}),
+  EXPECT_THROW(model.readings(Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), std::vector<Vec3>{Vec3::Zero()}, {}),
                std::invalid_argument);
   const tc::WrenchEstimator est(v, tc::SensorParams{}, tc::BridgeParams{}, 1e-3);
   tc::WrenchEstimatorState state = est.initial_state();

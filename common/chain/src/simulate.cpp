@@ -184,7 +184,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     for (int i = 0; i < n; ++i) {
       if (hold.established(i) && !hold.live(i)) plant.mark_held(state, i);
     }
-    const std::vector<msg::FtRaw> readings = plant.sensor_messages(state);
+    const std::vector<msg::FtRaw>& readings = plant.sensor_messages(state);
 
     // Restarts of the wrench's readers that follow the person come first: the new instance
     // receives this step's wrench.

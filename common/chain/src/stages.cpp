@@ -81,10 +81,12 @@ msg::PlantState PlantStage::state_message() const {
   return m;
 }
 
-std::vector<msg::FtRaw> PlantStage::sensor_messages(const msg::PlantState& s) {
+const std::vector<msg::FtRaw>& PlantStage::sensor_messages(const msg::PlantState& s) {
   const int n = params_.plant.vehicle.uav_count();
   const auto& sp = params_.plant.sensors;
-  std::vector<Vec3> force_noise(n, Vec3::Zero()), torque_noise(n, Vec3::Zero());
+  std::array<Vec3, control::kMaxUavs> force_noise, torque_noise;
+  std::fill_n(force_noise.begin(), n, Vec3::Zero());
+  std::fill_n(torque_noise.begin(), n, Vec3::Zero());
   for (int i = 0; i < n; ++i) {
     if (sp.force_noise_std_n > 0.0) {
       for (int a = 0; a < 3; ++a) force_noise[i](a) = sp.force_noise_std_n * unit_normal_(noise_rng_);
@@ -93,9 +95,13 @@ std::vector<msg::FtRaw> PlantStage::sensor_messages(const msg::PlantState& s) {
       for (int a = 0; a < 3; ++a) torque_noise[i](a) = sp.torque_noise_std_nm * unit_normal_(noise_rng_);
     }
   }
-  const auto readings =
-      sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force_, force_noise, torque_noise);
-  std::vector<msg::FtRaw> out(n);
+  const auto count = static_cast<std::size_t>(n);
+  readings_.resize(count);
+  sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force_, std::span<const Vec3>(force_noise.data(), count),
+                    std::span<const Vec3>(torque_noise.data(), count), readings_);
+  const auto& readings = readings_;
+  std::vector<msg::FtRaw>& out = sensor_out_;
+  out.resize(count);
   for (int i = 0; i < n; ++i) {
     out[i].sensor_id = static_cast<std::uint8_t>(i + 1);
     out[i].header.step = step_;
@@ -492,7 +498,7 @@ control::FixedUavs held_of(const Msg& m, int uav_count) {
 control::FixedUavs held_uavs(const msg::PlantState& state, int uav_count) { return held_of(state, uav_count); }
 control::FixedUavs held_uavs(const msg::WrenchCmd& wrench, int uav_count) { return held_of(wrench, uav_count); }
 
-std::vector<msg::Allocation> AllocatorStage::step(const msg::WrenchCmd& wrench) const {
+const std::vector<msg::Allocation>& AllocatorStage::step(const msg::WrenchCmd& wrench) const {
   const Vec4 w(wrench.thrust_n, wrench.moment_nm[0], wrench.moment_nm[1], wrench.moment_nm[2]);
   const int n = allocator_.uav_count();
   const control::FixedUavs fixed = held_uavs(wrench, n);
@@ -507,7 +513,8 @@ std::vector<msg::Allocation> AllocatorStage::step(const msg::WrenchCmd& wrench) 
   // Each UAV's share of what could not be allocated: its slice of the unsaturated solution
   // minus what it was given.
   const control::PerUavVector missing = r.u_d_unsaturated - r.u_d;
-  std::vector<msg::Allocation> out(n);
+  std::vector<msg::Allocation>& out = out_;
+  out.resize(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
     msg::Allocation& a = out[i];
     a.uav_id = static_cast<std::uint8_t>(i + 1);

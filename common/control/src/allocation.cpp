@@ -158,7 +158,7 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
   result.u_d_unsaturated = pseudo_inverse(wrench);
   const PerUavMatrix& t = wrench_to_rotor_thrusts_;
   const PerUavVector f_unsat = t * wrench;
-  result.rotor_saturated.assign(static_cast<std::size_t>(n), {});
+  result.rotor_saturated = {};
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < 4; ++j) {
       const double f = f_unsat(4 * i + j);
@@ -199,7 +199,7 @@ AllocationResult Allocator::allocate(const Vec4& wrench) const {
 
   const Vec4 feasible(thrust, a * wrench(1), a * wrench(2), b * wrench(3));
   result.u_d = pinv_ * feasible;
-  result.allocated = lambda_ * result.u_d;
+  result.allocated.noalias() = lambda_ * result.u_d;   // into the Vec4: no dynamic temporary
   result.unallocated = result.requested - result.allocated;
   return result;
 }
@@ -227,7 +227,7 @@ Allocator::Around Allocator::around(const FixedUavs& fixed) const {
     }
   }
   // eq. contro_input: what the fixed UAVs contribute to [U_th, U_m].
-  a.w_fixed = lambda_ * a.u_fixed;
+  a.w_fixed.noalias() = lambda_ * a.u_fixed;
   const int m = a.free_count;
   if (m == 0) return a;
   // eq. optim_cont_final over the free columns: u_free = G^-2 L^T (L G^-2 L^T)^-1 (w - w_fixed).
@@ -302,7 +302,7 @@ AllocationResult Allocator::allocate_around(const Vec4& wrench, const FixedUavs&
   const int m = s.free_count;
   AllocationResult result;
   result.requested = wrench;
-  result.rotor_saturated.assign(static_cast<std::size_t>(n), {});
+  result.rotor_saturated = {};
   if (m == 0) {
     result.u_d = result.u_d_unsaturated = s.u_fixed;
     result.allocated = s.w_fixed;
@@ -349,7 +349,7 @@ AllocationResult Allocator::allocate_around(const Vec4& wrench, const FixedUavs&
     result.u_d.segment<4>(4 * i) = u_free.segment<4>(4 * j);
     result.u_d_unsaturated.segment<4>(4 * i) = u_free_unsat.segment<4>(4 * j);
   }
-  result.allocated = lambda_ * result.u_d;
+  result.allocated.noalias() = lambda_ * result.u_d;   // into the Vec4: no dynamic temporary
   result.unallocated = result.requested - result.allocated;
   return result;
 }

@@ -71,15 +71,23 @@ std::vector<FtReading> ForceSensorModel::readings(const Vec3& attitude_rad,
                                                   const Vec3& human_force_n,
                                                   const std::vector<Vec3>& force_noise,
                                                   const std::vector<Vec3>& torque_noise) const {
+  std::vector<FtReading> out(static_cast<std::size_t>(vehicle_.uav_count()));
+  readings(attitude_rad, accel_mps2, human_force_n, force_noise, torque_noise, out);
+  return out;
+}
+
+void ForceSensorModel::readings(const Vec3& attitude_rad, const Vec3& accel_mps2, const Vec3& human_force_n,
+                                std::span<const Vec3> force_noise, std::span<const Vec3> torque_noise,
+                                std::span<FtReading> out) const {
   constexpr const char* where = "ForceSensorModel::readings";
   const int n = vehicle_.uav_count();
   // Empty noise lists mean noise-free readings.
   if (!force_noise.empty()) require_size(where, "force_noise", force_noise.size(), n);
   if (!torque_noise.empty()) require_size(where, "torque_noise", torque_noise.size(), n);
+  require_size(where, "out", out.size(), n);
 
   const Eigen::Matrix3d R = rotation_body_to_world(attitude_rad);
   const Vec3 share = share_world(vehicle_, accel_mps2, human_force_n);
-  std::vector<FtReading> out(static_cast<std::size_t>(n));
   for (std::size_t i = 0; i < out.size(); ++i) {
     FtReading r = ideal_reading(vehicle_, sensors_.mounting_yaw_rad[i], i, R, share);
     // Bias and noise live in the sensor frame, so they are added after the rotation.
@@ -89,7 +97,6 @@ std::vector<FtReading> ForceSensorModel::readings(const Vec3& attitude_rad,
     if (!torque_noise.empty()) r.torque_nm += torque_noise[i];
     out[i] = r;
   }
-  return out;
 }
 
 WrenchEstimator::WrenchEstimator(const VehicleParams& model, const SensorParams& sensor_geometry,

@@ -58,8 +58,9 @@ class PlantStage {
   /// The state of the current step (with the measured accelerations).
   msg::PlantState state_message() const;
   /// Every sensor's raw reading for the current step, given this step's state_message() (draws
-  /// the sensor noise: call once per step).
-  std::vector<msg::FtRaw> sensor_messages(const msg::PlantState& state);
+  /// the sensor noise: call once per step). The stage's own buffer, valid until the next call
+  /// (no allocation per step).
+  const std::vector<msg::FtRaw>& sensor_messages(const msg::PlantState& state);
   /// The human force applied during the current step (world frame).
   const Vec3& human_force() const { return human_force_; }
   /// Apply one rotor command per UAV (any order; ids 1..N each exactly once) for the current
@@ -87,6 +88,8 @@ class PlantStage {
   Vec3 human_force_ = Vec3::Zero();      // of the current step
   std::mt19937_64 noise_rng_;
   std::normal_distribution<double> unit_normal_{0.0, 1.0};
+  std::vector<msg::FtRaw> sensor_out_;              // sensor_messages()'s buffer
+  std::vector<control::FtReading> readings_;        // and its readings
 };
 
 /// Force bridge: tares the sensors, compensates the payload's gravity and inertia from the
@@ -221,11 +224,13 @@ control::FixedUavs held_uavs(const msg::WrenchCmd& wrench, int uav_count);
 class AllocatorStage {
  public:
   explicit AllocatorStage(const control::Params& params);
-  std::vector<msg::Allocation> step(const msg::WrenchCmd& wrench) const;
+  /// One sample per UAV: the stage's own buffer, valid until the next call (no allocation per step).
+  const std::vector<msg::Allocation>& step(const msg::WrenchCmd& wrench) const;
   int uav_count() const { return allocator_.uav_count(); }
 
  private:
   control::Allocator allocator_;
+  mutable std::vector<msg::Allocation> out_;   // step()'s buffer
 };
 
 /// One quadrotor's actuator agent: its slice of u_d* through its mixer to rotor speeds.

@@ -27,7 +27,8 @@ struct AllocationResult {
   bool thrust_capped = false;
   /// Per UAV and rotor: true where the pseudo-inverse solution needed a rotor thrust outside
   /// [k_f w_min^2, k_f w_max^2].
-  std::vector<std::array<bool, 4>> rotor_saturated;
+  /// The first uav_count() entries are meaningful (a fixed array: no allocation per step).
+  std::array<std::array<bool, 4>, kMaxUavs> rotor_saturated{};
 };
 
 /// UAVs whose u_d is fixed, not allocated: a UAV whose agent is lost flies its held rotor

@@ -29,7 +29,12 @@ class ForceSensorModel {
  public:
   ForceSensorModel(const VehicleParams& vehicle, const SensorParams& sensors);
   /// Noise-free-plus-bias readings of every sensor, plus the given noise samples
-  /// (force_noise[i], torque_noise[i], already scaled; an empty list means no noise).
+  /// (force_noise[i], torque_noise[i], already scaled; an empty list means no noise), into
+  /// `out` (one entry per sensor): no allocation, for the plant's step.
+  void readings(const Vec3& attitude_rad, const Vec3& accel_mps2, const Vec3& human_force_n,
+                std::span<const Vec3> force_noise, std::span<const Vec3> torque_noise,
+                std::span<FtReading> out) const;
+  /// The same, returned.
   std::vector<FtReading> readings(const Vec3& attitude_rad, const Vec3& accel_mps2,
                                   const Vec3& human_force_n, const std::vector<Vec3>& force_noise,
                                   const std::vector<Vec3>& torque_noise) const;
