@@ -494,19 +494,15 @@ class Bench:
                                         if mode == "lockstep" else realtime_figures(run, with_percentiles=False))
             entry = {}
             for variant, runs in results.items():
-                good = [r for r in runs if "error" not in r]
-                if not good:
-                    entry[variant] = runs[0] if runs else {"error": "not run"}
-                    continue
                 key = (lambda r: r["steps_per_s"]) if mode == "lockstep" else (lambda r: r["latency_us"]["p50"])
-                good.sort(key=key)
-                chosen = dict(good[len(good) // 2])
-                chosen["runs"] = len(good)
+                chosen, good = median_run(runs, key)
+                entry[variant] = chosen
+                if not good:
+                    continue
                 chosen["cpu_us_per_step_each_run"] = [(r.get("process_totals") or {}).get("cpu_us_per_step")
                                                       for r in good]
                 if mode == "lockstep":
                     chosen["steps_per_s_each_run"] = [r["steps_per_s"] for r in good]
-                entry[variant] = chosen
             out["runs"][name] = entry
         return out
 
@@ -539,22 +535,18 @@ class Bench:
                 results[variant].append(figures)
             entry = {}
             for variant, runs in results.items():
-                good = [r for r in runs if "error" not in r]
-                if not good:
-                    entry[variant] = runs[0] if runs else {"error": "not run"}
-                    continue
                 key = ((lambda r: -r["steps_per_s"]) if mode == "lockstep"
                        else (lambda r: r["deadline_miss_percent"]))
-                good.sort(key=key)
-                chosen = dict(good[len(good) // 2])
-                chosen["runs"] = len(good)
+                chosen, good = median_run(runs, key)
+                entry[variant] = chosen
+                if not good:
+                    continue
                 if mode == "lockstep":
                     chosen["steps_per_s_each_run"] = [r["steps_per_s"] for r in good]
                 else:
                     chosen["deadline_miss_percent_each_run"] = [r["deadline_miss_percent"] for r in good]
                     chosen["p99_us_each_run"] = [r["latency_us"]["p99"] for r in good]
                     chosen["max_us_each_run"] = [r["latency_us"]["max"] for r in good]
-                entry[variant] = chosen
             out["runs"][name] = entry
         return out
 
@@ -602,6 +594,17 @@ class Bench:
 
 class BenchError(Exception):
     pass
+
+
+def median_run(runs, key):
+    """(the run with the median `key` among those without an error, with `runs`: how many
+    they were; those runs sorted by key). Without any: (the first error, or "not run"; [])."""
+    good = sorted((r for r in runs if "error" not in r), key=key)
+    if not good:
+        return (runs[0] if runs else {"error": "not run"}), []
+    chosen = dict(good[len(good) // 2])
+    chosen["runs"] = len(good)
+    return chosen, good
 
 
 class ProcessSampler:
