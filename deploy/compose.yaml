@@ -24,11 +24,12 @@ x-service: &service
   init: true          # so that `down` does not wait for the stop timeout
   restart: "no"
   # Real-time scheduling (config/scheduling.yaml, docs/realtime.md): SCHED_FIFO and locked
-  # memory inside the container; without these, each service warns once and runs normally.
+  # memory inside the container. The capabilities make rtprio and memlock limits needless
+  # (and `ulimits` made runc refuse to start the containers here). A kernel with real-time
+  # group scheduling also needs a real-time budget for the container's cgroup (podman
+  # --cpu-rt-runtime; podman-compose 1.0.3 has no key for it): without one, each service
+  # warns once and runs with the normal scheduler.
   cap_add: [SYS_NICE, IPC_LOCK]
-  ulimits:
-    rtprio: 99
-    memlock: -1
   environment:
     TANDEM_DDS: "${TANDEM_DDS:-cyclonedds}"
     TANDEM_DOMAIN_ID: "${TANDEM_DOMAIN_ID:-0}"

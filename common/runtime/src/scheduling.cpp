@@ -22,6 +22,7 @@ namespace tandem::runtime {
 namespace {
 
 constexpr int kCapIpcLock = 14;   // linux/capability.h
+constexpr int kCapSysNice = 23;
 
 /// Whether the effective capability set (/proc/self/status CapEff) holds `cap`.
 bool has_capability(int cap) {
@@ -155,7 +156,7 @@ SchedulingOutcome apply_scheduling(const SchedulingRequest& request) {
     if (!memlock_unlimited() && !has_capability(kCapIpcLock)) {
       // MCL_FUTURE under a limit would make a later allocation fail instead of the lock.
       outcome.warnings.push_back("memory not locked: needs CAP_IPC_LOCK or an unlimited memlock limit, which is " +
-                                 limit_text(RLIMIT_MEMLOCK, " KiB", 1024) + " (compose: ulimits memlock: -1); running unlocked");
+                                 limit_text(RLIMIT_MEMLOCK, " KiB", 1024) + " (compose: cap_add IPC_LOCK); running unlocked");
     } else if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
       outcome.warnings.push_back(std::string("memory not locked: mlockall: ") + std::strerror(errno));
     } else {
@@ -171,9 +172,14 @@ SchedulingOutcome apply_scheduling(const SchedulingRequest& request) {
     if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
       const int error = errno;
       std::string why = std::strerror(error);
-      if (error == EPERM) {
+      if (error == EPERM && has_capability(kCapSysNice)) {
+        // Allowed by capability, refused by the kernel: real-time group scheduling, and this
+        // process's cgroup has no real-time budget (a container's, by default).
+        why += "; the process has CAP_SYS_NICE, so its cgroup has no real-time budget: cpu.rt_runtime_us 0 "
+               "(a container: podman --cpu-rt-runtime)";
+      } else if (error == EPERM) {
         why += "; needs CAP_SYS_NICE or an rtprio limit >= " + std::to_string(request.priority) + ", which is " +
-               limit_text(RLIMIT_RTPRIO, "") + "; compose: cap_add SYS_NICE and ulimits rtprio";
+               limit_text(RLIMIT_RTPRIO, "") + "; compose: cap_add SYS_NICE";
       }
       outcome.warnings.push_back("real-time scheduling not available: SCHED_FIFO priority " +
                                  std::to_string(request.priority) + " refused (" + why +
