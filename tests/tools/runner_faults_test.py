@@ -400,7 +400,12 @@ class RunFaultTest(FaultCase):
         with open(os.path.join(self.out, "faults.json")) as handle:
             (entry,) = json.load(handle)["faults"]
         self.assertEqual((entry["kind"], entry["fired_t_s"]), ("restart", None))
-        self.assertIn("not fired: sim time reached only 5.", entry["detail"])
+        # The last clock the runner saw: the fake plant ends at 5 s, but it writes its clock
+        # every 10 ms of wall time at 10x, so a descheduled moment (a real-time flight of a
+        # test beside it) moves its last value past 5 s; it stays far below the fault's 100 s.
+        match = re.fullmatch(r"not fired: sim time reached only (\d+\.\d{3}) s", entry["detail"])
+        self.assertIsNotNone(match, entry["detail"])
+        self.assertTrue(5.0 <= float(match.group(1)) < 100.0, entry["detail"])
         self.assertIn("summary.json is not a JSON object; the faults are in", result.stderr)
 
     def test_an_untargeted_crash_still_fails_the_run(self):
