@@ -17,6 +17,10 @@ def default_params():
     return os.path.join(REPO_DIR, "config", "default.yaml")
 
 
+def scheduling_plan():
+    return os.path.join(REPO_DIR, "config", "scheduling.yaml")
+
+
 def bin_dir(invoked_as):
     """$TANDEM_BIN_DIR, else the directory of the path the command was invoked as.
 

@@ -9,7 +9,7 @@ from .command import Subcommand
 from .errors import RunFailure
 from .plan import build_plan, prepare_out_dir
 from .signals import StopSignals
-from .supervisor import POLL_S, Supervisor
+from .supervisor import POLL_S, Supervisor, outrank_the_chain
 
 DEFAULT_TIMEOUT_S = 600.0
 # Another service may finish cleanly a moment before the plant does (at the end of the
@@ -62,6 +62,7 @@ def run(args):
     network = (_place_on_hosts(plan, layout, out_dir, paths.bin_dir(args.invoked_as))
                if layout else None)
     supervisor = Supervisor(plan.services, final_on_success={plan.plant})
+    outrank_the_chain(paths.scheduling_plan())
     injector = fault.Injector(supervisor, fault.clock_path_of(plan), faults,
                               log=lambda message: _note(args, message), network=network)
     injector.log_dir = os.path.join(out_dir, "logs")

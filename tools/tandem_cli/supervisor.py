@@ -183,6 +183,27 @@ class Exit:
         self.description = service.describe_exit()
 
 
+def outrank_the_chain(plan_path):
+    """The supervisor itself SCHED_FIFO one above the highest priority of the scheduling plan
+    (config/scheduling.yaml), where allowed: it fires the faults and stops the system, and a
+    chain at full lockstep speed on every core would otherwise delay both (a kill fired at
+    sim time t landed tens of steps later). SCHED_RESET_ON_FORK: the services start with
+    the normal scheduler and apply their own plan. Returns the priority, or None where the
+    system refuses (the services then run unprivileged too, and say so)."""
+    try:
+        import yaml  # python3-yaml
+
+        with open(plan_path, encoding="utf-8") as handle:
+            plan = yaml.safe_load(handle)
+        if plan.get("policy") != "fifo" or os.environ.get("TANDEM_SCHED_POLICY") == "other":
+            return None
+        priority = max(int(s.get("priority", 0)) for s in plan["services"].values()) + 1
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
+        return priority
+    except (ImportError, OSError, KeyError, TypeError, ValueError, AttributeError):
+        return None
+
+
 class Supervisor:
     def __init__(self, specs, final_on_success=()):
         """specs in start order; a clean exit of a service in final_on_success is never

@@ -17,7 +17,7 @@ from .compose import project_name
 from .errors import RunFailure, UsageError
 from .plan import Plan, build_plan, compose_path, prepare_out_dir
 from .signals import StopSignals
-from .supervisor import POLL_S, Supervisor, stop_process_groups
+from .supervisor import POLL_S, Supervisor, outrank_the_chain, stop_process_groups
 
 UP_READY_TIMEOUT_S = 15.0
 DOWN_TIMEOUT_S = 15.0  # the supervisor's stop sequence takes at most about 7 s
@@ -144,6 +144,7 @@ def run_supervise(args):
         raise UsageError(f"{args.state_dir}: no readable {state.PLAN_FILE}")
     plan = Plan.from_dict(plan_data)
     supervisor = Supervisor(plan.services)
+    outrank_the_chain(paths.scheduling_plan())
     injector = fault.Injector(supervisor, fault.clock_path_of(plan), log=_log)
     rejected = {}  # chaos request -> why the supervisor could not take it
     header = {"project": plan.project, "domain": plan.domain, "out_dir": plan.out_dir,
