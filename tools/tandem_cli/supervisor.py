@@ -195,9 +195,20 @@ def outrank_the_chain(plan_path):
 
         with open(plan_path, encoding="utf-8") as handle:
             plan = yaml.safe_load(handle)
-        if plan.get("policy") != "fifo" or os.environ.get("TANDEM_SCHED_POLICY") == "other":
+        policy = plan.get("policy")
+        priorities = {kind: int(s.get("priority", 0)) for kind, s in plan["services"].items()}
+        # The services' overlay ($TANDEM_SCHED_CONFIG) may raise a priority: outrank that too.
+        # A bad overlay is the services' to report (exit code 2 naming the key).
+        if os.environ.get("TANDEM_SCHED_CONFIG"):
+            with open(os.environ["TANDEM_SCHED_CONFIG"], encoding="utf-8") as handle:
+                overlay = yaml.safe_load(handle) or {}
+            policy = overlay.get("policy", policy)
+            for kind, s in (overlay.get("services") or {}).items():
+                if "priority" in (s or {}):
+                    priorities[kind] = int(s["priority"])
+        if policy != "fifo" or os.environ.get("TANDEM_SCHED_POLICY") == "other":
             return None
-        priority = max(int(s.get("priority", 0)) for s in plan["services"].values()) + 1
+        priority = min(max(priorities.values()) + 1, 99)
         os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
         return priority
     except (ImportError, OSError, KeyError, TypeError, ValueError, AttributeError):
