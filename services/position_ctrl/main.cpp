@@ -2,12 +2,13 @@
 // If the reference goes stale (admittance lost) it goes on from the last reference with the
 // admittance's model and the person's wrench (it follows the person, tandem/human_wrench) and
 // blends the returning admittance's back in (docs/failsafe.md);
-// it publishes its own state (K_v hat, command filter) on a TRANSIENT_LOCAL topic and resumes
+// it publishes its own state (K_v hat, command filter and its compensation) on a TRANSIENT_LOCAL topic and resumes
 // from it after a restart. Wiring only; the controller is chain::PositionStage.
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
 #include "tandem/chain/lost_uav.hpp"
+#include "tandem/chain/standby_sync.hpp"
 #include "tandem/runtime/hot_path.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/standby.hpp"
@@ -97,17 +98,26 @@ struct Position {
     // A lost agent: the reference comes to rest, descends and lands (chain::LostUavLanding).
     const msg::Reference r = lost_uav.step(*selected, *latest_state);
     for (const chain::Transition& t : lost_uav.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
-    // Hot standby: a backup continues from the primary's state after the previous step.
-    if (ctx.backup()) if (const auto primary = primary_state.of_step(k - 1)) stage.restore(*primary);
+    // Hot standby: a backup continues from the primary's state after the previous step, and in
+    // lockstep publishes only the steps whose state is the primary's (chain::StandbySync).
+    bool in_step = true;
+    if (ctx.backup()) {
+      const auto primary = primary_state.of_step(k - 1);
+      if (primary) stage.restore(*primary);
+      const bool was_in_step = sync.in_step();
+      if (lockstep && !sync.before_step(k, primary.has_value())) {
+        in_step = false;
+        if (was_in_step || sync.withheld() == 1) ctx.log().warn("step {}: out of step with the primary, outputs withheld until its state comes", k);
+        ctx.set_detail("standby: steps withheld " + std::to_string(sync.withheld()));
+      }
+    }
     msg::AttitudeSetpoint sp = stage.step(r, *latest_state);
-    out.publish(sp);
-    msg::PositionCtrlState st;
-    st.header.step = k;
-    st.kv_hat = chain::to_array(stage.controller_state().kv_hat);
-    st.filter_value_rad = chain::to_array(stage.filter_state().value);
-    st.filter_rate_radps = chain::to_array(stage.filter_state().rate);
-    state_out.publish(st);
-    standby.published([this, sp]() mutable { out.publish(sp); });
+    if (in_step) {
+      out.publish(sp);
+      msg::PositionCtrlState st = stage.published_state(k);
+      state_out.publish(st);
+      standby.published([this, sp]() mutable { out.publish(sp); });
+    }
     done_step = k;
   }
 
@@ -137,6 +147,7 @@ struct Position {
   long long done_step = -1;
   std::optional<control::Vec3> restored_kv;
   runtime::RecentSamples<msg::PositionCtrlState> primary_state;   // a backup follows it
+  chain::StandbySync sync;                                         // and publishes only in step
   runtime::StandbyRepublisher standby{ctx, mutex};                  // last: stops first
 };
 }  // namespace

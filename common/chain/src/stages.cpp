@@ -393,6 +393,19 @@ void PositionStage::restore(const msg::PositionCtrlState& published) {
   controller_state_.kv_hat = vec(published.kv_hat);
   filter_state_.value = vec(published.filter_value_rad);
   filter_state_.rate = vec(published.filter_rate_radps);
+  controller_state_.compensation_position_m = vec(published.compensation_position_m);
+  controller_state_.compensation_velocity_mps = vec(published.compensation_velocity_mps);
+}
+
+msg::PositionCtrlState PositionStage::published_state(long long step) const {
+  msg::PositionCtrlState st;
+  st.header.step = step;
+  st.kv_hat = to_array(controller_state_.kv_hat);
+  st.filter_value_rad = to_array(filter_state_.value);
+  st.filter_rate_radps = to_array(filter_state_.rate);
+  st.compensation_position_m = to_array(controller_state_.compensation_position_m);
+  st.compensation_velocity_mps = to_array(controller_state_.compensation_velocity_mps);
+  return st;
 }
 
 msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const msg::PlantState& state) {

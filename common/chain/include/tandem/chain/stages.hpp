@@ -189,9 +189,11 @@ class PositionStage {
   control::Vec3 accel_for_attitude(const msg::PlantState& state) const {
     return controller_.accel_for_attitude(to_vec3(state.attitude_rad), to_vec3(state.velocity_mps), state.accel_mps2[2]);
   }
-  /// The whole state a standby follows (K_v hat and the command filter) from its message: after
-  /// it, this stage continues exactly as the stage that published it.
+  /// The whole state a standby follows (K_v hat, the command filter and its compensation) from
+  /// its message: after it, this stage continues exactly as the stage that published it.
   void restore(const msg::PositionCtrlState& published);
+  /// This stage's whole state after `step`, as restore() takes it.
+  msg::PositionCtrlState published_state(long long step) const;
 
  private:
   control::PositionController controller_;
