@@ -13,7 +13,15 @@ add_custom_command(
   COMMAND ${Python3_EXECUTABLE} ${TANDEM_IDLGEN_DIR}/emit_app.py --out ${msg_header} ${TANDEM_IDL_FILES}
   DEPENDS ${TANDEM_IDL_FILES} ${TANDEM_IDLGEN_SCRIPTS}
   COMMENT "Generating tandem/msg/messages.hpp from the IDL")
-add_custom_target(tandem_msgs_gen DEPENDS ${msg_header})
+# The IDL text itself, for what carries it on: a recording's schemas and metadata, so that a
+# reader decodes a sample with the definitions it was encoded with.
+set(idl_text_header ${CMAKE_CURRENT_BINARY_DIR}/include/tandem/msg/idl_text.hpp)
+add_custom_command(
+  OUTPUT ${idl_text_header}
+  COMMAND ${Python3_EXECUTABLE} ${TANDEM_IDLGEN_DIR}/emit_idl_text.py --out ${idl_text_header} ${TANDEM_IDL_FILES}
+  DEPENDS ${TANDEM_IDL_FILES} ${TANDEM_IDLGEN_DIR}/emit_idl_text.py
+  COMMENT "Generating tandem/msg/idl_text.hpp from the IDL")
+add_custom_target(tandem_msgs_gen DEPENDS ${msg_header} ${idl_text_header})
 add_library(tandem_msgs INTERFACE)
 add_dependencies(tandem_msgs tandem_msgs_gen)
 target_include_directories(tandem_msgs INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/include)

@@ -1,16 +1,19 @@
 // tandem-recorder: subscribes to every topic of the system and writes each sample, CDR-encoded
-// with its receive time and source timestamp, into a recording in rosbag2's SQLite layout
-// (docs/recording.md). In a `tandem run --record FILE` every writer and the plant wait for it,
+// with its receive time and source timestamp, into a recording: MCAP (.mcap) or rosbag2's
+// SQLite layout (.db3), by the file's extension (docs/recording.md). In a `tandem run --record FILE` every writer and the plant wait for it,
 // so that the recording starts with step 0.
 #include <algorithm>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/msg/idl_text.hpp"
 #include "tandem/record/cdr.hpp"
-#include "tandem/record/recording.hpp"
+#include "tandem/record/mcap.hpp"
+#include "tandem/record/writer.hpp"
 #include "tandem/runtime/service.hpp"
 
 using namespace tandem;
@@ -34,10 +37,11 @@ std::string qos_yaml(const bus::Qos& q) {
 
 // The handlers share the writer: the readers (owned by the context) outlive the body.
 template <class T>
-void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::RecordingWriter>& rec,
+void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::Writer>& rec,
                   const std::string& topic, int writers) {
   const bus::Qos q = reader_qos(topic, ctx.mode(), ctx.params().control.rate_hz);
-  const int id = rec->add_topic(topic, T::kTypeName, qos_yaml(q));
+  static const std::string idl = record::omgidl_schema_text();
+  const int id = rec->add_topic({topic, T::kTypeName, qos_yaml(q), idl});
   ctx.subscribe_raw<T>(topic, writers, q, [rec, id](const T& sample, const bus::SampleInfo& info) {
     rec->add_sample(id, info.reception_ns ? info.reception_ns : runtime::wall_clock_ns(), info.source_timestamp_ns,
                    record::encode_cdr(sample));
@@ -49,7 +53,7 @@ nlohmann::json metadata(runtime::ServiceContext& ctx) {
   const chain::FlightLog log(p, control::Scenario{});
   nlohmann::json idl = nlohmann::json::object();
   for (const auto& [file, text] : msg::kIdlFiles) idl[file] = text;
-  return {{"recorder", ctx.name()},
+  nlohmann::json meta{{"recorder", ctx.name()},
           {"vendor", std::string(bus::to_string(ctx.participant().vendor()))},
           {"library", ctx.participant().library_version()},
           {"mode", runtime::to_string(ctx.mode())},
@@ -60,21 +64,35 @@ nlohmann::json metadata(runtime::ServiceContext& ctx) {
           {"trajectory_every_steps", log.log_every_steps()},
           {"trajectory_columns", log.columns()},
           {"idl", idl}};
+  // The run (tandem run/up set it): vendors, parameter overrides, commit; and the texts of the
+  // scenario and the parameters it flew.
+  if (const char* run = std::getenv("TANDEM_RUN_METADATA")) {
+    const auto given = nlohmann::json::parse(run, nullptr, false);
+    if (given.is_object()) meta.update(given);
+  }
+  for (const auto& [key, variable] : {std::pair{"scenario", "TANDEM_SCENARIO"}, std::pair{"parameters", "TANDEM_PARAMS"}}) {
+    const char* path = std::getenv(variable);
+    if (!path || !*path) continue;
+    std::ifstream in(path);
+    std::stringstream text;
+    if (in && (text << in.rdbuf())) meta[key] = text.str(), meta[std::string(key) + "_file"] = path;
+  }
+  return meta;
 }
 }  // namespace
 
 int main(int argc, char** argv) {
-  runtime::ServiceMain svc("recorder", "tandem-recorder: records every topic into a rosbag2-layout SQLite file (.db3)");
+  runtime::ServiceMain svc("recorder", "tandem-recorder: records every topic into an MCAP file (.mcap) or a rosbag2-layout SQLite file (.db3)");
   std::string output;
   bool no_wait = false;
   double drain_s = 0.3;
-  svc.cli().add_option("--output,-o", output, "the recording to write (replaced if it exists)")->required();
+  svc.cli().add_option("--output,-o", output, "the recording to write, .mcap or .db3 (replaced if it exists)")->required();
   svc.cli().add_flag("--no-wait", no_wait, "ready at once, without waiting for the chain's writers (to join a running system)");
   svc.cli().add_option("--drain-s", drain_s, "on stop, keep recording until no sample came for this long (at most 5x)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   return svc.run(argc, argv, [&](runtime::ServiceContext& ctx) {
-    auto rec = std::make_shared<record::RecordingWriter>(output);
+    std::shared_ptr<record::Writer> rec = record::open_writer(output);
     const int n = ctx.params().plant.vehicle.uav_count();
     const auto w = [no_wait](int count) { return no_wait ? 0 : count; };
     record_topic<msg::PlantState>(ctx, rec, topics::state, w(1));

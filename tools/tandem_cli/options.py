@@ -5,6 +5,10 @@ import os
 
 from .errors import UsageError
 
+# `--record` without a file: this name in the run's --out directory.
+DEFAULT_RECORDING = "recording.mcap"
+RECORDING_EXTENSIONS = (".mcap", ".db3")
+
 VENDORS = ("fastdds", "cyclonedds")
 # Cyclone DDS by default: on the reference machine its lockstep loop runs about 2.8x faster
 # (docs/benchmarks.md) and it rejects a bad configuration loudly.
@@ -53,10 +57,11 @@ def add_system_options(parser, out_required):
                         help="DDS Security with the keystore DIR ('tandem keystore create'): "
                              "each service runs as its own identity with only the topics its "
                              "x-tandem block lists; single-vendor only (docs/security.md)")
-    parser.add_argument("--record", metavar="FILE",
-                        help="also start the recorder, writing every topic to FILE (rosbag2 "
-                             "SQLite layout, see docs/recording.md); the run starts once it is "
-                             "matched")
+    parser.add_argument("--record", metavar="FILE", nargs="?", const=DEFAULT_RECORDING,
+                        help="also start the recorder, writing every topic to FILE: MCAP for "
+                             ".mcap (the default, DIR/recording.mcap when FILE is left out), "
+                             "rosbag2's SQLite layout for .db3 (docs/recording.md); the run "
+                             "starts once it is matched")
 
 
 def add_fault_option(parser):

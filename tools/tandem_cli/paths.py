@@ -42,3 +42,19 @@ def state_dir(project, domain):
     if explicit:
         return os.path.abspath(explicit)
     return os.path.join(state_root(), f"{project}-{domain}")
+
+
+def source_commit():
+    """The commit of the source tree the tools run from ("<hash>", "<hash>-dirty" with
+    uncommitted changes), or None outside a git checkout."""
+    import subprocess
+    try:
+        head = subprocess.run(["git", "-C", REPO_DIR, "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", REPO_DIR, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None

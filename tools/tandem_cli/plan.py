@@ -1,6 +1,7 @@
 """From options and the compose file to a launch plan: for each service, in start order, the
 exact argv, the environment additions, the DDS vendor, the restart policy and the log file."""
 
+import json
 import os
 from dataclasses import asdict, dataclass
 
@@ -77,8 +78,9 @@ def build_plan(args, out_dir):
     bin_dir = paths.bin_dir(args.invoked_as)
     specs = []
     if record:
+        run_vendors = {name: vendors.get(name, default_vendor) for name in compose.services}
         specs.append(_recorder_spec(args, record, run_env, vendors.get(RECORDER, default_vendor),
-                                    bin_dir, overrides, out_dir, domain))
+                                    bin_dir, overrides, out_dir, domain, run_vendors))
     for name in compose.start_order():
         service = compose.services[name]
         vendor = vendors.get(name, default_vendor)
@@ -124,18 +126,27 @@ def _secure_dir(args, compose, vendors, default_vendor, domain):
     return secure_dir
 
 
-def _recorder_spec(args, record, run_env, vendor, bin_dir, overrides, out_dir, domain):
+def _recorder_spec(args, record, run_env, vendor, bin_dir, overrides, out_dir, domain, run_vendors):
     """The recorder, started first: it is matched with every writer before the plant starts."""
+    if record == options.DEFAULT_RECORDING:
+        record = os.path.join(out_dir, record)
     path = os.path.abspath(record)   # the recorder creates missing directories
     if os.path.isdir(path):
         raise UsageError(f"--record {record!r}: is a directory; expected a file name")
+    if os.path.splitext(path)[1] not in options.RECORDING_EXTENSIONS:
+        raise UsageError(f"--record {record!r}: extension {os.path.splitext(path)[1]!r}: expected "
+                         f".mcap (MCAP) or .db3 (rosbag2's SQLite layout)")
     argv = [executable(RECORDER, RECORDER_PROGRAM, bin_dir), "--params", run_env["TANDEM_PARAMS"],
             "--mode", run_env["TANDEM_MODE"], "--output", path, "--dds", vendor]
     for pair in overrides:
         argv += ["--set", pair]
     if args.log_level:
         argv += ["--log-level", args.log_level]
-    env = {**run_env, "TANDEM_DOMAIN_ID": str(domain), "TANDEM_DDS": vendor}
+    # What the recording's metadata says about the run (the recorder adds the scenario's and the
+    # parameters' text from TANDEM_SCENARIO and TANDEM_PARAMS).
+    run_metadata = {"vendors": run_vendors, "overrides": list(overrides), "commit": paths.source_commit()}
+    env = {**run_env, "TANDEM_DOMAIN_ID": str(domain), "TANDEM_DDS": vendor,
+           "TANDEM_RUN_METADATA": json.dumps(run_metadata)}
     return ServiceSpec(name=RECORDER, argv=argv, env=env, vendor=vendor, restart=RestartPolicy(),
                        log_path=os.path.join(out_dir, "logs", f"{RECORDER}.log"))
 

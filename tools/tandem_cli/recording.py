@@ -1,5 +1,5 @@
-"""Reading a Tandem recording: rosbag2's SQLite layout (tables topics, messages, metadata)
-holding CDR samples (docs/recording.md), decoded with the IDL the recording carries (or the
+"""Reading a Tandem recording: MCAP (tools/tandem_cli/mcap.py) or rosbag2's SQLite layout
+(tables topics, messages, metadata), holding CDR samples (docs/recording.md), decoded with the IDL the recording carries (or the
 repository's idl/ when it carries none) through tools/idlgen/idlparse.py -- the same parser
 that generates the C++ structs, so there is one description of every message.
 
@@ -14,6 +14,7 @@ import struct
 import sys
 import tempfile
 
+from . import mcap
 from .errors import TandemError, UsageError
 from .paths import REPO_DIR, TOOLS_DIR
 
@@ -129,12 +130,53 @@ class Recording:
         self.path = path
         if not os.path.isfile(path):
             raise UsageError(f"recording {path!r}: no such file")
+        with open(path, "rb") as f:
+            is_mcap = f.read(len(mcap.MAGIC)) == mcap.MAGIC
+        self._mcap = None
+        if is_mcap:
+            self._open_mcap(path)
+        else:
+            self._open_sqlite(path)
+        self.tandem = self.metadata.get("tandem", {})
+        self._structs = self._load_idl()
+        self._layouts = {}
+
+    def _open_mcap(self, path):
+        try:
+            self._mcap = mcap.McapFile(path)
+        except mcap.McapError as error:
+            raise RecordingError(f"recording {path!r}: {error}") from None
+        except OSError as error:
+            raise RecordingError(f"recording {path!r}: {error.strerror}") from None
+        self.format = "mcap"
+        self.metadata = {}
+        for name, entries in self._mcap.metadata.items():
+            # The recorder writes strings as they are and everything else as JSON text.
+            decoded = {}
+            for key, value in entries.items():
+                try:
+                    decoded[key] = json.loads(value)
+                except ValueError:
+                    decoded[key] = value
+            self.metadata[name] = decoded
+        self.topics = []
+        for cid, (topic, sid, encoding, meta) in sorted(self._mcap.channels.items()):
+            schema = self._mcap.schemas.get(sid)
+            if schema is None:
+                raise RecordingError(f"recording {path!r}: channel {cid} ({topic}) names schema "
+                                     f"{sid}, which the file does not hold")
+            self.topics.append(Topic(cid, topic, schema[0], encoding,
+                                     meta.get("offered_qos_profiles", "")))
+
+    def _open_sqlite(self, path):
+        self.format = "db3"
         try:
             self._db = sqlite3.connect(f"file:{os.path.abspath(path)}?mode=ro", uri=True)
             tables = {row[0] for row in self._db.execute(
                 "SELECT name FROM sqlite_master WHERE type='table'")}
         except sqlite3.DatabaseError as error:
-            raise RecordingError(f"recording {path!r}: not an SQLite file ({error})") from None
+            raise RecordingError(f"recording {path!r}: neither MCAP nor an SQLite file "
+                                 f"({error})") from None
         missing = {"topics", "messages"} - tables
         if missing:
             raise RecordingError(f"recording {path!r}: no table {', '.join(sorted(missing))}; "
@@ -148,18 +190,18 @@ class Recording:
                     self.metadata = json.loads(row[0])
                 except ValueError:
                     self.metadata = {}
-        self.tandem = self.metadata.get("tandem", {})
         columns = {row[1] for row in self._db.execute("PRAGMA table_info(messages)")}
         self._source_column = "source_timestamp" if "source_timestamp" in columns else "0"
         self.topics = [Topic(*row) for row in self._db.execute(
             "SELECT id, name, type, serialization_format, offered_qos_profiles FROM topics "
             "ORDER BY id")]
-        self._structs = self._load_idl()
-        self._layouts = {}
 
     @property
     def complete(self):
-        """False when the recorder did not close the file (no metadata written)."""
+        """False when the recorder did not close the file (no metadata written; for MCAP also
+        no summary, footer and closing magic)."""
+        if self._mcap is not None:
+            return self._mcap.complete and "tandem" in self.metadata
         return bool(self.metadata)
 
     def _load_idl(self):
@@ -200,6 +242,12 @@ class Recording:
 
     def stats(self):
         """{topic id: (count, first receive ns, last receive ns)}"""
+        if self._mcap is not None:
+            out = {}
+            for cid, _seq, log_time, _pub, _data in self._mcap.messages:
+                n, first, last = out.get(cid, (0, log_time, log_time))
+                out[cid] = (n + 1, min(first, log_time), max(last, log_time))
+            return out
         return {row[0]: row[1:] for row in self._db.execute(
             "SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) FROM messages "
             "GROUP BY topic_id")}
@@ -225,6 +273,14 @@ class Recording:
         if not topics:
             return
         layout = self.layout(topics[0])
+        if self._mcap is not None:
+            ids = {t.id for t in topics}
+            chosen = [(log_time, i, pub, data) for i, (cid, _seq, log_time, pub, data)
+                      in enumerate(self._mcap.messages) if cid in ids]
+            chosen.sort(key=lambda m: (m[0], m[1]))
+            for receive_ns, index, source_ns, data in chosen:
+                yield receive_ns, source_ns, layout.decode(data, f"{name} message {index + 1}")
+            return
         marks = ", ".join("?" * len(topics))
         query = (f"SELECT id, timestamp, {self._source_column}, data FROM messages "
                  f"WHERE topic_id IN ({marks}) ORDER BY timestamp, id")

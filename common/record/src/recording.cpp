@@ -56,7 +56,10 @@ void RecordingWriter::exec(const char* sql) {
   }
 }
 
-int RecordingWriter::add_topic(const std::string& name, const std::string& type, const std::string& qos_yaml) {
+int RecordingWriter::add_topic(const TopicInfo& topic) {
+  const std::string& name = topic.name;
+  const std::string& type = topic.type;
+  const std::string& qos_yaml = topic.qos_yaml;
   std::lock_guard lock(mutex_);
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(db_, "INSERT INTO topics(id, name, type, serialization_format, offered_qos_profiles) VALUES (?, ?, ?, 'cdr', ?)",

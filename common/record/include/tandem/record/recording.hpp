@@ -14,47 +14,39 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
-#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "tandem/record/writer.hpp"
 
 struct sqlite3;
 struct sqlite3_stmt;
 
 namespace tandem::record {
 
-class RecordingError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-struct TopicCount {
-  std::string name;
-  std::string type;
-  std::uint64_t count = 0;
-};
-
-class RecordingWriter {
+class RecordingWriter : public Writer {
  public:
   /// Creates `path` (an existing file is replaced); throws RecordingError naming the path.
   explicit RecordingWriter(const std::filesystem::path& path);
-  ~RecordingWriter();
+  ~RecordingWriter() override;
   RecordingWriter(const RecordingWriter&) = delete;
   RecordingWriter& operator=(const RecordingWriter&) = delete;
 
-  /// Registers a topic; returns its id (call before samples flow).
-  int add_topic(const std::string& name, const std::string& type, const std::string& qos_yaml);
-  void add_sample(int topic_id, std::int64_t receive_ns, std::int64_t source_ns, std::vector<std::uint8_t> data);
+  /// Registers a topic (the IDL goes into the metadata, not per topic); returns its id.
+  int add_topic(const TopicInfo& topic) override;
+  int add_topic(const std::string& name, const std::string& type, const std::string& qos_yaml) {
+    return add_topic(TopicInfo{name, type, qos_yaml, {}});
+  }
+  void add_sample(int topic_id, std::int64_t receive_ns, std::int64_t source_ns, std::vector<std::uint8_t> data) override;
 
   /// Writes what is queued, the metadata (with `extra` merged in: a JSON object as text) and
   /// closes the file. Idempotent.
-  void close(const std::string& extra_metadata_json);
+  void close(const std::string& extra_metadata_json) override;
 
-  std::uint64_t samples() const { return total_.load(); }
-  /// Wall-clock ns of the newest sample (0: none yet).
-  std::int64_t last_receive_ns() const { return last_receive_ns_.load(); }
-  std::vector<TopicCount> counts() const;
+  std::uint64_t samples() const override { return total_.load(); }
+  std::int64_t last_receive_ns() const override { return last_receive_ns_.load(); }
+  std::vector<TopicCount> counts() const override;
 
  private:
   struct Pending {
