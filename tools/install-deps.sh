@@ -7,6 +7,7 @@ set -euo pipefail
 base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       libeigen3-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libsqlite3-dev
+      libzstd-dev zlib1g-dev python3-zstandard
       libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
@@ -36,6 +37,12 @@ for pkg in "${wanted[@]}"; do
     missing+=("$pkg")
   fi
 done
+# node and npm, for the tests' independent clients from npm (tests/js): Debian's packages, unless
+# a node with npm is already installed (another distribution's nodejs package ships npm itself).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
+  wanted+=(nodejs npm)
+fi
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#wanted[@]} packages present"

@@ -1,12 +1,19 @@
-"""The recorder: a lockstep run with `--record` captures every sample (count per topic = steps x
+"""The recorder, writing MCAP (the default of `--record`) and rosbag2's SQLite layout (.db3): a
+lockstep run with `--record` captures every sample (count per topic = steps x
 writers or instances, each step exactly once; the allocation as one topic per UAV, read back
 together under tandem/allocation), `tandem record export` rebuilds the plant's
 trajectory.csv exactly from the recorded CDR samples, and `tandem record info` reports the
-counts. On Cyclone DDS. (A Fast DDS recorder of a Cyclone system is not tested here: under load
+counts. The MCAP file is also read by independent readers from npm (@mcap/core through its
+indexes and as a stream with every CRC checked; the schemas parsed by @foxglove/omgidl-parser,
+every message decoded by @foxglove/omgidl-serialization, tests/js/read_mcap.cjs): every
+channel's count equals the run's own, and decoded fields equal the plant's trajectory.csv.
+On Cyclone DDS. (A Fast DDS recorder of a Cyclone system is not tested here: under load
 it falls seconds behind and loses what the writers still held when they exited, see
 docs/recording.md, "Limits".)"""
 import csv
 import json
+import os
+import shutil
 import sqlite3
 import sys
 from collections import Counter
@@ -40,11 +47,13 @@ def read_rows(path):
 class RecorderCapturesEverySample(t.AgainstTheSimulator):
     SCENARIO = SHORT_SCENARIO
 
-    def fly_and_check(self, name, vendor_args, recorder_vendor):
+    def fly_and_check(self, name, vendor_args, recorder_vendor, bag_name=None):
+        """bag_name None: `--record` alone, which writes DIR/recording.mcap."""
         out = self.root / name
-        bag = out / "flight.db3"
+        bag = out / (bag_name or "recording.mcap")
         out.mkdir()
-        res = t.tandem_run(self.scenario, out, "--mode", "lockstep", "--record", str(bag), *vendor_args)
+        record = ["--record"] + ([str(bag)] if bag_name else [])
+        res = t.tandem_run(self.scenario, out, "--mode", "lockstep", *vendor_args, *record)
         self.assertEqual(res.returncode, 0, f"tandem run failed:\n{res.stdout}\n{res.stderr}")
         procs = {p["name"]: p for p in t.load_json(out / "processes.json")}
         self.assertIn("recorder", procs)
@@ -82,11 +91,14 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         services = {r[names.index("service")] for r in rows}
         self.assertTrue(set(t.SERVICES) <= services, services)
 
-        # The file is rosbag2's layout, readable by plain SQLite.
-        db = sqlite3.connect(bag)
-        self.assertEqual(db.execute("SELECT serialization_format FROM topics GROUP BY 1").fetchall(), [("cdr",)])
-        total = db.execute("SELECT COUNT(*) FROM messages").fetchone()[0]
-        db.close()
+        if bag.suffix == ".db3":
+            # The file is rosbag2's layout, readable by plain SQLite.
+            db = sqlite3.connect(bag)
+            self.assertEqual(db.execute("SELECT serialization_format FROM topics GROUP BY 1").fetchall(), [("cdr",)])
+            total = db.execute("SELECT COUNT(*) FROM messages").fetchone()[0]
+            db.close()
+        else:
+            total = self.check_mcap_independently(bag, rec, steps, out / "trajectory.csv")
 
         info = t.run([str(t.BIN / "tandem"), "record", "info", str(bag), "--json"])
         self.assertEqual(info.returncode, 0, info.stderr)
@@ -111,6 +123,54 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         self.assertTrue((csv_dir / "state.csv").is_file())
         self.assert_same_trajectory(out / "trajectory.csv", csv_dir / "trajectory.csv")
 
+    def check_mcap_independently(self, bag, rec, steps, plant_csv):
+        """The npm readers' view of the file; returns its message count."""
+        node = shutil.which("node")
+        modules = t.BUILD / "js" / "node_modules"
+        self.assertIsNotNone(node, "node is not installed (tools/install-deps.sh installs it)")
+        self.assertTrue((modules / "@mcap" / "core").is_dir(),
+                        f"{modules}: no @mcap/core (tools/test.sh installs tests/js/package.json there)")
+        res = t.run([node, str(t.SOURCE / "tests" / "js" / "read_mcap.cjs"), str(bag)],
+                    env={**os.environ, "NODE_PATH": str(modules)}, timeout=300)
+        seen = json.loads(res.stdout.strip().splitlines()[-1]) if res.stdout.strip() else {"error": res.stderr}
+        self.assertNotIn("error", seen, seen.get("error"))
+        self.assertEqual(res.returncode, 0, res.stderr)
+        self.assertTrue(seen["footer"] and seen["stream_done"], "the stream reader did not reach the footer")
+        stats = seen["statistics"]
+        self.assertIsNotNone(stats, "no Statistics record")
+        # Every channel: both npm readers, the Statistics record and the Python reader agree, and
+        # each equals what the run flew (PER_STEP x steps; the heartbeat and the rest: Python's).
+        python_counts = {t_.name: c for t_, c in ((t_, rec.stats().get(t_.id, (0,))[0]) for t_ in rec.topics)}
+        self.assertEqual(sorted(seen["channels"]), sorted(python_counts))
+        expected = {topic: steps * n for topic, n in PER_STEP.items() if topic != "tandem/allocation"}
+        expected.update({f"tandem/allocation/uav{u}": steps for u in range(1, UAVS + 1)})
+        for topic, ch in seen["channels"].items():
+            self.assertEqual(ch["schema_encoding"], "omgidl", topic)
+            self.assertEqual(ch["message_encoding"], "cdr", topic)
+            self.assertEqual(ch["schema"], rec.topic(topic).type, topic)
+            want = expected.get(topic, python_counts[topic])
+            self.assertEqual((ch["indexed_count"], ch["stream_count"], int(stats["channelMessageCounts"][str(ch["id"])])),
+                             (want, want, want), topic)
+        self.assertEqual(int(stats["messageCount"]), sum(python_counts.values()))
+        # Decoded fields equal the run's: every 500th plant state, against the plant's own
+        # trajectory.csv row of that step (one row every 10 steps at 1 kHz), as exact doubles.
+        head, rows = read_rows(plant_csv)
+        states = seen["channels"]["tandem/state"].get("every_500") or []
+        self.assertEqual(len(states), (steps + 499) // 500)
+        for sample in states:
+            step = int(sample["header"]["step"])
+            row = rows[step // 10]
+            self.assertEqual(float(row[head.index("t_s")]), sample["time_s"], f"state step {step}")
+            for i, axis in enumerate("xyz"):
+                self.assertEqual(float(row[head.index(f"{axis}_m")]), sample["position_m"][i], f"state step {step} {axis}")
+        # The metadata record: the run's scenario, parameters, vendors and commit.
+        meta = seen["metadata"]["tandem"]
+        self.assertEqual(meta["scenario"], self.scenario.read_text())
+        self.assertIn("control:", meta["parameters"])
+        self.assertEqual(json.loads(meta["vendors"])["plant"], rec.tandem["vendors"]["plant"])
+        self.assertIn("commit", meta)
+        return int(stats["messageCount"])
+
     def assert_same_trajectory(self, plant_csv, exported_csv):
         plant_head, plant_rows = read_rows(plant_csv)
         head, rows = read_rows(exported_csv)
@@ -124,8 +184,11 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
                 diff = [(c, a, b) for c, a, b in zip(head, mine, expected) if a != b]
                 self.fail(f"row {n} differs from the plant's trajectory.csv: {diff[:5]}")
 
-    def test_cyclonedds(self):
-        self.fly_and_check("cyclone", ["--dds", "cyclonedds"], "cyclonedds")
+    def test_cyclonedds_mcap(self):
+        self.fly_and_check("cyclone-mcap", ["--dds", "cyclonedds"], "cyclonedds")
+
+    def test_cyclonedds_db3(self):
+        self.fly_and_check("cyclone-db3", ["--dds", "cyclonedds"], "cyclonedds", "flight.db3")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 // through its summary and chunk indexes (McapIndexedReader) and as a stream of records with
 // every CRC checked (McapStreamReader); parses each schema's IDL and decodes every message with
 // it. Prints one JSON object: per channel the counts of both readers, the schema's name, the
-// decoded first and last sample; the Statistics record; the metadata; and any error.
+// decoded first and last sample (and every 500th step of tandem::PlantState); the Statistics record; the metadata; and any error.
 // Usage: node read_mcap.cjs FILE.mcap
 "use strict";
 const fs = require("fs");
@@ -42,8 +42,13 @@ async function main() {
     if (entry.indexed_count === 0) entry.first = plain({ log_time: message.logTime, publish_time: message.publishTime, sample: decoded });
     entry.last = plain({ log_time: message.logTime, publish_time: message.publishTime, sample: decoded });
     entry.indexed_count += 1;
+    // Every 500th step of the plant state, decoded, for comparison with the run's own values.
+    if (entry.schema === "tandem::PlantState" && decoded.header.step % 500n === 0n) {
+      (entry.every_500 = entry.every_500 || []).push(plain(decoded));
+    }
   }
-  out.statistics = plain(indexed.statistics);
+  const stats = indexed.statistics;
+  out.statistics = stats && plain({ ...stats, channelMessageCounts: Object.fromEntries(stats.channelMessageCounts) });
   for await (const m of indexed.readMetadata()) out.metadata[m.name] = Object.fromEntries(m.metadata);
   await handle.close();
 

@@ -90,7 +90,8 @@ def parse_files(paths: list[str]) -> list[Struct]:
         if path in seen:
             return
         seen.add(path)
-        text = open(path, encoding="utf-8").read()
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
         for inc in re.findall(r'^\s*#include\s+"([^"]+)"', text, flags=re.M):
             parse_one(os.path.join(os.path.dirname(path), inc))
         text = re.sub(r"^\s*#[^\n]*", "", text, flags=re.M)
