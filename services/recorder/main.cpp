@@ -1,5 +1,5 @@
-// tandem-recorder: subscribes to every topic of the system and writes each sample, CDR-encoded
-// with its receive time and source timestamp, into a recording: MCAP (.mcap) or rosbag2's
+// tandem-recorder: subscribes to every topic of the system and writes each sample's CDR bytes as
+// they came off the wire, with its receive time and source timestamp, into a recording: MCAP (.mcap) or rosbag2's
 // SQLite layout (.db3), by the file's extension (docs/recording.md). In a `tandem run --record FILE` every writer and the plant wait for it,
 // so that the recording starts with step 0.
 #include <algorithm>
@@ -11,7 +11,6 @@
 
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/msg/idl_text.hpp"
-#include "tandem/record/cdr.hpp"
 #include "tandem/record/mcap.hpp"
 #include "tandem/record/writer.hpp"
 #include "tandem/runtime/service.hpp"
@@ -42,9 +41,10 @@ void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::Wr
   const bus::Qos q = reader_qos(topic, ctx.mode(), ctx.params().control.rate_hz);
   static const std::string idl = record::omgidl_schema_text();
   const int id = rec->add_topic({topic, T::kTypeName, qos_yaml(q), idl});
-  ctx.subscribe_raw<T>(topic, writers, q, [rec, id](const T& sample, const bus::SampleInfo& info) {
+  // The bytes as they came off the wire: nothing is decoded and encoded again.
+  ctx.subscribe_serialized<T>(topic, writers, q, [rec, id](std::vector<std::uint8_t> bytes, const bus::SampleInfo& info) {
     rec->add_sample(id, info.reception_ns ? info.reception_ns : runtime::wall_clock_ns(), info.source_timestamp_ns,
-                   record::encode_cdr(sample));
+                   std::move(bytes));
   });
 }
 

@@ -24,6 +24,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "tandem/record/cdr.hpp"
 #include "tandem/bus/bus.hpp"
 #include "test_keystore.hpp"
 #include "tandem/msg/messages.hpp"
@@ -342,6 +343,46 @@ TEST(BusCyclone, EveryMessageTypeRoundTrips) {
           EXPECT_GE(info.reception_ns, info.source_timestamp_ns - 1'000'000);
           EXPECT_LE(info.reception_ns, now_ns());
           EXPECT_FALSE(reader.take(got)) << "one write, two samples";
+        };
+        (one(proto), ...);
+      },
+      msg::AllMessages{});
+}
+
+// The serialized take gives the bytes the middleware carried, undecoded: for every type, the
+// vendor's own serialization, which is the XCDR1 of record::encode_cdr padded as the wire has it.
+TEST(BusCyclone, TakeSerializedGivesTheWireBytes) {
+  auto p = participant("serialized");
+  int start = 1;
+  std::apply(
+      [&](auto... proto) {
+        auto one = [&](auto tag) {
+          using T = decltype(tag);
+          SCOPED_TRACE(T::kTypeName);
+          const std::string topic = std::string("test/serialized/") + (T::kTypeName + 8);
+          auto writer = p.writer<T>(topic, reliable(4));
+          auto reader = p.reader<T>(topic, reliable(4));
+          ASSERT_TRUE(writer.wait_for_readers(1, 5s));
+          const T sent = filled<T>(start);
+          start += 1000;
+          writer.write(sent);
+          ASSERT_TRUE(reader.wait(5s));
+          std::vector<std::uint8_t> bytes;
+          bus::SampleInfo info;
+          ASSERT_TRUE(reader.take_serialized(bytes, &info));
+          // The wire form of encode_cdr's bytes: padded with zeros to a multiple of 4, the pad
+          // counted in the encapsulation options' low two bits by Cyclone DDS.
+          // A re-encoded sample has neither (the recorder once stored those).
+          const std::vector<std::uint8_t> encoded = tandem::record::encode_cdr(sent);
+          const std::size_t pad = (4 - encoded.size() % 4) % 4;
+          ASSERT_EQ(bytes.size(), encoded.size() + pad);
+          EXPECT_EQ(bytes[3], pad) << "encapsulation options";
+          std::vector<std::uint8_t> unpadded(bytes.begin(), bytes.begin() + static_cast<long>(encoded.size()));
+          unpadded[3] = 0;
+          EXPECT_EQ(unpadded, encoded);
+          EXPECT_EQ(std::vector<std::uint8_t>(bytes.end() - static_cast<long>(pad), bytes.end()), std::vector<std::uint8_t>(pad, 0));
+          EXPECT_GT(info.source_timestamp_ns, 0);
+          EXPECT_FALSE(reader.take_serialized(bytes)) << "one write, two samples";
         };
         (one(proto), ...);
       },

@@ -22,6 +22,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "tandem/record/cdr.hpp"
 #include "tandem/bus/bus.hpp"
 #include "test_keystore.hpp"
 #include "tandem/msg/messages.hpp"
@@ -184,6 +185,55 @@ TEST_F(FastBus, EveryMessageTypeRoundTripsWithEveryField) {
   auto sub = participant("roundtrip-sub");
   EXPECT_EQ(pub.library_version(), "Fast DDS 2.9.1");
   std::apply([&](auto... types) { (round_trip<decltype(types)>(pub, sub), ...); }, msg::AllMessages{});
+}
+
+// The serialized take gives the bytes the middleware carried, undecoded: for every type, Fast
+// DDS's own serialization, which is the XCDR1 of record::encode_cdr padded as the wire has it.
+TEST_F(FastBus, TakeSerializedGivesTheWireBytes) {
+  auto pub = participant("serialized-pub");
+  auto sub = participant("serialized-sub");
+  int start = 1;
+  std::apply(
+      [&](auto... proto) {
+        auto one = [&](auto tag) {
+          using T = decltype(tag);
+          SCOPED_TRACE(T::kTypeName);
+          const std::string topic = std::string("test/serialized/") + (T::kTypeName + 8);
+          Qos qos;
+          qos.history_depth = 4;
+          auto reader = sub.reader<T>(topic, qos);
+          auto writer = pub.writer<T>(topic, qos);
+          ASSERT_TRUE(writer.wait_for_readers(1, kMatchTimeout));
+          ASSERT_TRUE(reader.wait_for_writers(1, kMatchTimeout));
+          const T sent = filled<T>(start);
+          start += 1000;
+          writer.write(sent);
+          ASSERT_TRUE(reader.wait(5s));
+          std::vector<std::uint8_t> bytes;
+          tandem::bus::SampleInfo info;
+          ASSERT_TRUE(reader.take_serialized(bytes, &info));
+          // The wire form of encode_cdr's bytes: padded with zeros to a multiple of 4, the pad
+          // counted in the encapsulation options' low two bits by Cyclone DDS, left 0 by Fast DDS 2.9.
+          // A re-encoded sample has neither (the recorder once stored those).
+          const std::vector<std::uint8_t> encoded = tandem::record::encode_cdr(sent);
+          const std::size_t pad = (4 - encoded.size() % 4) % 4;
+          ASSERT_EQ(bytes.size(), encoded.size() + pad);
+          EXPECT_EQ(bytes[3], 0) << "encapsulation options";
+          std::vector<std::uint8_t> unpadded(bytes.begin(), bytes.begin() + static_cast<long>(encoded.size()));
+          unpadded[3] = 0;
+          EXPECT_EQ(unpadded, encoded);
+          EXPECT_EQ(std::vector<std::uint8_t>(bytes.end() - static_cast<long>(pad), bytes.end()), std::vector<std::uint8_t>(pad, 0));
+          EXPECT_GT(info.source_timestamp_ns, 0);
+          EXPECT_FALSE(reader.take_serialized(bytes)) << "exactly one sample was written";
+          // The typed take still decodes (the capture is only the serialized take's).
+          writer.write(sent);
+          T again{};
+          ASSERT_TRUE(take_within(reader, again, 5s, nullptr));
+          EXPECT_EQ(again, sent);
+        };
+        (one(proto), ...);
+      },
+      msg::AllMessages{});
 }
 
 TEST_F(FastBus, KeyedTopicKeepsInstancesApart) {

@@ -169,7 +169,41 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         self.assertIn("control:", meta["parameters"])
         self.assertEqual(json.loads(meta["vendors"])["plant"], rec.tandem["vendors"]["plant"])
         self.assertIn("commit", meta)
+        self.check_damaged_mcap(bag, int(stats["messageCount"]))
         return int(stats["messageCount"])
+
+    def check_damaged_mcap(self, bag, total):
+        """A recorder killed mid-flight leaves a file cut short: it reads up to its last whole
+        record and says it was not closed. A corrupted chunk is an error naming the record."""
+        data = bag.read_bytes()
+        cut = bag.with_name("cut.mcap")
+        cut.write_bytes(data[:len(data) // 2])
+        part = recording.Recording(str(cut))
+        self.assertFalse(part.complete)
+        kept = sum(c for c, _, _ in part.stats().values())
+        self.assertGreater(kept, 0)
+        self.assertLess(kept, total)
+        info = t.run([str(t.BIN / "tandem"), "record", "info", str(cut)])
+        self.assertEqual(info.returncode, 0, info.stderr)
+        self.assertIn("not closed by the recorder", info.stdout)
+        # The first chunk's compressed records (opcode 0x06): overwrite their middle.
+        at, chunk = 8, None
+        while at + 9 <= len(data):
+            op, length = data[at], int.from_bytes(data[at + 1:at + 9], "little")
+            if op == 0x06:
+                chunk = (at, length)
+                break
+            at += 9 + length
+        self.assertIsNotNone(chunk, "no chunk in the recording")
+        bad = bytearray(data)
+        middle = chunk[0] + 9 + chunk[1] // 2
+        bad[middle:middle + 64] = b"\xff" * 64
+        broken = bag.with_name("broken.mcap")
+        broken.write_bytes(bytes(bad))
+        res = t.run([str(t.BIN / "tandem"), "record", "info", str(broken)])
+        self.assertEqual(res.returncode, 1, res.stdout + res.stderr)
+        self.assertIn(f"record at byte {chunk[0]}", res.stderr)
+        self.assertNotIn("Traceback", res.stderr)
 
     def assert_same_trajectory(self, plant_csv, exported_csv):
         plant_head, plant_rows = read_rows(plant_csv)

@@ -1,6 +1,7 @@
 """`tandem record info|export` on a synthetic recording (CDR encoded in plot_test from the IDL),
-and its errors: a missing file, a file that is not SQLite, SQLite without rosbag2's tables, a
-sample that does not decode. The real recorder is tested in tests/integration/recorder_test.py."""
+and its errors: a missing file, a file that is neither MCAP nor SQLite, SQLite without rosbag2's tables, a
+sample that does not decode. The real recorder, and its MCAP files (also truncated and corrupted), are tested in
+tests/integration/recorder_test.py."""
 
 import csv
 import json
@@ -84,7 +85,7 @@ class RecordCommand(unittest.TestCase):
         text.write_text("hello\n" * 200)
         res = tandem("record", "info", text)
         self.assertEqual(res.returncode, 1, res.stderr)
-        self.assertIn("not an SQLite file", res.stderr)
+        self.assertIn("neither MCAP nor an SQLite file", res.stderr)
         empty = self.root / "empty.db3"
         sqlite3.connect(empty).execute("CREATE TABLE x(a)").connection.close()
         res = tandem("record", "info", empty)

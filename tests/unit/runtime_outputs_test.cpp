@@ -16,6 +16,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace tandem {
@@ -63,6 +64,28 @@ TEST(TrajectoryStream, WritesEveryValueAsPrintfsSeventeenDigits) {
   std::filesystem::remove(path);
   ASSERT_EQ(written.str().size(), expected.size());
   EXPECT_TRUE(written.str() == expected) << "the trajectory's text differs from printf's %.17g";
+}
+
+// What a killed process leaves: every appended row reaches the file while the stream is open,
+// without close() (the writer thread flushes each row as it comes; waited for up to 10 s).
+TEST(TrajectoryStream, AppendedRowsReachTheFileBeforeClose) {
+  const auto path = std::filesystem::temp_directory_path() / ("tandem-outputs-open-" + std::to_string(::getpid()) + ".csv");
+  runtime::TrajectoryStream stream(path, {"t_s", "x_m"});
+  for (int i = 0; i < 3; ++i) stream.append({0.001 * i, 1.5});
+  const std::string expected = "t_s,x_m\n0,1.5\n0.001,1.5\n0.002,1.5\n";
+  std::string written;
+  for (int attempt = 0; attempt < 1000 && written != expected; ++attempt) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    written = text.str();
+    if (written != expected) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(written, expected);
+  EXPECT_EQ(stream.rows(), 3u);
+  stream.close();
+  EXPECT_THROW(stream.append({1.0, 2.0}), std::runtime_error);
+  std::filesystem::remove(path);
 }
 
 }  // namespace

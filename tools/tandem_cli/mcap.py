@@ -2,9 +2,11 @@
 (common/record/src/mcap.cpp): every record of the data section in order, chunks decompressed
 (zstd through python3-zstandard, lz4 through python3-lz4, or none), and whether the file is
 whole (its summary, footer and closing magic). Only what `tandem record` needs: schemas,
-channels, messages, metadata and statistics; attachments are skipped."""
+channels, messages, metadata and statistics, each chunk's CRC checked; attachments are
+skipped."""
 
 import struct
+import zlib
 
 from .errors import TandemError
 
@@ -62,13 +64,19 @@ def _decompress(compression, data, size, where):
         except ImportError:
             raise McapError(f"{where}: zstd chunk, but python3-zstandard is not installed "
                             f"(apt install python3-zstandard)") from None
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        try:
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        except zstandard.ZstdError as error:
+            raise McapError(f"{where}: zstd chunk does not decompress: {error}") from None
     if compression == "lz4":
         try:
             import lz4.frame
         except ImportError:
             raise McapError(f"{where}: lz4 chunk, but python3-lz4 is not installed") from None
-        return lz4.frame.decompress(data)
+        try:
+            return lz4.frame.decompress(data)
+        except RuntimeError as error:
+            raise McapError(f"{where}: lz4 chunk does not decompress: {error}") from None
     raise McapError(f"{where}: chunk compression {compression!r}; expected zstd, lz4 or none")
 
 
@@ -117,10 +125,12 @@ class McapFile:
             self.messages.append((cid, seq, log_time, publish_time, body[c.at:]))
         elif op == OP_CHUNK and not in_chunk:
             c.u64(), c.u64()
-            size, _crc, compression = c.u64(), c.u32(), c.string()
+            size, crc, compression = c.u64(), c.u32(), c.string()
             records = _decompress(compression, c.take(c.u64()), size, where)
             if len(records) != size:
                 raise McapError(f"{where}: chunk of {len(records)} bytes, its header says {size}")
+            if crc and zlib.crc32(records) != crc:
+                raise McapError(f"{where}: chunk CRC {zlib.crc32(records):08x}, its header says {crc:08x}")
             at = 0
             while at + 9 <= len(records):
                 inner_op, length = struct.unpack_from("<BQ", records, at)

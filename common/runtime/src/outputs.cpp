@@ -38,29 +38,64 @@ TrajectoryStream::TrajectoryStream(const std::filesystem::path& path, const std:
     : path_(path), file_(std::fopen(path.c_str(), "w")) {
   if (!file_) throw std::runtime_error("cannot write " + path.string());
   write_line(file_, columns);
-  flush();
+  if (std::fflush(file_) != 0) throw std::runtime_error("cannot write " + path.string());
+  ring_.resize(kRingRows);
+  for (auto& slot : ring_) slot.reserve(columns.size());
+  writer_ = std::thread([this] { writer_loop(); });
 }
 
 TrajectoryStream::~TrajectoryStream() {
-  if (file_) std::fclose(file_);
+  try {
+    close();
+  } catch (...) {
+  }
 }
 
 void TrajectoryStream::append(const std::vector<double>& row) {
-  if (!file_) throw std::runtime_error("cannot write " + path_.string() + ": already closed");
-  write_line(file_, row);
-  flush();
+  {
+    std::unique_lock lock(mutex_);
+    if (!file_ || closing_) throw std::runtime_error("cannot write " + path_.string() + ": already closed");
+    if (!error_.empty()) throw std::runtime_error(error_);
+    room_.wait(lock, [this] { return queued_ < ring_.size() || !error_.empty(); });
+    if (!error_.empty()) throw std::runtime_error(error_);
+    ring_[(head_ + queued_) % ring_.size()].assign(row.begin(), row.end());
+    ++queued_;
+  }
+  wake_.notify_one();
   ++rows_;
 }
 
-void TrajectoryStream::flush() {
-  if (std::fflush(file_) != 0) throw std::runtime_error("cannot write " + path_.string());
+void TrajectoryStream::writer_loop() {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [this] { return queued_ > 0 || closing_; });
+    if (queued_ == 0) return;   // closing, and everything written
+    // The slot at head_ is the writer's until it is released: append() fills other slots.
+    const std::vector<double>& row = ring_[head_];
+    lock.unlock();
+    write_line(file_, row);
+    const bool ok = std::fflush(file_) == 0;
+    lock.lock();
+    if (!ok && error_.empty()) error_ = "cannot write " + path_.string();
+    head_ = (head_ + 1) % ring_.size();
+    --queued_;
+    room_.notify_all();
+  }
 }
 
 void TrajectoryStream::close() {
-  if (!file_) return;
+  {
+    std::lock_guard lock(mutex_);
+    if (!file_) return;
+    closing_ = true;
+  }
+  wake_.notify_all();
+  if (writer_.joinable()) writer_.join();
   std::FILE* f = file_;
   file_ = nullptr;
-  if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + path_.string());
+  const bool closed = std::fclose(f) == 0;
+  if (!error_.empty()) throw std::runtime_error(error_);
+  if (!closed) throw std::runtime_error("cannot write " + path_.string());
 }
 
 nlohmann::json summary_to_json(const chain::FlightSummary& s) {

@@ -1,5 +1,6 @@
 // Writers and readers on the Cyclone C API.
 #include "tandem/bus/wait.hpp"
+#include <dds/ddsi/ddsi_serdata.h>
 #include <time.h>
 
 #include <algorithm>
@@ -145,6 +146,33 @@ class CycloneReader final : public RawReader {
       // data: not a message.
       if (!infos[0].valid_data) continue;
       type_.from_c(samples[0], sample);
+      if (info) {
+        info->source_timestamp_ns = infos[0].source_timestamp;
+        info->reception_ns = realtime_ns();
+      }
+      return true;
+    }
+  }
+
+  bool take_serialized(std::vector<std::uint8_t>& bytes, SampleInfo* info) override {
+    for (;;) {
+      struct ddsi_serdata* data = nullptr;
+      dds_sample_info_t infos[1];
+      const dds_return_t n = dds_takecdr(reader_, &data, 1, infos, DDS_ANY_STATE);
+      if (n < 0) {
+        if (closing_.load()) return false;
+        fail("dds_takecdr on topic '" + topic_ + "' failed", n);
+      }
+      if (n == 0) return false;
+      struct Ref {
+        struct ddsi_serdata* data;
+        ~Ref() { ddsi_serdata_unref(data); }
+      } ref{data};
+      if (!infos[0].valid_data) continue;
+      // The serdata as received: the encapsulation header and the CDR that followed it.
+      const uint32_t size = ddsi_serdata_size(data);
+      bytes.resize(size);
+      ddsi_serdata_to_ser(data, 0, size, bytes.data());
       if (info) {
         info->source_timestamp_ns = infos[0].source_timestamp;
         info->reception_ns = realtime_ns();

@@ -1,6 +1,7 @@
 // The Fast DDS 2.9 implementation of the bus backend interface (backend.hpp), on the DDS API
 // (eprosima::fastdds::dds). Samples are converted between tandem::msg structs and fastddsgen's
 // types with the code emit_fastdds.py generates from the IDL.
+#include "capturing_type.hpp"
 #include "tandem/bus/wait.hpp"
 #include <arpa/inet.h>
 #include <fastrtps/config.h>
@@ -237,7 +238,7 @@ struct ParticipantState {
                      "' in this build: expected one of " + known);
     }
     if (!participant->find_type(type->name).get()) {
-      dds::TypeSupport support(type->create_type());
+      dds::TypeSupport support(new fastdds_detail::CapturingType(type->create_type()));
       // No type object/information: Cyclone DDS rejects Fast DDS's TYPE_INFORMATION and then no
       // data flows between the vendors even though both report a match.
       support->auto_fill_type_information(false);
@@ -419,6 +420,21 @@ class FastReader final : public RawReader {
       // Disposals and unregistrations carry no data.
       if (!fast_info.valid_data) continue;
       type_->from_fast(sample_, sample);
+      if (info) {
+        info->source_timestamp_ns = fast_info.source_timestamp.to_ns();
+        info->reception_ns = realtime_ns();
+      }
+      return true;
+    }
+    return false;
+  }
+
+  bool take_serialized(std::vector<std::uint8_t>& bytes, SampleInfo* info) override {
+    std::lock_guard lock(mutex_);
+    dds::SampleInfo fast_info;
+    const fastdds_detail::CapturingType::CaptureScope capture(bytes);
+    while (reader_->take_next_sample(sample_, &fast_info) == ReturnCode_t::RETCODE_OK) {
+      if (!fast_info.valid_data) continue;
       if (info) {
         info->source_timestamp_ns = fast_info.source_timestamp.to_ns();
         info->reception_ns = realtime_ns();

@@ -150,6 +150,9 @@ class RawReader {
   virtual ~RawReader() = default;
   /// Take one sample if there is one (non-blocking); fills the tandem::msg struct pointed to.
   virtual bool take(void* sample, SampleInfo* info) = 0;
+  /// Take one sample as the middleware holds it serialized (non-blocking): the CDR bytes with
+  /// their 4-byte encapsulation header, as they came off the wire, without decoding them.
+  virtual bool take_serialized(std::vector<std::uint8_t>& bytes, SampleInfo* info) = 0;
   /// Block until data is available or the timeout passes; true if data is available.
   virtual bool wait(Duration timeout) = 0;
   /// Call `callback` on the middleware's thread whenever data becomes available; the callback

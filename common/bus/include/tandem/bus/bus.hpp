@@ -61,6 +61,8 @@ class Reader {
   }
   /// Not decorated: faults apply to on_sample, the path services use.
   bool take(T& sample, SampleInfo* info = nullptr) { return raw_->take(&sample, info); }
+  /// The next sample's serialized bytes as the middleware received them (RawReader::take_serialized).
+  bool take_serialized(std::vector<std::uint8_t>& bytes, SampleInfo* info = nullptr) { return raw_->take_serialized(bytes, info); }
   bool wait(Duration timeout) { return raw_->wait(timeout); }
   /// Call `handler(sample, info)` for every sample, on the middleware's thread, or on the
   /// reader's delivery thread when the installed fault plan delays this topic.

@@ -222,6 +222,29 @@ class ServiceContext {
     });
   }
 
+  /// A reader of T's topic whose handler gets each sample's serialized bytes as they came off
+  /// the wire (bus::RawReader::take_serialized), undecoded: the recorder's. No faults, no
+  /// validation, as subscribe_raw.
+  template <class T, class Handler>
+  void subscribe_serialized(const std::string& topic, int expected_writers, const bus::Qos& qos, Handler handler) {
+    auto reader = std::make_shared<bus::Reader<T>>(participant_->reader<T>(topic, qos));
+    endpoints_.push_back({topic, expected_writers, nullptr, reader->raw(), reader});
+    bus::RawReader* raw = reader->raw();
+    raw->set_on_data([this, raw, handler = std::move(handler)]() mutable {
+      std::vector<std::uint8_t> bytes;
+      bus::SampleInfo info;
+      while (raw->take_serialized(bytes, &info)) {
+        samples_in_.fetch_add(1, std::memory_order_relaxed);
+        try {
+          handler(std::move(bytes), info);
+        } catch (const std::exception& e) {
+          logger_->error("handling a sample failed: {}", e.what());
+        }
+        bytes = {};
+      }
+    });
+  }
+
   /// Publish a failsafe transition on tandem/status and log it.
   void report_transition(long long step, const std::string& input, const std::string& from,
                          const std::string& to, const std::string& reason);
