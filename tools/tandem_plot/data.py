@@ -203,14 +203,17 @@ def load_run_directory(path: Path) -> RunData:
 
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 def is_recording(path: Path) -> bool:
+    """An MCAP or rosbag2-SQLite recording, by its first bytes."""
     try:
         with open(path, "rb") as handle:
-            return handle.read(16) == SQLITE_MAGIC
+            head = handle.read(16)
     except OSError:
         return False
+    return head == SQLITE_MAGIC or head.startswith(MCAP_MAGIC)
 
 
 def load_recording(path: Path) -> RunData:
