@@ -9,7 +9,7 @@ from pathlib import Path
 import tandem_testlib as t
 
 SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
-            "optimisation")
+            "optimisation", "recording")
 LIBRARY = {"fastdds": "libfastrtps", "cyclonedds": "libddsc"}
 
 
@@ -135,6 +135,20 @@ class BenchQuick(unittest.TestCase):
             self.assertIn("after", e, name)
             for variant in ("before", "after"):
                 self.assertNotIn("error", e[variant], (name, variant))
+
+    def test_recording_without_and_with(self):
+        # Completeness, not speed: each variant measured, the recorded run says how much of the
+        # flight its file holds (the recorder on Cyclone DDS of a Cyclone DDS chain records all).
+        for name, e in self.data["recording"]["runs"].items():
+            for variant in ("off", "mcap"):
+                self.assertIn(variant, e, name)
+                self.assertNotIn("error", e[variant], (name, variant))
+            self.assertNotIn("recording", e["off"], name)
+            held = e["mcap"]["recording"]
+            self.assertTrue(held["complete"], (name, held))
+            self.assertGreater(held["bytes"], 0, name)
+            if name.startswith("lockstep"):
+                self.assertEqual(held["state_samples"], e["mcap"]["steps"], (name, held))
 
 
 if __name__ == "__main__":

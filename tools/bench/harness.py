@@ -15,6 +15,8 @@ Sections (every one is in bench.json; a measurement that failed carries an "erro
   optimisation the same lockstep and realtime runs with the hot-path changes off and on
   scheduling   the same realtime and lockstep runs with the normal scheduler and with the
                runtime's SCHED_FIFO (config/scheduling.yaml), interleaved
+  recording    the same lockstep and realtime runs without and with `--record` (MCAP),
+               interleaved, and how much of the flight the recording holds
 """
 
 import json
@@ -33,7 +35,7 @@ import yaml
 TOOLS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REPO_DIR = os.path.dirname(TOOLS_DIR)
 SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
-            "optimisation", "scheduling")
+            "optimisation", "scheduling", "recording")
 # The environment switch of real-time scheduling (common/runtime, docs/realtime.md).
 SCHED_ENV = "TANDEM_SCHED_POLICY"
 VENDORS = ("fastdds", "cyclonedds")
@@ -177,7 +179,7 @@ class Bench:
         return params_path, compose_path
 
     def tandem_run(self, label, duration_s, mode, dds="cyclonedds", dds_of=(), sets=(),
-                   params=None, compose=None, env=None, sample_processes=False):
+                   params=None, compose=None, env=None, sample_processes=False, record=False):
         """One `tandem run`; returns the plant's timing plus, when asked, CPU % and RSS."""
         out = os.path.join(self.out, "runs", label)
         shutil.rmtree(out, ignore_errors=True)
@@ -193,6 +195,8 @@ class Bench:
             cmd += ["--params", params]
         if compose:
             cmd += ["--compose", compose]
+        if record:
+            cmd += ["--record", os.path.join(out, "recording.mcap")]
         full_env = {**os.environ, **(env or {})}
         full_env["TANDEM_BIN_DIR"] = self.bin
         started = time.monotonic()
@@ -233,7 +237,22 @@ class Bench:
                                                           "rms_position_error_m")}}
         if usage:
             result["processes"] = usage.report()
+        if record:
+            result["recording"] = self.recording_counts(os.path.join(out, "recording.mcap"), timing["steps"])
         return result
+
+    def recording_counts(self, path, steps):
+        """What `tandem record info` says the recording holds of the flight."""
+        info = subprocess.run([self.exe("tandem"), "record", "info", path, "--json"],
+                              capture_output=True, text=True, timeout=300)
+        if info.returncode != 0:
+            raise BenchError(f"tandem record info {path}: {info.stderr.strip()}")
+        described = json.loads(info.stdout)
+        counts = {t["name"]: t["count"] for t in described["topics"]}
+        state = counts.get("tandem/state", 0)
+        return {"messages": described["messages"], "complete": described["complete"],
+                "state_samples": state, "state_fraction": round(state / steps, 4) if steps else None,
+                "bytes": os.path.getsize(path)}
 
     def pingpong(self, program, extra, best_effort):
         """One ping-pong pair on this bench's domain; the ping's JSON."""
@@ -550,6 +569,42 @@ class Bench:
             out["runs"][name] = entry
         return out
 
+    def recording(self):
+        """Lockstep and realtime on Cyclone DDS without and with the recorder (MCAP), ABBA:
+        what recording costs the control loop (issue: it stays off the control path), and how
+        much of the flight the file holds."""
+        out = {"switch": "--record DIR/recording.mcap", "runs": {}}
+        cases = [("lockstep_cyclonedds", "lockstep"), ("realtime_cyclonedds", "realtime")]
+        order = ["off", "mcap", "mcap", "off"][:2 * self.d.scheduling_repeats]
+        for name, mode in cases:
+            results = {"off": [], "mcap": []}
+            duration = self.d.lockstep_s if mode == "lockstep" else self.d.scheduling_realtime_s
+            for i, variant in enumerate(order):
+                self.progress.step(f"recording: {name} {variant}")
+                try:
+                    run = self.tandem_run(f"rec-{name}-{variant}-{i}", duration, mode, "cyclonedds",
+                                          record=variant == "mcap")
+                except BenchError as error:
+                    results[variant].append(self.fail(f"recording {name} {variant}", error))
+                    continue
+                figures = (lockstep_figures(run, None) if mode == "lockstep"
+                           else realtime_figures(run, with_percentiles=False))
+                if "recording" in run:
+                    figures["recording"] = run["recording"]
+                results[variant].append(figures)
+            entry = {}
+            for variant, runs in results.items():
+                key = ((lambda r: -r["steps_per_s"]) if mode == "lockstep"
+                       else (lambda r: r["latency_us"]["p99"]))
+                chosen, good = median_run(runs, key)
+                entry[variant] = chosen
+                if good and mode == "lockstep":
+                    chosen["steps_per_s_each_run"] = [r["steps_per_s"] for r in good]
+                elif good:
+                    chosen["p99_us_each_run"] = [r["latency_us"]["p99"] for r in good]
+            out["runs"][name] = entry
+        return out
+
     # ------------------------------------------------------------------ all
 
     def steps(self):
@@ -562,6 +617,7 @@ class Bench:
         count += self.d.sim_runs * ("sim" in self.sections)
         count += (1 if self.quick else 3) * 2 * self.d.optimisation_repeats * ("optimisation" in self.sections)
         count += 3 * 2 * self.d.scheduling_repeats * ("scheduling" in self.sections)
+        count += 2 * 2 * self.d.scheduling_repeats * ("recording" in self.sections)
         return count
 
     def run(self):
@@ -587,6 +643,8 @@ class Bench:
             r["optimisation"] = self.optimisation(baseline)
         if "scheduling" in self.sections:
             r["scheduling"] = self.scheduling()
+        if "recording" in self.sections:
+            r["recording"] = self.recording()
         r["machine"]["load_average_at_end"] = list(os.getloadavg())
         r["failures"] = self.failures
         return r

@@ -178,6 +178,31 @@ def markdown(r):
                     lines.append(f"| {name} | {variant} | {policies} | {x['deadline_miss_percent']:.2f} % | "
                                  f"{_f(lat['p50'], 0)} / {_f(lat['p99'], 0)} / {_f(lat['max'], 0)} | {each} | |")
         lines.append("")
+    rc = r.get("recording")
+    if rc:
+        lines += ["## Recording: without / with `--record` (MCAP, same run, interleaved)", "",
+                  "Lockstep: the run with the median rate; realtime: the run with the median p99. "
+                  "`state held`: the recording's tandem/state samples over the flight's steps.", "",
+                  "| Run | variant | lockstep steps/s | realtime p50 / p99 / max µs, misses | state held | file |",
+                  "|---|---|---|---|---|---|"]
+        for name, e in rc["runs"].items():
+            for variant in ("off", "mcap"):
+                x = e.get(variant, {})
+                if _err(x) or not x:
+                    lines.append(f"| {name} | {variant} | error | | | |")
+                    continue
+                held = x.get("recording", {})
+                held_text = (f"{held['state_samples']} / {x['steps']} ({100 * held['state_fraction']:.1f} %)"
+                             if held.get("state_fraction") is not None else "")
+                size = f"{held['bytes'] / 1e6:.1f} MB" if held.get("bytes") else ""
+                if "steps_per_s" in x:
+                    runs = ", ".join(_f(v, 0) for v in x.get("steps_per_s_each_run", []))
+                    lines.append(f"| {name} | {variant} | {_f(x['steps_per_s'], 0)} ({runs}) | | {held_text} | {size} |")
+                else:
+                    lat = x["latency_us"]
+                    lines.append(f"| {name} | {variant} | | {_f(lat['p50'], 0)} / {_f(lat['p99'], 0)} / {_f(lat['max'], 0)}, "
+                                 f"{x['deadline_miss_percent']:.2f} % | {held_text} | {size} |")
+        lines.append("")
     if r.get("failures"):
         lines += ["## Failed measurements", ""] + [f"- {f}" for f in r["failures"]] + [""]
     return "\n".join(lines)
