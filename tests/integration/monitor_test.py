@@ -259,6 +259,21 @@ class Monitor(unittest.TestCase):
             print(f"latency state -> rotor_cmd: p50 {end_to_end['p50_us']:.0f} us, p99 {end_to_end['p99_us']:.0f} us "
                   f"(shared machine: noisy)")
 
+    def test_latency_in_lockstep(self):
+        # Lockstep as well as realtime: the monitor's best-effort readers take what reaches them
+        # of a chain that runs as fast as the machine goes, and every hop is joined by step.
+        with system("cyclonedds", {}, mode="lockstep"):
+            res, _ = monitor("--json", "latency", "--duration-s", "2", vendor="cyclonedds")
+            self.assertEqual(res.returncode, 0, res.stderr)
+            hops = {h["name"]: h for h in json.loads(res.stdout)["hops"]}
+            self.assertEqual(len(hops), 7)
+            for name, hop in hops.items():
+                self.assertGreater(hop["samples"], 100, name)
+                self.assertGreater(hop["p50_us"], 0.0, name)
+            end_to_end = hops["end to end (state -> rotor_cmd)"]
+            print(f"lockstep latency state -> rotor_cmd: {end_to_end['samples']} steps, p50 "
+                  f"{end_to_end['p50_us']:.0f} us, p99 {end_to_end['p99_us']:.0f} us (shared machine: noisy)")
+
     def test_bad_input_is_named(self):
         res, _ = monitor("echo", "tandem/no_such_topic", "--timeout-s", "1", vendor="cyclonedds")
         self.assertEqual(res.returncode, 1)
