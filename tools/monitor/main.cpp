@@ -9,7 +9,7 @@
 using namespace tandem::monitor;
 
 int main(int argc, char** argv) {
-  CLI::App app{"tandem-monitor: list, hz, echo, latency, health of a running Tandem system on Fast DDS, "
+  CLI::App app{"tandem-monitor: list, hz, echo, latency, health, foxglove of a running Tandem system on Fast DDS, "
                "Cyclone DDS or both (DDS built-in discovery; loopback-only by default)"};
   app.name("tandem monitor");
   app.require_subcommand(1);
@@ -56,6 +56,13 @@ int main(int argc, char** argv) {
   health_cmd->add_option("--duration-s", health.duration_s, "exit after this long (default: until Ctrl-C)");
   health_cmd->add_option("--stale-after-s", health.stale_after_s, "flag a heartbeat older than this (!)")->capture_default_str();
 
+  FoxgloveOptions foxglove;
+  auto* foxglove_cmd = app.add_subcommand("foxglove", "a Foxglove WebSocket server (foxglove.websocket.v1): every "
+                                                      "Tandem topic as a channel, live");
+  foxglove_cmd->add_option("--port", foxglove.port, "TCP port (0: any free one, printed)")->capture_default_str()->check(CLI::Range(0, 65535));
+  foxglove_cmd->add_option("--listen", foxglove.listen, "address to listen on; not a loopback one is warned about")
+      ->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -68,6 +75,7 @@ int main(int argc, char** argv) {
     if (*echo_cmd) return run_echo(session, options, echo);
     if (*latency_cmd) return run_latency(session, options, latency);
     if (*health_cmd) return run_health(session, options, health);
+    if (*foxglove_cmd) return run_foxglove(session, options, foxglove);
   } catch (const MonitorError& e) {
     std::fprintf(stderr, "tandem-monitor: %s\n", e.what());
     return 1;

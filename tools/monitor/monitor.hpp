@@ -139,4 +139,10 @@ struct HealthOptions {
 };
 int run_health(Session& session, const Options& options, const HealthOptions& health);
 
+struct FoxgloveOptions {
+  std::string listen = "127.0.0.1";      // loopback unless asked otherwise
+  int port = 8765;                       // 0: any free port (printed)
+};
+int run_foxglove(Session& session, const Options& options, const FoxgloveOptions& foxglove);
+
 }  // namespace tandem::monitor

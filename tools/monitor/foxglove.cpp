@@ -1,0 +1,394 @@
+// `foxglove`: a Foxglove WebSocket server (protocol foxglove.websocket.v1) for a running system,
+// so that Foxglove (or any client of the protocol) watches it live. Every Tandem topic that a
+// writer announces in DDS discovery becomes a channel (encoding `cdr`, schema encoding `omgidl`
+// with the project's IDL, the type's scoped name); a subscribed client gets each sample's CDR
+// bytes as they came off the wire, in binary Message Data frames. Capabilities: `time` (a Time
+// frame every 100 ms, the wall clock). docs/monitoring.md, "Foxglove".
+//
+// One thread (the io_context's) owns the sockets, the channels and the subscriptions; the
+// middleware's threads only post the samples to it. A client that does not keep up loses its
+// oldest queued frames, which are counted and reported to it in a warning status.
+// Boost 1.74 asio uses std::exchange without including <utility> (fixed upstream in 1.75).
+#include <utility>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <map>
+#include <memory>
+#include <set>
+#include <unistd.h>
+
+#include "monitor.hpp"
+#include "tandem/record/mcap.hpp"
+
+namespace tandem::monitor {
+
+namespace {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+constexpr const char* kSubprotocol = "foxglove.websocket.v1";
+constexpr std::size_t kMaxQueuedFrames = 20000;   // per client, about 2 s of every topic at 1 kHz
+enum Level { kInfo = 0, kWarning = 1, kError = 2 };
+
+int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+struct Channel {
+  uint32_t id;
+  std::string topic, type;
+  std::shared_ptr<void> reader;   // keeps the bus reader (and its callback) alive
+};
+
+class Server;
+
+class Client : public std::enable_shared_from_this<Client> {
+ public:
+  Client(tcp::socket socket, Server& server) : ws_(std::move(socket)), server_(server) {}
+  void start();
+  void send_text(std::string text) { queue({true, std::make_shared<std::string>(std::move(text))}); }
+  void send_binary(std::shared_ptr<const std::string> frame) { queue({false, std::move(frame)}); }
+  void status(Level level, const std::string& message) {
+    send_text(Json{{"op", "status"}, {"level", level}, {"message", message}}.dump());
+  }
+  /// The subscription ids of this client on `channel`.
+  const std::vector<uint32_t>* subscriptions_of(uint32_t channel) const {
+    auto it = by_channel_.find(channel);
+    return it == by_channel_.end() || it->second.empty() ? nullptr : &it->second;
+  }
+  void report_drops();
+  bool open() const { return open_; }
+
+ private:
+  struct Frame {
+    bool text;
+    std::shared_ptr<const std::string> data;
+  };
+  void queue(Frame frame);
+  void write_next();
+  void read_next();
+  void handle_text(const std::string& text);
+  void subscribe(const Json& request);
+  void unsubscribe(const Json& request);
+
+  websocket::stream<beast::tcp_stream> ws_;
+  Server& server_;
+  beast::flat_buffer buffer_;
+  http::request<http::string_body> request_;
+  std::deque<Frame> out_;
+  bool writing_ = false, open_ = false;
+  uint64_t dropped_ = 0, dropped_reported_ = 0;
+  std::map<uint32_t, uint32_t> subscriptions_;                // subscription id -> channel id
+  std::map<uint32_t, std::vector<uint32_t>> by_channel_;      // channel id -> subscription ids
+};
+
+class Server {
+ public:
+  Server(Session& session, net::io_context& io, const tcp::endpoint& at)
+      : session_(session), io_(io), acceptor_(io, at), idl_(record::omgidl_schema_text()), timer_(io) {}
+
+  uint16_t port() const { return acceptor_.local_endpoint().port(); }
+  void start() {
+    accept();
+    tick();
+  }
+  const std::map<uint32_t, Channel>& channels() const { return channels_; }
+  Json server_info() const {
+    return {{"op", "serverInfo"},
+            {"name", "tandem"},
+            {"capabilities", Json::array({"time"})},
+            {"supportedEncodings", Json::array()},
+            {"metadata", {{"domain", std::to_string(session_.domain())},
+                          {"vendor", std::string(bus::to_string(session_.participant().vendor()))}}},
+            {"sessionId", std::to_string(::getpid()) + "-" + std::to_string(now_ns())}};
+  }
+  Json advertise(const std::vector<uint32_t>& ids) const {
+    Json list = Json::array();
+    for (uint32_t id : ids) {
+      const Channel& c = channels_.at(id);
+      list.push_back({{"id", c.id}, {"topic", c.topic}, {"encoding", "cdr"}, {"schemaName", c.type},
+                      {"schema", idl_}, {"schemaEncoding", "omgidl"}});
+    }
+    return {{"op", "advertise"}, {"channels", list}};
+  }
+  std::vector<uint32_t> channel_ids() const {
+    std::vector<uint32_t> ids;
+    for (const auto& [id, c] : channels_) ids.push_back(id);
+    return ids;
+  }
+  void forget(Client* client) { clients_.erase(client); }
+  void joined(const std::shared_ptr<Client>& client) { clients_[client.get()] = client; }
+
+ private:
+  void accept() {
+    acceptor_.async_accept(net::make_strand(io_), [this](beast::error_code ec, tcp::socket socket) {
+      if (!ec) std::make_shared<Client>(std::move(socket), *this)->start();
+      if (acceptor_.is_open()) accept();
+    });
+  }
+  // Every 100 ms: stop when asked, a Time frame to every client, drops reported; every second,
+  // the topics discovery found since.
+  void tick() {
+    timer_.expires_after(std::chrono::milliseconds(100));
+    timer_.async_wait([this](beast::error_code ec) {
+      if (ec) return;
+      if (session_.stopped()) {
+        acceptor_.close();
+        io_.stop();
+        return;
+      }
+      if (ticks_++ % 10 == 0) discover();
+      std::string frame(9, '\0');
+      frame[0] = 0x02;
+      const uint64_t t = static_cast<uint64_t>(now_ns());
+      std::memcpy(frame.data() + 1, &t, 8);
+      auto shared = std::make_shared<const std::string>(std::move(frame));
+      for (auto& [raw, client] : clients_) {
+        if (auto c = client.lock()) {
+          c->send_binary(shared);
+          c->report_drops();
+        }
+      }
+      tick();
+    });
+  }
+  void discover() {
+    std::vector<uint32_t> added;
+    for (const bus::DiscoveredEndpoint& e : session_.participant().discovery().endpoints) {
+      if (e.kind != bus::EndpointKind::writer || e.topic.rfind("tandem/", 0) != 0 || known_.count(e.topic)) continue;
+      known_.insert(e.topic);
+      const uint32_t id = next_id_;
+      const bool typed = with_message_type(e.type_name, [&](auto sample) {
+        using T = decltype(sample);
+        auto reader = std::make_shared<bus::Reader<T>>(session_.participant().reader<T>(e.topic, reader_qos(256)));
+        bus::RawReader* raw = reader->raw();
+        raw->set_on_data([this, raw, id] {
+          std::vector<uint8_t> bytes;
+          bus::SampleInfo info;
+          while (raw->take_serialized(bytes, &info)) {
+            const int64_t t = info.reception_ns ? info.reception_ns : now_ns();
+            net::post(io_, [this, id, t, data = std::move(bytes)] { deliver(id, t, data); });
+            bytes = {};
+          }
+        });
+        channels_[id] = Channel{id, e.topic, e.type_name, reader};
+      });
+      if (typed) {
+        added.push_back(id);
+        ++next_id_;
+      }
+    }
+    if (added.empty()) return;
+    const std::string text = advertise(added).dump();
+    for (auto& [raw, client] : clients_) {
+      if (auto c = client.lock()) c->send_text(text);
+    }
+  }
+  // Message Data: opcode 0x01, subscription id, receive time (ns), the CDR payload.
+  void deliver(uint32_t channel, int64_t t, const std::vector<uint8_t>& data) {
+    for (auto& [raw, client] : clients_) {
+      auto c = client.lock();
+      if (!c || !c->open()) continue;
+      const std::vector<uint32_t>* subs = c->subscriptions_of(channel);
+      if (!subs) continue;
+      for (uint32_t sub : *subs) {
+        std::string frame(13 + data.size(), '\0');
+        frame[0] = 0x01;
+        std::memcpy(frame.data() + 1, &sub, 4);
+        const uint64_t stamp = static_cast<uint64_t>(t);
+        std::memcpy(frame.data() + 5, &stamp, 8);
+        if (!data.empty()) std::memcpy(frame.data() + 13, data.data(), data.size());
+        c->send_binary(std::make_shared<const std::string>(std::move(frame)));
+      }
+    }
+  }
+
+  Session& session_;
+  net::io_context& io_;
+  tcp::acceptor acceptor_;
+  const std::string idl_;
+  net::steady_timer timer_;
+  uint64_t ticks_ = 0;
+  uint32_t next_id_ = 1;
+  std::set<std::string> known_;
+  std::map<uint32_t, Channel> channels_;
+  std::map<Client*, std::weak_ptr<Client>> clients_;
+};
+
+void Client::start() {
+  // Read the upgrade request first, to answer with the subprotocol only when it was offered.
+  http::async_read(ws_.next_layer(), buffer_, request_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    if (ec || !websocket::is_upgrade(self->request_)) return;
+    const std::string offered(self->request_[http::field::sec_websocket_protocol]);
+    const bool foxglove = offered.find(kSubprotocol) != std::string::npos;
+    self->ws_.set_option(websocket::stream_base::decorator([foxglove](websocket::response_type& res) {
+      if (foxglove) res.set(http::field::sec_websocket_protocol, kSubprotocol);
+      res.set(http::field::server, "tandem-monitor foxglove");
+    }));
+    self->ws_.async_accept(self->request_, [self, foxglove](beast::error_code ec2) {
+      if (ec2) return;
+      self->open_ = true;
+      self->server_.joined(self);
+      self->send_text(self->server_.server_info().dump());
+      if (!foxglove) self->status(kWarning, std::string("the client did not offer the subprotocol ") + kSubprotocol);
+      const auto ids = self->server_.channel_ids();
+      if (!ids.empty()) self->send_text(self->server_.advertise(ids).dump());
+      self->buffer_.clear();
+      self->read_next();
+    });
+  });
+}
+
+void Client::read_next() {
+  ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    if (ec) {
+      self->open_ = false;
+      self->server_.forget(self.get());
+      return;
+    }
+    const bool text = self->ws_.got_text();
+    const std::string data = beast::buffers_to_string(self->buffer_.data());
+    self->buffer_.consume(self->buffer_.size());
+    if (text) {
+      self->handle_text(data);
+    } else {
+      self->status(kError, "binary client messages (client publish, service calls) are not supported by this server");
+    }
+    self->read_next();
+  });
+}
+
+void Client::handle_text(const std::string& text) {
+  const Json request = Json::parse(text, nullptr, false);
+  if (request.is_discarded() || !request.is_object()) {
+    return status(kError, "not a JSON object: '" + text.substr(0, 80) + "': expected {\"op\": ...}");
+  }
+  const std::string op = request.contains("op") && request["op"].is_string() ? request["op"].get<std::string>() : "";
+  if (op == "subscribe") return subscribe(request);
+  if (op == "unsubscribe") return unsubscribe(request);
+  status(kError, "op '" + op + "' is not supported: expected subscribe or unsubscribe");
+}
+
+void Client::subscribe(const Json& request) {
+  if (!request.contains("subscriptions") || !request["subscriptions"].is_array()) {
+    return status(kError, "subscribe: expected \"subscriptions\": [{\"id\": N, \"channelId\": N}, ...]");
+  }
+  for (const Json& s : request["subscriptions"]) {
+    if (!s.is_object() || !s.contains("id") || !s["id"].is_number_unsigned() || !s.contains("channelId") ||
+        !s["channelId"].is_number_unsigned()) {
+      status(kError, "subscribe: " + s.dump() + ": expected {\"id\": N, \"channelId\": N} with unsigned integers");
+      continue;
+    }
+    const auto id = s["id"].get<uint32_t>();
+    const auto channel = s["channelId"].get<uint32_t>();
+    if (!server_.channels().count(channel)) {
+      status(kError, "subscribe: channel " + std::to_string(channel) + " is not advertised");
+      continue;
+    }
+    if (subscriptions_.count(id)) {
+      status(kError, "subscribe: subscription id " + std::to_string(id) + " is already in use");
+      continue;
+    }
+    subscriptions_[id] = channel;
+    by_channel_[channel].push_back(id);
+  }
+}
+
+void Client::unsubscribe(const Json& request) {
+  if (!request.contains("subscriptionIds") || !request["subscriptionIds"].is_array()) {
+    return status(kError, "unsubscribe: expected \"subscriptionIds\": [N, ...]");
+  }
+  for (const Json& s : request["subscriptionIds"]) {
+    if (!s.is_number_unsigned() || !subscriptions_.count(s.get<uint32_t>())) {
+      status(kError, "unsubscribe: " + s.dump() + " is not a subscription of this client");
+      continue;
+    }
+    const auto id = s.get<uint32_t>();
+    auto& list = by_channel_[subscriptions_[id]];
+    list.erase(std::remove(list.begin(), list.end(), id), list.end());
+    subscriptions_.erase(id);
+  }
+}
+
+void Client::queue(Frame frame) {
+  if (!open_) return;
+  if (out_.size() >= kMaxQueuedFrames) {
+    // The oldest message frame goes (never the one being written, never a text frame).
+    for (auto it = out_.begin() + (writing_ ? 1 : 0); it != out_.end(); ++it) {
+      if (!it->text) {
+        out_.erase(it);
+        ++dropped_;
+        break;
+      }
+    }
+  }
+  out_.push_back(std::move(frame));
+  if (!writing_) write_next();
+}
+
+void Client::report_drops() {
+  if (dropped_ == dropped_reported_) return;
+  status(kWarning, "this client does not keep up: " + std::to_string(dropped_ - dropped_reported_) +
+                       " message frames dropped (" + std::to_string(dropped_) + " in all)");
+  dropped_reported_ = dropped_;
+}
+
+void Client::write_next() {
+  if (out_.empty() || !open_) {
+    writing_ = false;
+    return;
+  }
+  writing_ = true;
+  ws_.text(out_.front().text);
+  ws_.async_write(net::buffer(*out_.front().data), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    if (!self->out_.empty()) self->out_.pop_front();
+    if (ec) {
+      self->open_ = false;
+      self->writing_ = false;
+      self->out_.clear();
+      return;
+    }
+    self->write_next();
+  });
+}
+
+bool loopback(const net::ip::address& a) { return a.is_loopback(); }
+
+}  // namespace
+
+int run_foxglove(Session& session, const Options&, const FoxgloveOptions& fox) {
+  beast::error_code ec;
+  const auto address = net::ip::make_address(fox.listen, ec);
+  if (ec) throw MonitorError("--listen '" + fox.listen + "': not an IP address: expected e.g. 127.0.0.1");
+  if (!loopback(address)) {
+    std::fprintf(stderr, "tandem-monitor: warning: --listen %s is not a loopback address: any host that reaches it "
+                         "sees every topic of the system\n", fox.listen.c_str());
+  }
+  net::io_context io(1);
+  std::unique_ptr<Server> server;
+  try {
+    server = std::make_unique<Server>(session, io, tcp::endpoint(address, static_cast<uint16_t>(fox.port)));
+  } catch (const boost::system::system_error& e) {
+    throw MonitorError("cannot listen on " + fox.listen + ":" + std::to_string(fox.port) + ": " + e.code().message());
+  }
+  server->start();
+  std::printf("tandem-monitor foxglove: listening on ws://%s:%u (subprotocol %s)\n", fox.listen.c_str(),
+              static_cast<unsigned>(server->port()), kSubprotocol);
+  std::fflush(stdout);
+  io.run();
+  return 0;
+}
+
+}  // namespace tandem::monitor
