@@ -25,7 +25,11 @@ thread_stack_kib: 2048
 # stage's send to its other readers and its middleware's acknowledgements (measured worse on
 # both vendors, docs/realtime.md). At 50 every stage preempts everything that is not the
 # chain, and stays below the kernel's own real-time threads (99). The recorder is outside the
-# loop and must never delay it. No CPU pinning: on 2 cores it was measured worse too.
+# loop and must never delay it in realtime; in lockstep, where no deadline is kept and the
+# chain takes every core, a recorder below the chain fell seconds behind and lost what ran out
+# of the writers' history (a third of a 9 s flight), so it runs with the chain there
+# ("<kind>-lockstep": the entry a service of that kind takes in lockstep). No CPU pinning: on
+# 2 cores it was measured worse too.
 services:
   plant:         {priority: 50, cpus: []}
   agent:         {priority: 50, cpus: []}
@@ -35,3 +39,4 @@ services:
   admittance:    {priority: 50, cpus: []}
   force-bridge:  {priority: 50, cpus: []}
   recorder:      {priority: 0, cpus: []}
+  recorder-lockstep: {priority: 50, cpus: []}

@@ -36,6 +36,7 @@ TEST(SchedulingPlan, BuiltInNamesEveryServiceKindWithAPriority) {
     EXPECT_LE(priority, 98) << kind;
   }
   EXPECT_EQ(plan.service("recorder").priority, 0);   // outside the loop
+  EXPECT_EQ(plan.service("recorder-lockstep").priority, plan.service("plant").priority);   // with the chain in lockstep
   EXPECT_THROW(plan.service("no-such-service"), ConfigError);
 }
 

@@ -158,7 +158,8 @@ void McapWriter::add_sample(int topic_id, std::int64_t receive_ns, std::int64_t 
     ++channels_[topic_id - 1].count;
     queue_.push_back({static_cast<std::uint16_t>(topic_id), receive_ns, source_ns, std::move(data)});
   }
-  wake_.notify_one();
+  // No wake-up per sample: the writer takes the queue every 50 ms (a wake-up per sample cost
+  // the recorder a context switch each, 24 000 a second in lockstep).
   total_.fetch_add(1, std::memory_order_relaxed);
   last_receive_ns_.store(receive_ns, std::memory_order_relaxed);
 }

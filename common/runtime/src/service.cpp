@@ -5,6 +5,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <ctime>
@@ -140,7 +141,14 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   // stack size and the CPUs (docs/realtime.md).
   const config::SchedulingConfig plan = config::load_scheduling(
       o.sched_config_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.sched_config_file));
-  scheduling_ = apply_scheduling(scheduling_request(plan, kind_, o.sched_policy, o.sched_priority, o.cpus));
+  // A kind may have a lockstep entry of its own ("<kind>-lockstep"): the recorder, outside the
+  // loop in realtime, keeps up with a lockstep chain only at the chain's priority.
+  const std::string lockstep_kind = kind_ + "-lockstep";
+  const bool own_lockstep_entry =
+      mode_ == Mode::lockstep && std::any_of(plan.services.begin(), plan.services.end(),
+                                             [&](const auto& entry) { return entry.first == lockstep_kind; });
+  scheduling_ = apply_scheduling(
+      scheduling_request(plan, own_lockstep_entry ? lockstep_kind : kind_, o.sched_policy, o.sched_priority, o.cpus));
   for (const std::string& warning : scheduling_.warnings) logger_->warn("{}", warning);
   logger_->info("scheduling: {}", scheduling_.describe());
 
