@@ -2,6 +2,7 @@
 and the figures. Completeness only: no figure is compared with a speed (docs/benchmarks.md)."""
 import json
 import os
+import shutil
 import subprocess
 import unittest
 from pathlib import Path
@@ -149,6 +150,31 @@ class BenchQuick(unittest.TestCase):
             self.assertGreater(held["bytes"], 0, name)
             if name.startswith("lockstep"):
                 self.assertEqual(held["state_samples"], e["mcap"]["steps"], (name, held))
+
+    def test_recordings_read_by_an_independent_reader(self):
+        # Every MCAP file the bench wrote, read by @mcap/core (indexed and streamed with CRCs,
+        # tests/js/read_mcap.cjs): each channel's count in both readers and in the Statistics
+        # record equals the project's reader's (`tandem record info`).
+        node = shutil.which("node")
+        modules = t.BUILD / "js" / "node_modules"
+        self.assertIsNotNone(node, "node is not installed (tools/install-deps.sh installs it)")
+        self.assertTrue((modules / "@mcap" / "core").is_dir(), f"{modules}: no @mcap/core (tools/test.sh installs it)")
+        files = sorted((self.out / "runs").glob("*/recording.mcap"))
+        self.assertGreaterEqual(len(files), 2, "the bench wrote no recordings")
+        for path in files:
+            res = subprocess.run([node, str(t.SOURCE / "tests" / "js" / "read_mcap.cjs"), str(path)], capture_output=True,
+                                 text=True, timeout=300, env={**os.environ, "NODE_PATH": str(modules)})
+            self.assertEqual(res.returncode, 0, f"{path}: {res.stdout[-2000:]} {res.stderr[-2000:]}")
+            seen = json.loads(res.stdout.strip().splitlines()[-1])
+            self.assertTrue(seen["footer"] and seen["stream_done"], path)
+            info = subprocess.run([str(t.BIN / "tandem"), "record", "info", str(path), "--json"], capture_output=True,
+                                  text=True, timeout=300)
+            self.assertEqual(info.returncode, 0, info.stderr)
+            counts = {x["name"]: x["count"] for x in json.loads(info.stdout)["topics"]}
+            self.assertEqual(sorted(seen["channels"]), sorted(counts), path)
+            for topic, ch in seen["channels"].items():
+                stats = int(seen["statistics"]["channelMessageCounts"][str(ch["id"])])
+                self.assertEqual((ch["indexed_count"], ch["stream_count"], stats), (counts[topic],) * 3, (path, topic))
 
 
 if __name__ == "__main__":
