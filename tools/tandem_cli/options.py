@@ -5,8 +5,10 @@ import os
 
 from .errors import UsageError
 
-# `--record` without a file: this name in the run's --out directory.
+# `--record` without a file: this name in the run's --out directory (RECORD_IN_OUT_DIR marks
+# that no file was given, so that an explicit `--record recording.mcap` stays where it says).
 DEFAULT_RECORDING = "recording.mcap"
+RECORD_IN_OUT_DIR = "\0" + DEFAULT_RECORDING
 RECORDING_EXTENSIONS = (".mcap", ".db3")
 
 VENDORS = ("fastdds", "cyclonedds")
@@ -57,7 +59,7 @@ def add_system_options(parser, out_required):
                         help="DDS Security with the keystore DIR ('tandem keystore create'): "
                              "each service runs as its own identity with only the topics its "
                              "x-tandem block lists; single-vendor only (docs/security.md)")
-    parser.add_argument("--record", metavar="FILE", nargs="?", const=DEFAULT_RECORDING,
+    parser.add_argument("--record", metavar="FILE", nargs="?", const=RECORD_IN_OUT_DIR,
                         help="also start the recorder, writing every topic to FILE: MCAP for "
                              ".mcap (the default, DIR/recording.mcap when FILE is left out), "
                              "rosbag2's SQLite layout for .db3 (docs/recording.md); the run "

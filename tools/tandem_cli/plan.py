@@ -128,8 +128,8 @@ def _secure_dir(args, compose, vendors, default_vendor, domain):
 
 def _recorder_spec(args, record, run_env, vendor, bin_dir, overrides, out_dir, domain, run_vendors):
     """The recorder, started first: it is matched with every writer before the plant starts."""
-    if record == options.DEFAULT_RECORDING:
-        record = os.path.join(out_dir, record)
+    if record == options.RECORD_IN_OUT_DIR:
+        record = os.path.join(out_dir, options.DEFAULT_RECORDING)
     path = os.path.abspath(record)   # the recorder creates missing directories
     if os.path.isdir(path):
         raise UsageError(f"--record {record!r}: is a directory; expected a file name")
