@@ -39,8 +39,7 @@ template <class T>
 void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::Writer>& rec,
                   const std::string& topic, int writers) {
   const bus::Qos q = reader_qos(topic, ctx.mode(), ctx.params().control.rate_hz);
-  static const std::string idl = record::omgidl_schema_text();
-  const int id = rec->add_topic({topic, T::kTypeName, qos_yaml(q), idl});
+  const int id = rec->add_topic({topic, T::kTypeName, qos_yaml(q), record::omgidl_schema_text()});
   // The bytes as they came off the wire: nothing is decoded and encoded again.
   ctx.subscribe_serialized<T>(topic, writers, q, [rec, id](std::vector<std::uint8_t> bytes, const bus::SampleInfo& info) {
     rec->add_sample(id, info.reception_ns ? info.reception_ns : runtime::wall_clock_ns(), info.source_timestamp_ns,

@@ -140,7 +140,8 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         self.assertIsNotNone(stats, "no Statistics record")
         # Every channel: both npm readers, the Statistics record and the Python reader agree, and
         # each equals what the run flew (PER_STEP x steps; the heartbeat and the rest: Python's).
-        python_counts = {t_.name: c for t_, c in ((t_, rec.stats().get(t_.id, (0,))[0]) for t_ in rec.topics)}
+        stats_by_id = rec.stats()   # one pass over the file
+        python_counts = {t_.name: stats_by_id.get(t_.id, (0,))[0] for t_ in rec.topics}
         self.assertEqual(sorted(seen["channels"]), sorted(python_counts))
         expected = {topic: steps * n for topic, n in PER_STEP.items() if topic != "tandem/allocation"}
         expected.update({f"tandem/allocation/uav{u}": steps for u in range(1, UAVS + 1)})

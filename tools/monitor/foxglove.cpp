@@ -218,7 +218,7 @@ class Server {
   Session& session_;
   net::io_context& io_;
   tcp::acceptor acceptor_;
-  const std::string idl_;
+  const std::string& idl_;
   net::steady_timer timer_;
   uint64_t ticks_ = 0;
   uint32_t next_id_ = 1;

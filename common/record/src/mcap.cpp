@@ -77,22 +77,26 @@ std::uint32_t crc32_of(const std::uint8_t* data, std::size_t size, std::uint32_t
 }
 }  // namespace
 
-std::string omgidl_schema_text() {
-  std::string common, rest;
-  for (const auto& [file, text] : msg::kIdlFiles) {
-    std::string kept;
-    std::size_t at = 0;
-    const std::string all(text);
-    while (at < all.size()) {
-      std::size_t end = all.find('\n', at);
-      if (end == std::string::npos) end = all.size();
-      const std::string line = all.substr(at, end - at);
-      if (line.rfind("#include", 0) != 0) kept += line + "\n";
-      at = end + 1;
+const std::string& omgidl_schema_text() {
+  // Built once: the IDL is fixed at build time.
+  static const std::string text = [] {
+    std::string common, rest;
+    for (const auto& [file, text] : msg::kIdlFiles) {
+      std::string kept;
+      std::size_t at = 0;
+      const std::string all(text);
+      while (at < all.size()) {
+        std::size_t end = all.find('\n', at);
+        if (end == std::string::npos) end = all.size();
+        const std::string line = all.substr(at, end - at);
+        if (line.rfind("#include", 0) != 0) kept += line + "\n";
+        at = end + 1;
+      }
+      (std::string(file) == "common.idl" ? common : rest) += kept;
     }
-    (std::string(file) == "common.idl" ? common : rest) += kept;
-  }
-  return common + rest;
+    return common + rest;
+  }();
+  return text;
 }
 
 McapWriter::McapWriter(const std::filesystem::path& path) : path_(path) {

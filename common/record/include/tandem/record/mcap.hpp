@@ -28,7 +28,7 @@ namespace tandem::record {
 
 /// Every IDL file of the project as one text without #include lines (common.idl first, where
 /// the others' includes point): what an `omgidl` schema carries, for any of the types.
-std::string omgidl_schema_text();
+const std::string& omgidl_schema_text();
 
 class McapWriter : public Writer {
  public:
