@@ -36,6 +36,12 @@ plant:
     torque_noise_std_nm: 0.0       # [N m]
     noise_seed: 1                  # unsigned integer
     mounting_yaw_deg: [0.0, 180.0] # sensor frame rotation about body z, per UAV [deg]
+  # A person's live push (tandem/human_force_cmd: `tandem push`, Foxglove's Teleop panel),
+  # applied in realtime on top of the scenario's forces, at the grip (docs/monitoring.md).
+  live_push:
+    enabled: true
+    max_force_n: 20.0              # a larger command is applied at this magnitude [N]
+    max_hold_s: 1.0                # a longer hold is cut to this [s]
 
 # What the controllers believe about the vehicle (mass, inertia, drag, geometry, rotors).
 # same_as_plant: a copy of the plant's vehicle keys (gravity_mps2 .. rotor) as given in this
@@ -43,7 +49,7 @@ plant:
 #   --set plant.payload_mass_kg=0.9            changes the plant only (model mismatch), and
 #   --set controller_model.payload_mass_kg=0.5 changes the model only.
 # Alternatively a mapping with the vehicle keys of `plant` (no dynamics_model,
-# integrator_substeps or sensors); keys it omits keep the plant's values. Its
+# integrator_substeps, sensors or live_push); keys it omits keep the plant's values. Its
 # attachment_points_m must have the plant's N entries.
 controller_model: same_as_plant
 

@@ -12,7 +12,8 @@ base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
       openssl libssl-dev
-      iproute2 iptables procps)
+      iproute2 iptables procps
+      tmux)   # `tandem push` is tested in a terminal tmux drives
 net=(tshark iptables)
 compose=(podman podman-compose runc catatonit debootstrap)
 

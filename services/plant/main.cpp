@@ -7,6 +7,7 @@
 #include <iterator>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <memory>
 #include <sstream>
 #include <cstdio>
@@ -19,6 +20,7 @@
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/simulate.hpp"
 #include "tandem/chain/stages.hpp"
+#include "tandem/control/live_push.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/outputs.hpp"
 #include "tandem/runtime/service.hpp"
@@ -72,7 +74,7 @@ struct Plant {
         // The readings' readers: the bridge and the admittance (its own estimate).
         ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), publish_ns(kRing, 0), arrivals(kRing, 0),
         kept_position(ctx, topics::position_ctrl_state), kept_admittance(ctx, topics::admittance_state),
-        kept_bridge(ctx, topics::bridge_state) {}
+        kept_bridge(ctx, topics::bridge_state), live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
 
   void keep_states(long long k) {
     // With hot standby the backup keeps the controller's state alive (EXCLUSIVE ownership).
@@ -109,6 +111,34 @@ struct Plant {
       ctx.reject(topics::rotor_cmd, "unknown uav " + std::to_string(c.uav_id));
     }
     cv.notify_all();
+  }
+
+  /// A person's live push (realtime): validated and bounded by control::LivePush; a rejected
+  /// command is counted and reported, a limited one counted and logged once.
+  void on_live_push(const msg::HumanForceCmd& c) {
+    std::lock_guard lock(mutex);
+    ++live_commands;
+    live_sources.insert(c.source);
+    const auto outcome = live_push.command(chain::to_vec3(c.force_n), c.hold_s);
+    if (outcome.verdict == control::LivePush::Verdict::rejected) {
+      ++live_rejected;
+      live_last_rejection = outcome.reason + " (from '" + c.source + "')";
+      ctx.reject(topics::human_force_cmd, live_last_rejection);
+    } else if (outcome.verdict == control::LivePush::Verdict::limited && live_limited++ == 0) {
+      ctx.log().warn("{}: {} (from '{}'; further ones counted in summary.json live_push.limited)",
+                     topics::human_force_cmd, outcome.reason, c.source);
+    }
+  }
+
+  /// The live push of the current step, on top of the scenario's pulses (before its state).
+  void apply_live_push() {
+    control::Vec3 f;
+    {
+      std::lock_guard lock(mutex);
+      f = live_push.force_at(stage.step());
+    }
+    live_impulse_ns += f * ctx.params().control.dt_s();
+    stage.set_live_force(f);
   }
 
   void on_status(const msg::FailsafeStatus& st) {
@@ -303,6 +333,7 @@ struct Plant {
         n, runtime::InputLiveness(ctx.params().control.stale_after_periods(true), fs.handback_fresh_inputs, 1));
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
+    apply_live_push();
     msg::PlantState s = publish_step();
     long long k = 1;
     for (; k < steps && !ctx.stop_requested(); ++k) {
@@ -353,6 +384,7 @@ struct Plant {
       apply(cmds);
       publish_sim_clock(k);
       keep_states(k);
+      apply_live_push();
       s = publish_step();
     }
     return k >= steps;
@@ -398,6 +430,11 @@ struct Plant {
   KeptState<msg::PositionCtrlState> kept_position;
   KeptState<msg::AdmittanceState> kept_admittance;
   KeptState<msg::BridgeState> kept_bridge;
+  control::LivePush live_push;   // under the mutex
+  uint64_t live_commands = 0, live_limited = 0, live_rejected = 0;
+  std::string live_last_rejection;
+  std::set<std::string> live_sources;
+  control::Vec3 live_impulse_ns = control::Vec3::Zero();   // the plant loop's own
 };
 
 std::vector<std::string> expected_services(const std::string& spec, int n) {
@@ -443,6 +480,11 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { p->kept_admittance.saw(m); });
     ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { p->kept_bridge.saw(m); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
+    // A person's live push: realtime only (a lockstep flight is reproducible, a hand is not).
+    const bool live_push = ctx.mode() == runtime::Mode::realtime && ctx.params().plant.live_push.enabled;
+    if (live_push) {
+      ctx.subscribe<msg::HumanForceCmd>(topics::human_force_cmd, 0, [p](const msg::HumanForceCmd& c, const bus::SampleInfo&) { p->on_live_push(c); });
+    }
     // The flight record is written however the flight ends (docs/runner.md, "How a run ends"):
     // with every step flown and why it ended; the failure is then passed on as the exit code.
     const long long steps = chain::scenario_steps(ctx.params(), ctx.scenario());
@@ -533,6 +575,11 @@ int main(int argc, char** argv) {
       nlohmann::json rejected(p->rejected_by_service);
       rejected[ctx.name()] = ctx.samples_rejected();
       summary["samples_rejected"] = rejected;
+      if (live_push) {
+        summary["live_push"] = {{"commands", p->live_commands}, {"limited", p->live_limited},
+                                {"rejected", p->live_rejected}, {"last_rejection", p->live_last_rejection},
+                                {"sources", p->live_sources}, {"impulse_ns", chain::to_array(p->live_impulse_ns)}};
+      }
     }
     p->trajectory->close();
     runtime::write_json(out / "summary.json", summary);

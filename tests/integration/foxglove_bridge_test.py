@@ -6,7 +6,10 @@ watching a Cyclone DDS system; serverInfo with the `time` capability; every Tand
 advertised with its omgidl schema; two clients at once, each receiving nearly every
 tandem/state sample published while it is subscribed, decoded; one of them sends text that is
 not JSON and subscribes to a channel that does not exist, gets the protocol's error status for
-each, and both go on receiving. A bad --listen is a clear error."""
+each, and both go on receiving. The derived channels for the 3D panel, /scene
+(foxglove.SceneUpdate) and /tf (foxglove.FrameTransforms), JSON at 20 Hz with the beam, both
+UAVs in their frames, the force and the reference path; every topic the layout of
+deploy/foxglove shows is advertised. A bad --listen is a clear error."""
 import json
 import os
 import shutil
@@ -40,13 +43,13 @@ class Bridge(unittest.TestCase):
         self.assertIn(t.VENDOR_LIBRARY[vendor], maps, f"the bridge did not map {vendor}'s library")
         return proc, url
 
-    def client(self, url, mode):
+    def client(self, url, mode, topic="tandem/state"):
         node = shutil.which("node")
         modules = t.BUILD / "js" / "node_modules"
         self.assertIsNotNone(node, "node is not installed (tools/install-deps.sh installs it)")
         self.assertTrue((modules / "@foxglove" / "ws-protocol").is_dir(),
                         f"{modules}: no @foxglove/ws-protocol (tools/test.sh installs tests/js/package.json there)")
-        return subprocess.Popen([node, str(t.SOURCE / "tests" / "js" / "foxglove_client.cjs"), url, "tandem/state",
+        return subprocess.Popen([node, str(t.SOURCE / "tests" / "js" / "foxglove_client.cjs"), url, topic,
                                  str(SECONDS), mode], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env={**os.environ, "NODE_PATH": str(modules)})
 
@@ -61,8 +64,9 @@ class Bridge(unittest.TestCase):
     def check_served(self, seen, name):
         self.assertEqual(seen["server_info"]["name"], "tandem", name)
         self.assertIn("time", seen["server_info"]["capabilities"], name)
+        self.assertIn("clientPublish", seen["server_info"]["capabilities"], name)
         self.assertGreater(seen["time_frames"], 0, name)
-        for topic in TOPICS:
+        for topic in TOPICS + ["/scene", "/tf"]:
             self.assertIn(topic, seen["topics"], name)
         self.assertEqual((seen["schema_name"], seen["schema_encoding"], seen["encoding"]),
                          ("tandem::PlantState", "omgidl", "cdr"), name)
@@ -73,10 +77,50 @@ class Bridge(unittest.TestCase):
         self.assertGreaterEqual(seen["count"], 0.9 * span, f"{name}: {seen['count']} of {span} steps")
         self.assertGreater(seen["count_after_bad_input"], 0, f"{name}: nothing after the bad requests")
 
-    def fly_with(self, bridge_vendor):
+    def check_scene(self, seen, name, during_takeoff):
+        """/scene: foxglove.SceneUpdate as JSON at 20 Hz, the beam, both UAVs, the force, the
+        reference point, and its path since the bridge started: a line while it climbed, none
+        while it holds (one point)."""
+        self.assertEqual((seen["schema_name"], seen["schema_encoding"], seen["encoding"]),
+                         ("foxglove.SceneUpdate", "jsonschema", "json"), name)
+        self.assertGreaterEqual(seen["count"], 0.7 * 20 * SECONDS, f"{name}: {seen['count']} scene updates")
+        update = seen["last"]["sample"]
+        self.assertEqual([e["id"] for e in update["entities"]], ["beam", "uav1", "uav2", "human_force", "reference"], name)
+        frames = {e["id"]: e["frame_id"] for e in update["entities"]}
+        self.assertEqual(frames, {"beam": "payload", "uav1": "uav1", "uav2": "uav2", "human_force": "world",
+                                  "reference": "world"}, name)
+        reference = next(e for e in update["entities"] if e["id"] == "reference")
+        self.assertEqual(len(reference["spheres"]), 1, f"{name}: no current reference point")
+        self.assertGreater(reference["spheres"][0]["pose"]["position"]["z"], 0.1, name)
+        if during_takeoff:
+            self.assertEqual(len(reference["lines"]), 1, f"{name}: no path of the climb")
+            points = reference["lines"][0]["points"]
+            self.assertGreaterEqual(len(points), 2, name)
+            self.assertGreater(points[-1]["z"], points[0]["z"], f"{name}: the path does not climb")
+        else:
+            self.assertEqual(reference["lines"], [], f"{name}: a path while the reference holds")
+
+    def check_transforms(self, seen, name):
+        self.assertEqual((seen["schema_name"], seen["encoding"]), ("foxglove.FrameTransforms", "json"), name)
+        self.assertGreaterEqual(seen["count"], 0.7 * 20 * SECONDS, f"{name}: {seen['count']} transforms")
+        transforms = seen["last"]["sample"]["transforms"]
+        self.assertEqual([(x["parent_frame_id"], x["child_frame_id"]) for x in transforms],
+                         [("world", "payload"), ("payload", "uav1"), ("payload", "uav2")], name)
+        self.assertGreater(transforms[0]["translation"]["z"], 0.1, f"{name}: the payload is flying")
+        self.assertEqual(transforms[1]["translation"], {"x": 0.0, "y": 1.0, "z": 0.0}, name)
+
+    def fly_with(self, bridge_vendor, during_takeoff):
         proc, url = self.start_bridge(bridge_vendor)
         bad, good = self.client(url, "bad"), self.client(url, "good")
+        scene, transforms = self.client(url, "good", "/scene"), self.client(url, "good", "/tf")
         bad_seen, good_seen = self.received(bad), self.received(good)
+        self.check_scene(self.received(scene), f"{bridge_vendor} /scene", during_takeoff)
+        self.check_transforms(self.received(transforms), f"{bridge_vendor} /tf")
+        # Every topic the Foxglove layout of deploy/ shows is advertised.
+        layout = json.loads((t.SOURCE / "deploy" / "foxglove" / "tandem-layout.json").read_text())
+        shown = {p["value"].split(".")[0] for k, c in layout["configById"].items() if k.startswith("Plot!")
+                 for p in c["paths"]} | set(layout["configById"]["3D!tandem"]["topics"])
+        self.assertTrue(shown <= set(good_seen["topics"]), f"not advertised: {sorted(shown - set(good_seen['topics']))}")
         self.check_served(bad_seen, f"{bridge_vendor} client with bad requests")
         self.check_served(good_seen, f"{bridge_vendor} client alongside")
         errors = [s["message"] for s in bad_seen["statuses"] if s["level"] == 2]
@@ -88,9 +132,9 @@ class Bridge(unittest.TestCase):
 
     def test_bridge_on_both_vendors_during_a_realtime_flight(self):
         with system("cyclonedds", {}, mode="realtime"):
-            time.sleep(2.0)   # past the take-off's first second
-            self.fly_with("fastdds")
-            self.fly_with("cyclonedds")
+            time.sleep(2.0)   # past the take-off's first second (it climbs for 3 s)
+            self.fly_with("fastdds", during_takeoff=True)
+            self.fly_with("cyclonedds", during_takeoff=False)
 
     def test_bad_listen_address(self):
         res = t.run([str(t.BIN / "tandem"), "monitor", "foxglove", "--listen", "not-an-address", "--port", "0"])

@@ -44,6 +44,14 @@ def monitor_list(vendor: str, wait_s: float = 2.0) -> dict:
     return json.loads(res.stdout)
 
 
+def capture_priority():
+    """In the capture's child before exec: SCHED_FIFO one above the runner (51), if allowed."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(52))
+    except OSError:
+        pass   # no CAP_SYS_NICE: normal priority, the 64 MiB buffer alone
+
+
 def stop(proc: subprocess.Popen):
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
@@ -98,15 +106,22 @@ class Recipes(unittest.TestCase):
         with t.tempdir() as tmp:
             root = Path(tmp)
             capture = root / "rtps.pcapng"
-            cap = subprocess.Popen([tshark, "-q", "-i", "lo", "-f", f"udp portrange {base}-{base + 249}", "-w", str(capture)],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            # The chain's services run SCHED_FIFO 50 and keep both cores busy in lockstep: a
+            # capture at normal priority is starved and the kernel drops what its 2 MiB buffer
+            # cannot hold (frames the senders never resend, since they were delivered). So the
+            # capture runs above the chain where the system allows it, with a 64 MiB buffer.
+            # Its messages to a file: read while it runs and after it stopped, never blocking.
+            cap_log = root / "tshark.log"
+            with open(cap_log, "w") as log:
+                cap = subprocess.Popen([tshark, "-q", "-B", "64", "-i", "lo", "-f", f"udp portrange {base}-{base + 249}",
+                                        "-w", str(capture)],
+                                       stdout=subprocess.DEVNULL, stderr=log, preexec_fn=capture_priority)
             try:
                 # tshark says when it captures; only then start the system.
-                started = ""
                 deadline = time.monotonic() + 30
-                while "Capturing on" not in started and time.monotonic() < deadline and cap.poll() is None:
-                    started += cap.stderr.readline()
-                self.assertIn("Capturing on", started, started)
+                while "Capturing on" not in cap_log.read_text() and time.monotonic() < deadline and cap.poll() is None:
+                    time.sleep(0.05)
+                self.assertIn("Capturing on", cap_log.read_text())
                 scenario = t.write_scenario(root, SHORT)
                 res = t.tandem_run(scenario, root / "out", "--mode", "lockstep", "--dds", "fastdds",
                                    "--dds-of", "plant=cyclonedds", "--dds-of", "allocator=cyclonedds", "--quiet",
@@ -114,7 +129,7 @@ class Recipes(unittest.TestCase):
                 self.assertEqual(res.returncode, 0, f"{res.stdout}\n{res.stderr}")
             finally:
                 stop(cap)
-                cap.stderr.close()
+            capture_report = " ".join(cap_log.read_text().split())   # "N packets captured", drops if any
             decoded = t.run([tshark, "-r", str(capture), "-Y", "rtps.param.topicName", "-T", "fields",
                              "-e", "rtps.vendorId", "-e", "rtps.param.topicName"], timeout=120)
             self.assertEqual(decoded.returncode, 0, decoded.stderr)
@@ -126,10 +141,12 @@ class Recipes(unittest.TestCase):
             if len(senders) == 1:
                 by_vendor.setdefault(senders.pop(), set()).update(n for n in names.split(",") if n)
         seen = set().union(*by_vendor.values()) if by_vendor else set()
-        self.assertTrue(TANDEM_TOPICS <= seen, f"missing {sorted(TANDEM_TOPICS - seen)}; tshark saw {by_vendor}")
+        self.assertTrue(TANDEM_TOPICS <= seen,
+                        f"missing {sorted(TANDEM_TOPICS - seen)}; tshark saw {by_vendor}; capture: {capture_report}")
         for vendor_id, expected in VENDOR_TOPICS.items():
             got = by_vendor.get(vendor_id, set())
-            self.assertTrue(expected <= got, f"{vendor_id}: missing {sorted(expected - got)}; tshark saw {by_vendor}")
+            self.assertTrue(expected <= got,
+                            f"{vendor_id}: missing {sorted(expected - got)}; tshark saw {by_vendor}; capture: {capture_report}")
 
     def test_fast_statistics_option_switches_the_statistics_topics_on(self):
         # Two force bridges (they start alone and wait for their peers): one with the option,

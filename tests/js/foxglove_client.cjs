@@ -5,7 +5,8 @@
 // two bad requests on the same socket -- text that is not JSON, and a subscription to a
 // channel that was never advertised -- to see the protocol's error status and that the bridge
 // keeps serving. Prints one JSON object: serverInfo, the advertised topics, every status,
-// the message count, the first and last decoded step and their receive times.
+// the message count, the first and last decoded step and their receive times (a JSON channel:
+// the first and last message itself).
 // Usage: node foxglove_client.cjs URL TOPIC SECONDS [bad|good]   (good: no bad requests)
 "use strict";
 const WebSocket = require("ws");
@@ -38,7 +39,14 @@ client.on("advertise", (channels) => {
     out.schema_name = channel.schemaName;
     out.schema_encoding = channel.schemaEncoding;
     out.encoding = channel.encoding;
-    reader = new MessageReader(channel.schemaName, parseIDL(channel.schema));
+    // The bridge's derived channels (/scene, /tf) are JSON with a JSON Schema; the rest CDR.
+    if (channel.encoding === "json") {
+      JSON.parse(channel.schema);   // throws (and fails the client) if the schema is not JSON
+      const text = new TextDecoder();
+      reader = { readMessage: (bytes) => JSON.parse(text.decode(bytes)) };
+    } else {
+      reader = new MessageReader(channel.schemaName, parseIDL(channel.schema));
+    }
     subscription = client.subscribe(channel.id);
     setTimeout(() => {
       // Garbage and an unknown channel, on the socket the subscription lives on.
@@ -56,7 +64,7 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   const sample = reader.readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
   out.count += 1;
   if (badInputSent) out.count_after_bad_input += 1;
-  const seen = { step: sample.header.step, receive_ns: timestamp };
+  const seen = sample.header ? { step: sample.header.step, receive_ns: timestamp } : { sample, receive_ns: timestamp };
   if (out.count === 1) out.first = seen;
   out.last = seen;
 });

@@ -2,8 +2,12 @@
 // so that Foxglove (or any client of the protocol) watches it live. Every Tandem topic that a
 // writer announces in DDS discovery becomes a channel (encoding `cdr`, schema encoding `omgidl`
 // with the project's IDL, the type's scoped name); a subscribed client gets each sample's CDR
-// bytes as they came off the wire, in binary Message Data frames. Capabilities: `time` (a Time
-// frame every 100 ms, the wall clock). docs/monitoring.md, "Foxglove".
+// bytes as they came off the wire, in binary Message Data frames. Two derived channels, JSON
+// encoded, for the 3D panel: /tf (foxglove.FrameTransforms) and /scene (foxglove.SceneUpdate),
+// at 20 Hz (scene.hpp). Capabilities: `time` (a Time frame every 100 ms, the wall clock) and
+// `clientPublish`: a client's geometry_msgs/msg/Twist (Foxglove's Teleop panel) or
+// tandem::HumanForceCmd, JSON encoded, becomes a live push on tandem/human_force_cmd.
+// docs/monitoring.md, "Foxglove".
 //
 // One thread (the io_context's) owns the sockets, the channels and the subscriptions; the
 // middleware's threads only post the samples to it. A client that does not keep up loses its
@@ -17,7 +21,9 @@
 #include <boost/beast/websocket.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <optional>
 #include <cstring>
 #include <deque>
 #include <map>
@@ -26,7 +32,10 @@
 #include <unistd.h>
 
 #include "monitor.hpp"
+#include "scene.hpp"
+#include "tandem/config/config.hpp"
 #include "tandem/record/mcap.hpp"
+#include "tandem/runtime/topics.hpp"
 
 namespace tandem::monitor {
 
@@ -50,6 +59,15 @@ struct Channel {
   uint32_t id;
   std::string topic, type;
   std::shared_ptr<void> reader;   // keeps the bus reader (and its callback) alive
+  bool derived = false;           // /tf, /scene: JSON the bridge builds
+};
+
+// The derived channels' ids; the DDS topics' follow.
+constexpr uint32_t kTransformsChannel = 1, kSceneChannel = 2;
+
+// A channel a client advertised for publishing (clientPublish).
+struct ClientChannel {
+  std::string topic, encoding, schema_name;
 };
 
 class Server;
@@ -82,6 +100,9 @@ class Client : public std::enable_shared_from_this<Client> {
   void handle_text(const std::string& text);
   void subscribe(const Json& request);
   void unsubscribe(const Json& request);
+  void client_advertise(const Json& request);
+  void client_unadvertise(const Json& request);
+  void client_message(const std::string& data);
 
   websocket::stream<beast::tcp_stream> ws_;
   Server& server_;
@@ -92,24 +113,48 @@ class Client : public std::enable_shared_from_this<Client> {
   uint64_t dropped_ = 0, dropped_reported_ = 0;
   std::map<uint32_t, uint32_t> subscriptions_;                // subscription id -> channel id
   std::map<uint32_t, std::vector<uint32_t>> by_channel_;      // channel id -> subscription ids
+  std::map<uint32_t, ClientChannel> published_;               // this client's advertised channels
 };
 
 class Server {
  public:
-  Server(Session& session, net::io_context& io, const tcp::endpoint& at)
-      : session_(session), io_(io), acceptor_(io, at), idl_(record::omgidl_schema_text()), timer_(io) {}
+  Server(Session& session, net::io_context& io, const tcp::endpoint& at, const FoxgloveOptions& options,
+         scene::Geometry geometry)
+      : session_(session), io_(io), acceptor_(io, at), idl_(record::omgidl_schema_text()), timer_(io), scene_timer_(io),
+        options_(options), geometry_(std::move(geometry)) {
+    channels_[kTransformsChannel] = Channel{kTransformsChannel, "/tf", "foxglove.FrameTransforms", nullptr, true};
+    channels_[kSceneChannel] = Channel{kSceneChannel, "/scene", "foxglove.SceneUpdate", nullptr, true};
+    watch_for_scene();
+  }
 
   uint16_t port() const { return acceptor_.local_endpoint().port(); }
   void start() {
     accept();
     tick();
+    scene_tick();
+  }
+  const FoxgloveOptions& options() const { return options_; }
+  /// A client's live push, on tandem/human_force_cmd (the writer is made on first use).
+  void push(const std::array<double, 3>& force_n, double hold_s, const std::string& source) {
+    if (!push_writer_) {
+      push_writer_.emplace(session_.participant().writer<msg::HumanForceCmd>(
+          runtime::topics::human_force_cmd,
+          runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0)));
+    }
+    msg::HumanForceCmd c;
+    c.header.seq = ++push_seq_;
+    c.header.stamp_ns = now_ns();
+    c.force_n = force_n;
+    c.hold_s = hold_s;
+    c.source = source;
+    push_writer_->write(c);
   }
   const std::map<uint32_t, Channel>& channels() const { return channels_; }
   Json server_info() const {
     return {{"op", "serverInfo"},
             {"name", "tandem"},
-            {"capabilities", Json::array({"time"})},
-            {"supportedEncodings", Json::array()},
+            {"capabilities", Json::array({"time", "clientPublish"})},
+            {"supportedEncodings", Json::array({"json"})},
             {"metadata", {{"domain", std::to_string(session_.domain())},
                           {"vendor", std::string(bus::to_string(session_.participant().vendor()))}}},
             {"sessionId", std::to_string(::getpid()) + "-" + std::to_string(now_ns())}};
@@ -118,6 +163,12 @@ class Server {
     Json list = Json::array();
     for (uint32_t id : ids) {
       const Channel& c = channels_.at(id);
+      if (c.derived) {
+        list.push_back({{"id", c.id}, {"topic", c.topic}, {"encoding", "json"}, {"schemaName", c.type},
+                        {"schema", id == kSceneChannel ? scene::scene_update_schema() : scene::frame_transforms_schema()},
+                        {"schemaEncoding", "jsonschema"}});
+        continue;
+      }
       list.push_back({{"id", c.id}, {"topic", c.topic}, {"encoding", "cdr"}, {"schemaName", c.type},
                       {"schema", idl_}, {"schemaEncoding", "omgidl"}});
     }
@@ -164,6 +215,49 @@ class Server {
       tick();
     });
   }
+  // The samples the derived channels are built from, decoded, handed to the io thread.
+  void watch_for_scene() {
+    auto& participant = session_.participant();
+    state_reader_ = participant.reader<msg::PlantState>(runtime::topics::state, reader_qos(4));
+    state_reader_.on_sample([this](const msg::PlantState& s, const bus::SampleInfo&) {
+      net::post(io_, [this, s] { state_ = s; });
+    });
+    reference_reader_ = participant.reader<msg::Reference>(runtime::topics::reference, reader_qos(4));
+    reference_reader_.on_sample([this](const msg::Reference& r, const bus::SampleInfo&) {
+      net::post(io_, [this, r] {
+        reference_ = r;
+        path_.add(r.position_m);
+      });
+    });
+    wrench_reader_ = participant.reader<msg::HumanWrench>(runtime::topics::human_wrench, reader_qos(4));
+    wrench_reader_.on_sample([this](const msg::HumanWrench& w, const bus::SampleInfo&) {
+      net::post(io_, [this, w] { wrench_ = w; });
+    });
+  }
+  // Every 50 ms, to the clients subscribed to them: /tf once there is a state, /scene always.
+  void scene_tick() {
+    scene_timer_.expires_after(std::chrono::milliseconds(50));
+    scene_timer_.async_wait([this](beast::error_code ec) {
+      if (ec) return;
+      const int64_t t = now_ns();
+      if (state_ && subscribed(kTransformsChannel)) {
+        const std::string text = scene::frame_transforms(*state_, geometry_, t).dump();
+        deliver(kTransformsChannel, t, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+      }
+      if (subscribed(kSceneChannel)) {
+        const std::string text = scene::scene_update(geometry_, wrench_, reference_, path_, state_, t).dump();
+        deliver(kSceneChannel, t, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+      }
+      scene_tick();
+    });
+  }
+  bool subscribed(uint32_t channel) const {
+    for (const auto& [raw, client] : clients_) {
+      if (auto c = client.lock(); c && c->open() && c->subscriptions_of(channel)) return true;
+    }
+    return false;
+  }
+
   void discover() {
     std::vector<uint32_t> added;
     for (const bus::DiscoveredEndpoint& e : session_.participant().discovery().endpoints) {
@@ -179,7 +273,7 @@ class Server {
           bus::SampleInfo info;
           while (raw->take_serialized(bytes, &info)) {
             const int64_t t = info.reception_ns ? info.reception_ns : now_ns();
-            net::post(io_, [this, id, t, data = std::move(bytes)] { deliver(id, t, data); });
+            net::post(io_, [this, id, t, data = std::move(bytes)] { deliver(id, t, data.data(), data.size()); });
             bytes = {};
           }
         });
@@ -197,19 +291,19 @@ class Server {
     }
   }
   // Message Data: opcode 0x01, subscription id, receive time (ns), the CDR payload.
-  void deliver(uint32_t channel, int64_t t, const std::vector<uint8_t>& data) {
+  void deliver(uint32_t channel, int64_t t, const uint8_t* data, std::size_t size) {
     for (auto& [raw, client] : clients_) {
       auto c = client.lock();
       if (!c || !c->open()) continue;
       const std::vector<uint32_t>* subs = c->subscriptions_of(channel);
       if (!subs) continue;
       for (uint32_t sub : *subs) {
-        std::string frame(13 + data.size(), '\0');
+        std::string frame(13 + size, '\0');
         frame[0] = 0x01;
         std::memcpy(frame.data() + 1, &sub, 4);
         const uint64_t stamp = static_cast<uint64_t>(t);
         std::memcpy(frame.data() + 5, &stamp, 8);
-        if (!data.empty()) std::memcpy(frame.data() + 13, data.data(), data.size());
+        if (size) std::memcpy(frame.data() + 13, data, size);
         c->send_binary(std::make_shared<const std::string>(std::move(frame)));
       }
     }
@@ -221,8 +315,20 @@ class Server {
   const std::string& idl_;
   net::steady_timer timer_;
   uint64_t ticks_ = 0;
-  uint32_t next_id_ = 1;
+  uint32_t next_id_ = kSceneChannel + 1;
   std::set<std::string> known_;
+  net::steady_timer scene_timer_;
+  FoxgloveOptions options_;
+  scene::Geometry geometry_;
+  bus::Reader<msg::PlantState> state_reader_;
+  bus::Reader<msg::Reference> reference_reader_;
+  bus::Reader<msg::HumanWrench> wrench_reader_;
+  std::optional<msg::PlantState> state_;        // the io thread's, like everything below
+  std::optional<msg::Reference> reference_;
+  std::optional<msg::HumanWrench> wrench_;
+  scene::ReferencePath path_;
+  std::optional<bus::Writer<msg::HumanForceCmd>> push_writer_;
+  uint64_t push_seq_ = 0;
   std::map<uint32_t, Channel> channels_;
   std::map<Client*, std::weak_ptr<Client>> clients_;
 };
@@ -264,7 +370,7 @@ void Client::read_next() {
     if (text) {
       self->handle_text(data);
     } else {
-      self->status(kError, "binary client messages (client publish, service calls) are not supported by this server");
+      self->client_message(data);
     }
     self->read_next();
   });
@@ -278,7 +384,9 @@ void Client::handle_text(const std::string& text) {
   const std::string op = request.contains("op") && request["op"].is_string() ? request["op"].get<std::string>() : "";
   if (op == "subscribe") return subscribe(request);
   if (op == "unsubscribe") return unsubscribe(request);
-  status(kError, "op '" + op + "' is not supported: expected subscribe or unsubscribe");
+  if (op == "advertise") return client_advertise(request);
+  if (op == "unadvertise") return client_unadvertise(request);
+  status(kError, "op '" + op + "' is not supported: expected subscribe, unsubscribe, advertise or unadvertise");
 }
 
 void Client::subscribe(const Json& request) {
@@ -304,6 +412,116 @@ void Client::subscribe(const Json& request) {
     subscriptions_[id] = channel;
     by_channel_[channel].push_back(id);
   }
+}
+
+namespace {
+
+bool is_twist(const std::string& schema) { return schema == "geometry_msgs/msg/Twist" || schema == "geometry_msgs/Twist"; }
+constexpr const char* kPushSchema = "tandem::HumanForceCmd";
+
+// A finite number at `key` of `object`, else nullopt.
+std::optional<double> finite_number(const Json& object, const char* key) {
+  if (!object.is_object() || !object.contains(key) || !object[key].is_number()) return std::nullopt;
+  const double v = object[key].get<double>();
+  return std::isfinite(v) ? std::optional<double>(v) : std::nullopt;
+}
+
+}  // namespace
+
+// clientPublish: the channels a client will publish on. Only JSON Twists (Teleop) and JSON
+// HumanForceCmds are taken; anything else is refused with the reason.
+void Client::client_advertise(const Json& request) {
+  if (!request.contains("channels") || !request["channels"].is_array()) {
+    return status(kError, "advertise: expected \"channels\": [{\"id\": N, \"topic\": ..., \"encoding\": \"json\", "
+                          "\"schemaName\": ...}, ...]");
+  }
+  for (const Json& c : request["channels"]) {
+    if (!c.is_object() || !c.contains("id") || !c["id"].is_number_unsigned() || !c.contains("topic") ||
+        !c["topic"].is_string() || !c.contains("encoding") || !c["encoding"].is_string()) {
+      status(kError, "advertise: " + c.dump() + ": expected {\"id\": N, \"topic\": \"...\", \"encoding\": \"json\", "
+                     "\"schemaName\": \"...\"}");
+      continue;
+    }
+    const auto id = c["id"].get<uint32_t>();
+    const std::string topic = c["topic"].get<std::string>();
+    const std::string encoding = c["encoding"].get<std::string>();
+    const std::string schema = c.contains("schemaName") && c["schemaName"].is_string() ? c["schemaName"].get<std::string>() : "";
+    if (encoding != "json") {
+      status(kError, "advertise: channel " + std::to_string(id) + " (" + topic + "): encoding '" + encoding +
+                     "' is not supported: expected json");
+      continue;
+    }
+    if (!is_twist(schema) && schema != kPushSchema) {
+      status(kError, "advertise: channel " + std::to_string(id) + " (" + topic + "): schema '" + schema +
+                     "' is not one this server takes: expected geometry_msgs/msg/Twist (a push of --teleop-force-n "
+                     "per unit of linear) or " + kPushSchema + " ({\"force_n\": [x, y, z], \"hold_s\": s})");
+      continue;
+    }
+    published_[id] = ClientChannel{topic, encoding, schema};
+  }
+}
+
+void Client::client_unadvertise(const Json& request) {
+  if (!request.contains("channelIds") || !request["channelIds"].is_array()) {
+    return status(kError, "unadvertise: expected \"channelIds\": [N, ...]");
+  }
+  for (const Json& id : request["channelIds"]) {
+    if (!id.is_number_unsigned() || !published_.erase(id.get<uint32_t>())) {
+      status(kError, "unadvertise: " + id.dump() + " is not a channel this client advertised");
+    }
+  }
+}
+
+// Client Message Data: opcode 0x01, the client's channel id, the JSON message.
+void Client::client_message(const std::string& data) {
+  if (data.size() < 5 || static_cast<uint8_t>(data[0]) != 0x01) {
+    return status(kError, "binary message of " + std::to_string(data.size()) + " bytes" +
+                              (data.empty() ? "" : " with opcode " + std::to_string(static_cast<uint8_t>(data[0]))) +
+                              ": expected Client Message Data (opcode 1, a channel id, the message)");
+  }
+  uint32_t id = 0;
+  std::memcpy(&id, data.data() + 1, 4);
+  const auto it = published_.find(id);
+  if (it == published_.end()) {
+    return status(kError, "client message on channel " + std::to_string(id) + ", which this client did not advertise");
+  }
+  const ClientChannel& channel = it->second;
+  const Json message = Json::parse(data.begin() + 5, data.end(), nullptr, false);
+  const auto refuse = [&](const std::string& why) {
+    status(kError, "client message on channel " + std::to_string(id) + " (" + channel.topic + "): " + why);
+  };
+  if (message.is_discarded() || !message.is_object()) return refuse("not a JSON object: '" + data.substr(5, 80) + "'");
+  const FoxgloveOptions& options = server_.options();
+  std::array<double, 3> force{};
+  double hold_s = options.teleop_hold_s;
+  if (is_twist(channel.schema_name)) {
+    // Teleop: linear x, y, z (the panel's button values) times the force per unit.
+    const Json linear = message.contains("linear") ? message["linear"] : Json();
+    const char* axes[] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a) {
+      const auto v = linear.is_object() && linear.contains(axes[a]) ? finite_number(linear, axes[a]) : std::optional<double>(0.0);
+      if (!v) return refuse(std::string("linear.") + axes[a] + " = " + (linear.is_object() ? linear.value(axes[a], Json()).dump() : "missing") +
+                            ": expected a finite number");
+      force[static_cast<std::size_t>(a)] = *v * options.teleop_force_n;
+    }
+  } else {
+    if (!message.contains("force_n") || !message["force_n"].is_array() || message["force_n"].size() != 3) {
+      return refuse("force_n = " + message.value("force_n", Json()).dump() + ": expected [x, y, z] in N");
+    }
+    for (std::size_t a = 0; a < 3; ++a) {
+      const Json& v = message["force_n"][a];
+      if (!v.is_number() || !std::isfinite(v.get<double>())) {
+        return refuse("force_n[" + std::to_string(a) + "] = " + v.dump() + ": expected a finite number (N)");
+      }
+      force[a] = v.get<double>();
+    }
+    if (message.contains("hold_s")) {
+      const auto h = finite_number(message, "hold_s");
+      if (!h || *h < 0.0) return refuse("hold_s = " + message["hold_s"].dump() + ": expected a number >= 0 (s)");
+      hold_s = *h;
+    }
+  }
+  server_.push(force, hold_s, "foxglove:" + channel.topic);
 }
 
 void Client::unsubscribe(const Json& request) {
@@ -369,6 +587,15 @@ bool loopback(const net::ip::address& a) { return a.is_loopback(); }
 }  // namespace
 
 int run_foxglove(Session& session, const Options&, const FoxgloveOptions& fox) {
+  // The vehicle the scene draws: the plant's geometry of the run's parameters.
+  scene::Geometry geometry;
+  try {
+    const auto params = config::load_params(fox.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(fox.params_file),
+                                            fox.sets);
+    geometry = scene::geometry_of(params.plant.vehicle);
+  } catch (const std::exception& e) {
+    throw MonitorError(std::string("the scene's parameters: ") + e.what());
+  }
   beast::error_code ec;
   const auto address = net::ip::make_address(fox.listen, ec);
   if (ec) throw MonitorError("--listen '" + fox.listen + "': not an IP address: expected e.g. 127.0.0.1");
@@ -379,7 +606,8 @@ int run_foxglove(Session& session, const Options&, const FoxgloveOptions& fox) {
   net::io_context io(1);
   std::unique_ptr<Server> server;
   try {
-    server = std::make_unique<Server>(session, io, tcp::endpoint(address, static_cast<uint16_t>(fox.port)));
+    server = std::make_unique<Server>(session, io, tcp::endpoint(address, static_cast<uint16_t>(fox.port)), fox,
+                                      std::move(geometry));
   } catch (const boost::system::system_error& e) {
     throw MonitorError("cannot listen on " + fox.listen + ":" + std::to_string(fox.port) + ": " + e.code().message());
   }

@@ -9,7 +9,7 @@
 using namespace tandem::monitor;
 
 int main(int argc, char** argv) {
-  CLI::App app{"tandem-monitor: list, hz, echo, latency, health, foxglove of a running Tandem system on Fast DDS, "
+  CLI::App app{"tandem-monitor: list, hz, echo, latency, health, foxglove, push of a running Tandem system on Fast DDS, "
                "Cyclone DDS or both (DDS built-in discovery; loopback-only by default)"};
   app.name("tandem monitor");
   app.require_subcommand(1);
@@ -62,6 +62,27 @@ int main(int argc, char** argv) {
   foxglove_cmd->add_option("--port", foxglove.port, "TCP port (0: any free one, printed)")->capture_default_str()->check(CLI::Range(0, 65535));
   foxglove_cmd->add_option("--listen", foxglove.listen, "address to listen on; not a loopback one is warned about")
       ->capture_default_str();
+  foxglove_cmd->add_option("--params", foxglove.params_file, "the run's parameter YAML, for the 3D scene's geometry "
+                                                             "(default: built-in = config/default.yaml)");
+  foxglove_cmd->add_option("--set", foxglove.sets, "KEY=VALUE parameter override, as for the services (repeatable)");
+  foxglove_cmd->add_option("--teleop-force-n", foxglove.teleop_force_n, "a client's Twist pushes this many N per unit of "
+                                                                        "linear x, y, z (Foxglove's Teleop panel)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  foxglove_cmd->add_option("--teleop-hold-s", foxglove.teleop_hold_s, "how long a client's push holds (set the Teleop "
+                                                                      "panel's publish rate above 1 / this)")
+      ->capture_default_str()->check(CLI::Range(0.01, 10.0));
+
+  PushOptions push;
+  auto* push_cmd = app.add_subcommand("push", "push the beam yourself from this terminal (realtime runs): arrows along "
+                                              "x and y, PgUp/PgDn along z, +/- the force, Space releases, q quits");
+  push_cmd->add_option("--force-n", push.force_n, "the force a key pushes with")->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  push_cmd->add_option("--step-n", push.step_n, "+/- change the force by this much")->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  push_cmd->add_option("--max-force-n", push.max_force_n, "the largest force + reaches (the plant bounds it too: "
+                                                          "plant.live_push.max_force_n)")->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  push_cmd->add_option("--hold-s", push.hold_s, "a push lasts this long after the last press of its key (longer than "
+                                                "the terminal's key repeat delay)")->capture_default_str()->check(CLI::Range(0.05, 10.0));
+  push_cmd->add_option("--rate-hz", push.rate_hz, "commands per second while pushing")->capture_default_str()->check(CLI::Range(5.0, 1000.0));
+  push_cmd->add_option("--duration-s", push.duration_s, "exit after this long (default: until q or Ctrl-C)")->check(CLI::Range(0.0, 86400.0));
 
   try {
     app.parse(argc, argv);
@@ -76,6 +97,7 @@ int main(int argc, char** argv) {
     if (*latency_cmd) return run_latency(session, options, latency);
     if (*health_cmd) return run_health(session, options, health);
     if (*foxglove_cmd) return run_foxglove(session, options, foxglove);
+    if (*push_cmd) return run_push(session, options, push);
   } catch (const MonitorError& e) {
     std::fprintf(stderr, "tandem-monitor: %s\n", e.what());
     return 1;

@@ -142,7 +142,21 @@ int run_health(Session& session, const Options& options, const HealthOptions& he
 struct FoxgloveOptions {
   std::string listen = "127.0.0.1";      // loopback unless asked otherwise
   int port = 8765;                       // 0: any free port (printed)
+  std::string params_file;               // the run's parameters, for the scene's geometry
+  std::vector<std::string> sets;         // --set overrides, as the services take them
+  double teleop_force_n = 4.0;           // a Twist's push per unit of linear x, y, z
+  double teleop_hold_s = 0.5;            // how long a Twist's push holds
 };
 int run_foxglove(Session& session, const Options& options, const FoxgloveOptions& foxglove);
+
+struct PushOptions {
+  double force_n = 4.0;                  // the force a key pushes with
+  double step_n = 0.5;                   // +/- change it by this much
+  double max_force_n = 20.0;
+  double hold_s = 0.6;                   // a push lasts this long after its key's last press
+  double rate_hz = 50.0;                 // commands per second while pushing
+  double duration_s = 0.0;               // 0: until q or Ctrl-C
+};
+int run_push(Session& session, const Options& options, const PushOptions& push);
 
 }  // namespace tandem::monitor

@@ -36,6 +36,7 @@ COMMANDS = {
                       "a service's identity and permissions"),
     "monitor": Entry("tandem_cli.monitor", "watch a running system over DDS: list, hz, echo, latency, "
                      "health"),
+    "push": Entry("tandem_cli.monitor", "push the beam yourself from this terminal (a realtime run)", "PUSH"),
     "record": Entry("tandem_cli.record", "read a recording: its topics and counts, or CSV"),
     "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
 }

@@ -26,3 +26,16 @@ class _Passthrough:
 
 
 COMMAND = _Passthrough()
+
+
+class _Push:
+    """`tandem push ...` is `tandem-monitor push ...` (a participant, keys, a status line)."""
+
+    passthrough = True
+
+    @staticmethod
+    def run(argv, invoked_as):
+        return run(["push", *argv], invoked_as)
+
+
+PUSH = _Push()

@@ -64,6 +64,16 @@ const Table<c::SensorParams>& sensor_table() {
   return table;
 }
 
+const Table<c::LivePushParams>& live_push_table() {
+  using L = c::LivePushParams;
+  static const Table<L> table{
+      field("enabled", &L::enabled, boolean()),
+      field("max_force_n", &L::max_force_n, number(gt(0), "N")),
+      field("max_hold_s", &L::max_hold_s, number(gt(0), "s")),
+  };
+  return table;
+}
+
 const Table<c::PlantParams>& plant_table() {
   using P = c::PlantParams;
   static const Table<P> table = [] {
@@ -75,6 +85,7 @@ const Table<c::PlantParams>& plant_table() {
     };
     for (Field<P>& f : lift(vehicle_table(), &P::vehicle)) t.push_back(std::move(f));
     t.push_back(field("sensors", &P::sensors, section(sensor_table())));
+    t.push_back(field("live_push", &P::live_push, section(live_push_table())));
     return t;
   }();
   return table;

@@ -80,6 +80,12 @@ bus::Qos qos_for_kind(const std::string& topic, Mode mode, double rate_hz) {
     q.history_depth = 64;
     return q;
   }
+  if (topic == topics::human_force_cmd) {
+    // A person's command: none may be lost (a lost release would push on for its hold time).
+    q.reliability = bus::Reliability::reliable;
+    q.history_depth = 16;
+    return q;
+  }
   if (topic == topics::position_ctrl_state || topic == topics::admittance_state ||
       topic == topics::bridge_state) {
     // A restarted controller reads the last published state (restart with state).

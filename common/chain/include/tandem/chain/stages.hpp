@@ -61,8 +61,12 @@ class PlantStage {
   /// the sensor noise: call once per step). The stage's own buffer, valid until the next call
   /// (no allocation per step).
   const std::vector<msg::FtRaw>& sensor_messages(const msg::PlantState& state);
-  /// The human force applied during the current step (world frame).
+  /// The human force applied during the current step (world frame): the scenario's pulses plus
+  /// the live push set for this step.
   const Vec3& human_force() const { return human_force_; }
+  /// A person's live push during the current step (control::LivePush), on top of the scenario's
+  /// pulses. Call before this step's state_message() and sensor_messages(); it lasts one step.
+  void set_live_force(const Vec3& force_n) { human_force_ = scenario_.human_force_at_step(step_, dt_) + force_n; }
   /// Apply one rotor command per UAV (any order; ids 1..N each exactly once) for the current
   /// step and advance to the next step. Speeds are clamped to the plant's rotor limits.
   void apply(const std::vector<msg::RotorCmd>& commands);

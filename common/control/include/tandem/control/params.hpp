@@ -79,11 +79,20 @@ struct SensorParams {
   std::vector<double> mounting_yaw_rad{0.0, kPi};
 };
 
+/// A person's live push (tandem/human_force_cmd), applied by the plant in realtime on top of
+/// the scenario's pulses (LivePush).
+struct LivePushParams {
+  bool enabled = true;
+  double max_force_n = 20.0;      // a larger command is applied at this magnitude, along it
+  double max_hold_s = 1.0;        // a longer hold is cut to this
+};
+
 struct PlantParams {
   PlantModel dynamics_model = PlantModel::paper;
   int integrator_substeps = 2;                    // RK4 sub-steps per control period
   VehicleParams vehicle{};
   SensorParams sensors{};
+  LivePushParams live_push{};
 };
 
 /// K_v hat's adaptation law (ERRATA E3).

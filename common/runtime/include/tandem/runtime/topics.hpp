@@ -29,6 +29,8 @@ inline const std::string status = "tandem/status";
 inline const std::string position_ctrl_state = "tandem/position_ctrl_state";
 inline const std::string admittance_state = "tandem/admittance_state";
 inline const std::string bridge_state = "tandem/bridge_state";
+/// A person's live push (HumanForceCmd), applied by the plant in realtime.
+inline const std::string human_force_cmd = "tandem/human_force_cmd";
 
 /// UAV `uav_id`'s slice of the allocation: "tandem/allocation/uav<uav_id>" (uav_id 1..N).
 std::string allocation_slice(int uav_id);
