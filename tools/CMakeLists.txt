@@ -1,4 +1,4 @@
-foreach(part sim bench monitor netdelay faultspec)
+foreach(part sim bench monitor netdelay faultspec record)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

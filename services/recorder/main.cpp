@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tandem/chain/flight_log.hpp"
+#include "tandem/config/config.hpp"
 #include "tandem/msg/idl_text.hpp"
 #include "tandem/record/mcap.hpp"
 #include "tandem/record/writer.hpp"
@@ -62,6 +63,9 @@ nlohmann::json metadata(runtime::ServiceContext& ctx) {
           {"rotor_speed_max_radps", p.plant.vehicle.rotor.speed_max_radps},
           {"trajectory_every_steps", log.log_every_steps()},
           {"trajectory_columns", log.columns()},
+          // What the run flew, overrides applied: tandem-record-derive rebuilds the flight
+          // record from it with the plant's own code.
+          {"effective_parameters", config::params_to_yaml(p)},
           {"idl", idl}};
   // The run (tandem run/up set it): vendors, parameter overrides, commit; and the texts of the
   // scenario and the parameters it flew.
@@ -106,6 +110,7 @@ int main(int argc, char** argv) {
     record_topic<msg::PositionCtrlState>(ctx, rec, topics::position_ctrl_state, 0);
     record_topic<msg::FailsafeStatus>(ctx, rec, topics::status, 0);
     record_topic<msg::Heartbeat>(ctx, rec, topics::heartbeat, 0);
+    record_topic<msg::HumanForceCmd>(ctx, rec, topics::human_force_cmd, 0);   // live pushes, if any
     if (ctx.wait_ready()) {
       ctx.set_state(runtime::ServiceState::running);
       ctx.log().info("recording to {}", output);

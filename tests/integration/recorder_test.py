@@ -1,9 +1,9 @@
 """The recorder, writing MCAP (the default of `--record`) and rosbag2's SQLite layout (.db3): a
 lockstep run with `--record` captures every sample (count per topic = steps x
 writers or instances, each step exactly once; the allocation as one topic per UAV, read back
-together under tandem/allocation), `tandem record export` rebuilds the plant's
-trajectory.csv exactly from the recorded CDR samples, and `tandem record info` reports the
-counts. The MCAP file is also read by independent readers from npm (@mcap/core through its
+together under tandem/allocation), `tandem record export` derives the plant's trajectory.csv
+byte for byte and its flight figures from the recorded CDR samples, by the plant's own code
+(tandem-record-derive), and `tandem record info` reports the counts. The MCAP file is also read by independent readers from npm (@mcap/core through its
 indexes and as a stream with every CRC checked; the schemas parsed by @foxglove/omgidl-parser,
 every message decoded by @foxglove/omgidl-serialization, tests/js/read_mcap.cjs): every
 channel's count equals the run's own, and decoded fields equal the plant's trajectory.csv.
@@ -207,17 +207,23 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         self.assertNotIn("Traceback", res.stderr)
 
     def assert_same_trajectory(self, plant_csv, exported_csv):
-        plant_head, plant_rows = read_rows(plant_csv)
-        head, rows = read_rows(exported_csv)
-        self.assertEqual(head, [c for c in plant_head if c not in recording.NOT_RECORDED])
-        self.assertEqual(len(rows), len(plant_rows), "row counts differ")
-        index = [plant_head.index(c) for c in head]
-        for n, (mine, theirs) in enumerate(zip(rows, plant_rows)):
-            # both %.17g: the same double gives the same text
-            expected = [theirs[i] for i in index]
-            if mine != expected:
-                diff = [(c, a, b) for c, a, b in zip(head, mine, expected) if a != b]
-                self.fail(f"row {n} differs from the plant's trajectory.csv: {diff[:5]}")
+        """The derived flight record is the plant's, byte for byte (both written by
+        chain::FlightLog and runtime::write_trajectory_csv), the true human force included."""
+        plant, derived = plant_csv.read_bytes(), exported_csv.read_bytes()
+        if plant != derived:
+            first = next(i for i, (a, b) in enumerate(zip(plant.splitlines(), derived.splitlines())) if a != b) \
+                if plant.splitlines()[:1] == derived.splitlines()[:1] else 0
+            self.fail(f"{exported_csv} differs from the plant's trajectory.csv ({len(derived)} vs {len(plant)} bytes), "
+                      f"first at line {first + 1}")
+        # The flight figures too: every key the derived summary shares with the plant's.
+        ours = t.load_json(exported_csv.parent / "summary.json")
+        theirs = t.load_json(plant_csv.parent / "summary.json")
+        shared = [k for k in ours if k in theirs and k not in ("mode",)]
+        self.assertGreaterEqual(len(shared), 15, shared)
+        for key in shared:
+            self.assertEqual(ours[key], theirs[key], key)
+        self.assertEqual(ours["derived_from"]["steps_without_state"], 0)
+        self.assertEqual(ours["derived_from"]["inputs_filled"], 0)
 
     def test_cyclonedds_mcap(self):
         self.fly_and_check("cyclone-mcap", ["--dds", "cyclonedds"], "cyclonedds")

@@ -528,7 +528,8 @@ def write_recording(path: Path, steps: int = 400, dt: float = 0.001, every: int 
         common = {"header.step": k}
         samples = {
             "tandem/state": [{"position_m[0]": 0.5 * t, "position_m[2]": t, "velocity_mps[2]": 1.0,
-                              "attitude_rad[0]": 0.01 * math.sin(t), "time_s": t}],
+                              "attitude_rad[0]": 0.01 * math.sin(t), "time_s": t,
+                              "human_force_n[0]": 4.0 if 0.1 <= t < 0.2 else 0.0}],
             "tandem/human_wrench": [{"force_n[0]": 4.0 if 0.1 <= t < 0.2 else 0.0}],
             "tandem/reference": [{"position_m[0]": 0.5 * t, "position_m[2]": t + 0.01, "phase": 2}],
             "tandem/setpoint": [{"attitude_des_rad[0]": 0.01, "kv_hat[0]": 2.0, "kv_hat[1]": 2.0,
@@ -556,7 +557,11 @@ def write_recording(path: Path, steps: int = 400, dt: float = 0.001, every: int 
                                                              for j in range(1, 5)]
     meta = {"tandem": {"dt_s": dt, "uav_count": 2, "trajectory_every_steps": every,
                        "rotor_speed_min_radps": 100.0, "rotor_speed_max_radps": 1000.0,
-                       "trajectory_columns": columns, "mode": "lockstep", "vendor": "cyclonedds"}}
+                       "trajectory_columns": columns, "mode": "lockstep", "vendor": "cyclonedds",
+                       # What tandem-record-derive flies the flight record with.
+                       "effective_parameters": (SOURCE_DIR / "config" / "default.yaml").read_text(),
+                       "scenario": "name: recorded\nduration_s: 0.4\n"
+                                   "takeoff: {altitude_m: 0.4, duration_s: 0.1}\n"}}
     db.execute("INSERT INTO metadata(metadata_version, metadata) VALUES (5, ?)", (json.dumps(meta),))
     db.commit()
     db.close()
@@ -580,7 +585,7 @@ class RecordingTest(unittest.TestCase):
         self.assertEqual(len(run.t), 40)   # every 10th of 400 steps
         np.testing.assert_allclose(run.col("z_m"), np.arange(40) * 0.01)
         np.testing.assert_allclose(run.col("w_2_3_radps"), 604.0)
-        # the force bridge's estimate stands in for the true human force
+        # the true human force, which the state carries
         self.assertEqual(float(run.col("fh_x_n")[15]), 4.0)
         self.assertEqual(float(run.col("fh_x_n")[25]), 0.0)
         events, warnings = events_from_summary(run.summary)

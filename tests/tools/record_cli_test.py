@@ -70,7 +70,16 @@ class RecordCommand(unittest.TestCase):
         self.assertEqual(status[0]["to_mode"], "emergency")
         with open(out / "trajectory.csv", newline="") as f:
             traj = list(csv.reader(f))
-        self.assertNotIn("fh_x_n", traj[0])
+        # The plant's own columns (tandem-record-derive runs chain::FlightLog), the true human
+        # force included: the state carries it.
+        self.assertEqual(traj[16][traj[0].index("fh_x_n")], "4")      # step 150: pushed
+        self.assertEqual(traj[21][traj[0].index("fh_x_n")], "0")      # step 200: released
+        with open(out / "summary.json") as f:
+            summary = json.load(f)
+        self.assertEqual(summary["steps"], 400)
+        self.assertEqual(summary["derived_from"]["steps_without_state"], 0)
+        self.assertAlmostEqual(summary["final_position_m"][2], 399 * 0.001, places=12)
+        self.assertAlmostEqual(summary["force_impulse_ns"][0], 0.0)   # the reference's gated force is 0 here
         self.assertEqual(traj[0][:4], ["t_s", "x_m", "y_m", "z_m"])
         self.assertEqual(len(traj) - 1, 40)
         self.assertEqual(traj[3][traj[0].index("t_s")], "%.17g" % (20 * 0.001))   # header, steps 0, 10, 20

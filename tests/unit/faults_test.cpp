@@ -409,8 +409,9 @@ TEST(FaultCorrupt, EveryMessageTypeIsCaughtByValidation) {
 TEST(FaultCorrupt, ReplacesEveryFloatingPointValueWithTheKind) {
   msg::PlantState s = realistic<msg::PlantState>();
   s.on_ground = true;
-  // time_s, seven 3-vectors, and the held UAVs' wrench (16 thrusts, 16 x 3 moments).
-  EXPECT_EQ(bus::corrupt_sample(s, bus::Corruption::neg_inf), 1u + 7u * 3u + 16u + 48u);
+  // time_s, eight 3-vectors (the human force among them), and the held UAVs' wrench (16
+  // thrusts, 16 x 3 moments).
+  EXPECT_EQ(bus::corrupt_sample(s, bus::Corruption::neg_inf), 1u + 8u * 3u + 16u + 48u);
   EXPECT_EQ(s.time_s, -INFINITY);
   for (double v : s.angular_accel_radps2) EXPECT_EQ(v, -INFINITY);
   EXPECT_TRUE(s.on_ground);

@@ -32,6 +32,19 @@ def bin_dir(invoked_as):
     return os.path.dirname(os.path.abspath(invoked_as))
 
 
+def program(name):
+    """A built program, e.g. tandem-record-derive: in $TANDEM_BIN_DIR, beside the `tandem` that
+    was invoked (<build>/bin/tandem), in $TANDEM_BUILD_DIR/bin, or in <repo>/build/bin."""
+    import sys
+    candidates = [os.environ.get("TANDEM_BIN_DIR"), os.path.dirname(os.path.abspath(sys.argv[0] or ".")),
+                  os.environ.get("TANDEM_BUILD_DIR") and os.path.join(os.environ["TANDEM_BUILD_DIR"], "bin"),
+                  os.path.join(REPO_DIR, "build", "bin")]
+    for directory in candidates:
+        if directory and os.access(os.path.join(directory, name), os.X_OK):
+            return os.path.join(directory, name)
+    return None
+
+
 def state_root():
     return os.path.join("/tmp", f"tandem-{os.getuid()}")
 

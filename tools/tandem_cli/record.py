@@ -14,8 +14,9 @@ Read a recording made by the recorder (`tandem run --record FILE`, docs/recordin
 in rosbag2's layout, one CDR sample per row with its receive time.
 
   tandem record info FILE [--json]      topics, types, counts, duration, rates
-  tandem record export FILE --csv DIR   one CSV per topic (decoded fields), plus
-                                        DIR/trajectory.csv in the plant's columns
+  tandem record export FILE --csv DIR   one CSV per topic (decoded fields), plus the flight
+                                        record by the plant's own code: DIR/trajectory.csv
+                                        and DIR/summary.json (tandem-record-derive)
 
 Exit codes: 0 done, 1 the file is not a readable recording, 2 usage error."""
 
@@ -97,6 +98,11 @@ def _write_csv(path, columns, rows):
             writer.writerow([_format(v) for v in row])
 
 
+def _rows(path):
+    with open(path) as f:
+        return sum(1 for _ in f) - 1
+
+
 def export(rec, out_dir):
     try:
         os.makedirs(out_dir, exist_ok=True)
@@ -111,10 +117,10 @@ def export(rec, out_dir):
         _write_csv(path, columns, rows)
         written.append((path, len(rows)))
     if rec.topic("tandem/state") and rec.tandem:
-        columns, rows = recording.trajectory(rec)
-        path = os.path.join(out_dir, "trajectory.csv")
-        _write_csv(path, columns, rows)
-        written.append((path, len(rows)))
+        # The flight record by the plant's own code (tandem-record-derive).
+        recording.derive(rec, out_dir)
+        trajectory = os.path.join(out_dir, "trajectory.csv")
+        written.append((trajectory, _rows(trajectory)))
     for path, count in written:
         print(f"{path}: {count} rows")
     return 0

@@ -7,16 +7,18 @@ Samples are decoded into flat rows: one value per primitive, named by its path
 (`header.step`, `position_m[2]`). `tandem record`, `tools/plot --recording` and the tests
 use this module."""
 
+import csv
 import json
 import os
 import sqlite3
 import struct
+import subprocess
 import sys
 import tempfile
 
 from . import mcap
 from .errors import TandemError, UsageError
-from .paths import REPO_DIR, TOOLS_DIR
+from .paths import REPO_DIR, TOOLS_DIR, program
 
 sys.path.insert(0, os.path.join(TOOLS_DIR, "idlgen"))
 import idlparse  # noqa: E402  (tools/idlgen, path above)
@@ -311,87 +313,29 @@ class Recording:
         return names, out
 
 
-# The plant's trajectory.csv columns (common/chain/src/flight_log.cpp) as fields of the
-# recorded messages. fh_* is the true human force of the scenario, which no message carries.
-_TRAJECTORY_FIELDS = {
-    "x_m": ("tandem/state", "position_m[0]"), "y_m": ("tandem/state", "position_m[1]"),
-    "z_m": ("tandem/state", "position_m[2]"),
-    "vx_mps": ("tandem/state", "velocity_mps[0]"), "vy_mps": ("tandem/state", "velocity_mps[1]"),
-    "vz_mps": ("tandem/state", "velocity_mps[2]"),
-    "phi_rad": ("tandem/state", "attitude_rad[0]"), "theta_rad": ("tandem/state", "attitude_rad[1]"),
-    "psi_rad": ("tandem/state", "attitude_rad[2]"),
-    "p_radps": ("tandem/state", "body_rate_radps[0]"), "q_radps": ("tandem/state", "body_rate_radps[1]"),
-    "r_radps": ("tandem/state", "body_rate_radps[2]"),
-    "x_ref_m": ("tandem/reference", "position_m[0]"), "y_ref_m": ("tandem/reference", "position_m[1]"),
-    "z_ref_m": ("tandem/reference", "position_m[2]"),
-    "phi_des_rad": ("tandem/setpoint", "attitude_des_rad[0]"),
-    "theta_des_rad": ("tandem/setpoint", "attitude_des_rad[1]"),
-    "psi_des_rad": ("tandem/setpoint", "attitude_des_rad[2]"),
-    "u_th_n": ("tandem/wrench_cmd", "thrust_n"),
-    "u_m1_nm": ("tandem/wrench_cmd", "moment_nm[0]"), "u_m2_nm": ("tandem/wrench_cmd", "moment_nm[1]"),
-    "u_m3_nm": ("tandem/wrench_cmd", "moment_nm[2]"),
-    "kv1": ("tandem/setpoint", "kv_hat[0]"), "kv2": ("tandem/setpoint", "kv_hat[1]"),
-    "kv3": ("tandem/setpoint", "kv_hat[2]"),
-    "vx_ref_mps": ("tandem/reference", "velocity_mps[0]"),
-    "vy_ref_mps": ("tandem/reference", "velocity_mps[1]"),
-    "vz_ref_mps": ("tandem/reference", "velocity_mps[2]"),
-    "phi_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[0]"),
-    "theta_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[1]"),
-    "psi_cmd_rad": ("tandem/setpoint", "attitude_cmd_rad[2]"),
-    "fh_gated_x_n": ("tandem/reference", "gated_force_n[0]"),
-    "fh_gated_y_n": ("tandem/reference", "gated_force_n[1]"),
-    "fh_gated_z_n": ("tandem/reference", "gated_force_n[2]"),
-    "phase": ("tandem/reference", "phase"),
-}
-NOT_RECORDED = ("fh_x_n", "fh_y_n", "fh_z_n")
+def derive(rec, out_dir):
+    """The flight record of the recording -- out_dir/trajectory.csv and the flight figures of
+    out_dir/summary.json -- by the plant's own code (tandem-record-derive: chain::FlightLog fed
+    the recorded samples as the plant fed it, with the parameters and scenario the run flew).
+    Returns the summary."""
+    derive_program = program("tandem-record-derive")
+    if derive_program is None:
+        raise RecordingError("tandem-record-derive not found (build the project: cmake --build build; "
+                             "or set TANDEM_BIN_DIR)")
+    res = subprocess.run([derive_program, rec.path, "--out", out_dir], capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RecordingError(res.stderr.strip().removeprefix("tandem-record-derive: ") or
+                             f"tandem-record-derive failed with exit code {res.returncode}")
+    with open(os.path.join(out_dir, "summary.json")) as f:
+        return json.load(f)
 
 
 def trajectory(rec):
-    """The plant's trajectory (columns, rows) rebuilt from the recorded messages: every
-    `trajectory_every_steps`-th step for which the state, reference, setpoint, wrench command
-    and every UAV's rotor command of that step were recorded. In a lockstep run without
-    failsafe these are the values the plant logged, so they equal its trajectory.csv."""
-    meta = rec.tandem
-    for key in ("dt_s", "uav_count", "trajectory_every_steps", "rotor_speed_min_radps",
-                "rotor_speed_max_radps"):
-        if key not in meta:
-            raise RecordingError(f"recording {rec.path!r}: metadata has no {key!r} (the recorder "
-                                 f"did not close it); cannot rebuild the trajectory")
-    dt, n, every = meta["dt_s"], int(meta["uav_count"]), int(meta["trajectory_every_steps"])
-    lo, hi = meta["rotor_speed_min_radps"], meta["rotor_speed_max_radps"]
-    parts = {}
-    for topic in ("tandem/state", "tandem/reference", "tandem/setpoint", "tandem/wrench_cmd"):
-        parts[topic] = rec.by_step(topic)
-    rotor_names, rotors = rec.by_step("tandem/rotor_cmd", key="uav_id")
-    columns = [c for c in meta.get("trajectory_columns") or
-               (["t_s"] + list(_TRAJECTORY_FIELDS)) if c not in NOT_RECORDED]
-    getters = []
-    for c in columns:
-        if c == "t_s":
-            getters.append(lambda k, rows: float(k) * dt)
-        elif c.startswith("w_") and c.endswith("_radps"):
-            uav, rotor = (int(x) for x in c[2:-len("_radps")].split("_"))
-            index = rotor_names.index(f"rotor_speed_radps[{rotor - 1}]")
-            getters.append(lambda k, rows, u=uav, i=index: min(max(rotors[(k, u)][i], lo), hi))
-        elif c == "control_mode":
-            # Who flew the step: 0 the chain, else the highest failsafe mode of an agent
-            # (chain::FlightLog does the same with the rotor commands of the step).
-            index = rotor_names.index("mode")
-            getters.append(lambda k, rows, i=index: float(max(rotors[(k, u)][i] for u in range(1, n + 1))))
-        elif c in _TRAJECTORY_FIELDS:
-            topic, field = _TRAJECTORY_FIELDS[c]
-            index = parts[topic][0].index(field)
-            getters.append(lambda k, rows, t=topic, i=index: float(rows[t][i]))
-        else:
-            raise RecordingError(f"trajectory column {c!r}: not known to this version of "
-                                 f"tandem record")
-    out = []
-    for k in sorted(parts["tandem/state"][1]):
-        if k % every:
-            continue
-        rows = {t: parts[t][1].get(k) for t in parts}
-        if any(r is None for r in rows.values()) or any((k, u) not in rotors
-                                                        for u in range(1, n + 1)):
-            continue
-        out.append([g(k, rows) for g in getters])
-    return columns, out
+    """(columns, rows) of the plant's trajectory.csv as derive() writes it from the recording."""
+    with tempfile.TemporaryDirectory(prefix="tandem-derive-") as out:
+        derive(rec, out)
+        with open(os.path.join(out, "trajectory.csv"), newline="") as f:
+            reader = csv.reader(f)
+            columns = next(reader)
+            rows = [[float(v) for v in row] for row in reader]
+    return columns, rows

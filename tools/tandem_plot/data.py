@@ -217,32 +217,23 @@ def is_recording(path: Path) -> bool:
 
 
 def load_recording(path: Path) -> RunData:
-    """The plant's trajectory rebuilt from the recorded messages (the columns of
-    trajectory.csv). fh_* is the force bridge's estimate (tandem/human_wrench): the true
-    human force is no message. Failsafe events come from the recorded tandem/status samples,
-    faults from summary.json beside the recording when there is one."""
+    """The plant's trajectory derived from the recording by the plant's own code
+    (tandem_cli.recording.derive: tandem-record-derive), the true human force included (the
+    state carries it). Failsafe events come from the recorded tandem/status samples, faults
+    from summary.json beside the recording when there is one."""
     from tandem_cli import recording as rec_module  # tools/ is on sys.path (tools/plot)
     from tandem_cli.errors import TandemError
 
     try:
         rec = rec_module.Recording(str(path))
         names, rows = rec_module.trajectory(rec)
-        wrench_names, wrenches = rec.by_step("tandem/human_wrench")
         status_names, statuses = rec.table("tandem/status")
     except TandemError as exc:
         raise PlotInputError(str(exc)) from None
     if not rows:
-        raise PlotInputError(f"{path}: no step with the state, reference, setpoint, wrench and "
-                             f"every rotor command recorded; nothing to plot")
+        raise PlotInputError(f"{path}: no step with a recorded state; nothing to plot")
     table = np.asarray(rows, dtype=float)
     columns = {name: table[:, i] for i, name in enumerate(names)}
-    dt = float(rec.tandem["dt_s"])
-    steps = np.rint(columns["t_s"] / dt).astype(int)
-    for axis, name in enumerate(("fh_x_n", "fh_y_n", "fh_z_n")):
-        if wrench_names:
-            index = wrench_names.index(f"force_n[{axis}]")
-            columns[name] = np.array([wrenches[k][index] if k in wrenches else math.nan
-                                      for k in steps], dtype=float)
     check_time(columns, str(path))
     summary = read_summary(path.parent / SUMMARY_FILE)
     if status_names:

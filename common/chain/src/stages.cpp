@@ -77,6 +77,7 @@ msg::PlantState PlantStage::state_message() const {
     m.accel_mps2 = to_array(d.accel_mps2);
     m.angular_accel_radps2 = to_array(d.angular_accel_radps2);
   }
+  m.human_force_n = to_array(human_force_);
   m.on_ground = state_.on_ground;
   return m;
 }
