@@ -141,10 +141,19 @@ class BenchQuick(unittest.TestCase):
         # Completeness, not speed: each variant measured, the recorded run says how much of the
         # flight its file holds (the recorder on Cyclone DDS of a Cyclone DDS chain records all).
         for name, e in self.data["recording"]["runs"].items():
-            for variant in ("off", "mcap"):
+            for variant in ("off", "mcap", "bridge"):
                 self.assertIn(variant, e, name)
                 self.assertNotIn("error", e[variant], (name, variant))
             self.assertNotIn("recording", e["off"], name)
+            self.assertNotIn("bridge_client", e["off"], name)
+            # The watched run: the client subscribed to every channel and received the flight.
+            client = e["bridge"]["bridge_client"]
+            self.assertGreaterEqual(client["channels"], 12, (name, client))
+            # (realtime: most of the flight; a quick lockstep flight of ~1 s is half over before
+            # the bridge's discovery, once a second, has advertised its topics)
+            self.assertGreater(client["state_messages"], (0.5 if name.startswith("realtime") else 0.0) * e["bridge"]["steps"],
+                               (name, client))
+            self.assertGreater(client["scene_messages"], 0, (name, client))
             held = e["mcap"]["recording"]
             self.assertTrue(held["complete"], (name, held))
             self.assertGreater(held["bytes"], 0, name)

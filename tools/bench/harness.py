@@ -15,8 +15,9 @@ Sections (every one is in bench.json; a measurement that failed carries an "erro
   optimisation the same lockstep and realtime runs with the hot-path changes off and on
   scheduling   the same realtime and lockstep runs with the normal scheduler and with the
                runtime's SCHED_FIFO (config/scheduling.yaml), interleaved
-  recording    the same lockstep and realtime runs without and with `--record` (MCAP),
-               interleaved, and how much of the flight the recording holds
+  recording    the same lockstep and realtime runs without and with `--record` (MCAP), and
+               with a Foxglove bridge and a client on every channel, interleaved; how much of
+               the flight the recording holds and the client received
 """
 
 import json
@@ -29,6 +30,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import yaml
 
@@ -179,8 +182,9 @@ class Bench:
         return params_path, compose_path
 
     def tandem_run(self, label, duration_s, mode, dds="cyclonedds", dds_of=(), sets=(),
-                   params=None, compose=None, env=None, sample_processes=False, record=False):
-        """One `tandem run`; returns the plant's timing plus, when asked, CPU % and RSS."""
+                   params=None, compose=None, env=None, sample_processes=False, record=False, watch=False):
+        """One `tandem run`; returns the plant's timing plus, when asked, CPU % and RSS. watch:
+        with a Foxglove bridge on the domain and a client subscribed to every channel."""
         out = os.path.join(self.out, "runs", label)
         shutil.rmtree(out, ignore_errors=True)
         scenario = self.scenario(f"{label}", duration_s)
@@ -199,6 +203,7 @@ class Bench:
             cmd += ["--record", os.path.join(out, "recording.mcap")]
         full_env = {**os.environ, **(env or {})}
         full_env["TANDEM_BIN_DIR"] = self.bin
+        watcher = FoxgloveWatcher(self.exe("tandem"), self.domain, SOURCE_DIR, full_env) if watch else None
         started = time.monotonic()
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env=full_env)
@@ -210,6 +215,7 @@ class Bench:
             time.sleep(0.2)
         stdout, stderr = proc.communicate()
         wall = time.monotonic() - started
+        watched = watcher.stop() if watcher else None
         if proc.returncode != 0:
             last = (stderr.strip().splitlines() or ["(no output)"])[-1]
             raise BenchError(f"tandem run exited {proc.returncode}: {last} (logs in {out}/logs)")
@@ -239,6 +245,8 @@ class Bench:
             result["processes"] = usage.report()
         if record:
             result["recording"] = self.recording_counts(os.path.join(out, "recording.mcap"), timing["steps"])
+        if watched is not None:
+            result["bridge_client"] = watched
         return result
 
     def recording_counts(self, path, steps):
@@ -570,27 +578,30 @@ class Bench:
         return out
 
     def recording(self):
-        """Lockstep and realtime on Cyclone DDS without and with the recorder (MCAP), ABBA:
-        what recording costs the control loop (issue: it stays off the control path), and how
-        much of the flight the file holds."""
-        out = {"switch": "--record DIR/recording.mcap", "runs": {}}
+        """Lockstep and realtime on Cyclone DDS without the recorder, with it (MCAP), and with a
+        Foxglove bridge and a client subscribed to every channel, interleaved (A B C C B A):
+        what recording and watching cost the control loop (they stay off the control path), how
+        much of the flight the file holds and how much the client received."""
+        out = {"switch": "--record DIR/recording.mcap; bridge: tandem monitor foxglove + a client on every channel",
+               "runs": {}}
         cases = [("lockstep_cyclonedds", "lockstep"), ("realtime_cyclonedds", "realtime")]
-        order = ["off", "mcap", "mcap", "off"][:2 * self.d.scheduling_repeats]
+        order = ["off", "mcap", "bridge", "bridge", "mcap", "off"][:3 * self.d.scheduling_repeats]
         for name, mode in cases:
-            results = {"off": [], "mcap": []}
+            results = {"off": [], "mcap": [], "bridge": []}
             duration = self.d.lockstep_s if mode == "lockstep" else self.d.scheduling_realtime_s
             for i, variant in enumerate(order):
                 self.progress.step(f"recording: {name} {variant}")
                 try:
                     run = self.tandem_run(f"rec-{name}-{variant}-{i}", duration, mode, "cyclonedds",
-                                          record=variant == "mcap")
+                                          record=variant == "mcap", watch=variant == "bridge")
                 except BenchError as error:
                     results[variant].append(self.fail(f"recording {name} {variant}", error))
                     continue
                 figures = (lockstep_figures(run, None) if mode == "lockstep"
                            else realtime_figures(run, with_percentiles=False))
-                if "recording" in run:
-                    figures["recording"] = run["recording"]
+                for key in ("recording", "bridge_client"):
+                    if key in run:
+                        figures[key] = run[key]
                 results[variant].append(figures)
             entry = {}
             for variant, runs in results.items():
@@ -617,7 +628,7 @@ class Bench:
         count += self.d.sim_runs * ("sim" in self.sections)
         count += (1 if self.quick else 3) * 2 * self.d.optimisation_repeats * ("optimisation" in self.sections)
         count += 3 * 2 * self.d.scheduling_repeats * ("scheduling" in self.sections)
-        count += 2 * 2 * self.d.scheduling_repeats * ("recording" in self.sections)
+        count += 2 * 3 * self.d.scheduling_repeats * ("recording" in self.sections)
         return count
 
     def run(self):
@@ -652,6 +663,45 @@ class Bench:
 
 class BenchError(Exception):
     pass
+
+
+class FoxgloveWatcher:
+    """`tandem monitor foxglove` on the bench's domain (loopback, a free port) and a client
+    (tools/bench/foxglove_watch.cjs, @foxglove/ws-protocol from build/js) that subscribes to
+    every channel; stop() returns what the client received."""
+
+    def __init__(self, tandem, domain, source, env):
+        modules = os.path.join(os.path.dirname(os.path.dirname(tandem)), "js", "node_modules")
+        node = shutil.which("node")
+        if not node or not os.path.isdir(os.path.join(modules, "@foxglove", "ws-protocol")):
+            raise BenchError(f"the bridge variant needs node and {modules}/@foxglove/ws-protocol "
+                             f"(tools/test.sh installs tests/js/package.json into build/js)")
+        self.bridge = subprocess.Popen([tandem, "monitor", "--dds", "cyclonedds", "--domain", str(domain),
+                                        "foxglove", "--port", "0"], stdout=subprocess.PIPE,
+                                       stderr=subprocess.DEVNULL, text=True, env=env)
+        line = self.bridge.stdout.readline()
+        if "listening on ws://" not in line:
+            self.bridge.kill()
+            raise BenchError(f"tandem monitor foxglove did not start: {line.strip() or 'no output'}")
+        url = line.split("listening on ")[1].split()[0]
+        self.client = subprocess.Popen([node, os.path.join(source, "tools", "bench", "foxglove_watch.cjs"), url],
+                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                       env={**env, "NODE_PATH": modules})
+
+    def stop(self):
+        self.client.terminate()
+        out, err = self.client.communicate(timeout=30)
+        self.bridge.terminate()
+        self.bridge.communicate(timeout=30)
+        try:
+            seen = json.loads(out.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            raise BenchError(f"the Foxglove client printed nothing: {err.strip()[-200:]}") from None
+        if seen.get("error"):
+            raise BenchError(f"the Foxglove client: {seen['error']}")
+        return {"channels": seen["channels"], "messages": seen["messages"], "bytes": seen["bytes"],
+                "state_messages": seen["by_topic"].get("tandem/state", 0),
+                "scene_messages": seen["by_topic"].get("/scene", 0)}
 
 
 def median_run(runs, key):

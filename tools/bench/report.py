@@ -180,21 +180,29 @@ def markdown(r):
         lines.append("")
     rc = r.get("recording")
     if rc:
-        lines += ["## Recording: without / with `--record` (MCAP, same run, interleaved)", "",
+        lines += ["## Recording and watching: without, with `--record` (MCAP), with a Foxglove client "
+                  "(same run, interleaved)", "",
                   "Lockstep: the run with the median rate; realtime: the run with the median p99. "
-                  "`state held`: the recording's tandem/state samples over the flight's steps.", "",
-                  "| Run | variant | lockstep steps/s | realtime p50 / p99 / max µs, misses | state held | file |",
+                  "`state held`: the recording's tandem/state samples over the flight's steps; for `bridge`, "
+                  "the tandem/state messages the client (subscribed to every channel) received.", "",
+                  "| Run | variant | lockstep steps/s | realtime p50 / p99 / max µs, misses | state held | file / received |",
                   "|---|---|---|---|---|---|"]
         for name, e in rc["runs"].items():
-            for variant in ("off", "mcap"):
+            for variant in ("off", "mcap", "bridge"):
                 x = e.get(variant, {})
-                if _err(x) or not x:
+                if not x:
+                    continue
+                if _err(x):
                     lines.append(f"| {name} | {variant} | error | | | |")
                     continue
                 held = x.get("recording", {})
                 held_text = (f"{held['state_samples']} / {x['steps']} ({100 * held['state_fraction']:.1f} %)"
                              if held.get("state_fraction") is not None else "")
                 size = f"{held['bytes'] / 1e6:.1f} MB" if held.get("bytes") else ""
+                client = x.get("bridge_client")
+                if client:
+                    held_text = f"{client['state_messages']} / {x['steps']}"
+                    size = f"{client['messages']} messages, {client['bytes'] / 1e6:.1f} MB, {client['channels']} channels"
                 if "steps_per_s" in x:
                     runs = ", ".join(_f(v, 0) for v in x.get("steps_per_s_each_run", []))
                     lines.append(f"| {name} | {variant} | {_f(x['steps_per_s'], 0)} ({runs}) | | {held_text} | {size} |")
