@@ -3,7 +3,12 @@
 // SQLite layout (.db3), by the file's extension (docs/recording.md). In a `tandem run --record FILE` every writer and the plant wait for it,
 // so that the recording starts with step 0.
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <optional>
 #include <fstream>
 #include <sstream>
 #include <memory>
@@ -12,9 +17,11 @@
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/config/config.hpp"
 #include "tandem/msg/idl_text.hpp"
+#include "tandem/record/cdr.hpp"
 #include "tandem/record/mcap.hpp"
 #include "tandem/record/writer.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/scene/scene.hpp"
 
 using namespace tandem;
 namespace topics = runtime::topics;
@@ -35,18 +42,76 @@ std::string qos_yaml(const bus::Qos& q) {
          "\n  history: keep_last\n  depth: " + std::to_string(q.history_depth) + "\n";
 }
 
-// The handlers share the writer: the readers (owned by the context) outlive the body.
+// The handlers share the writer: the readers (owned by the context) outlive the body. `also`,
+// if given, sees each sample's bytes first (the scene track).
+using SampleHook = std::function<void(const std::vector<std::uint8_t>&, int64_t)>;
 template <class T>
 void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::Writer>& rec,
-                  const std::string& topic, int writers) {
+                  const std::string& topic, int writers, SampleHook also = {}) {
   const bus::Qos q = reader_qos(topic, ctx.mode(), ctx.params().control.rate_hz);
   const int id = rec->add_topic({topic, T::kTypeName, qos_yaml(q), record::omgidl_schema_text()});
   // The bytes as they came off the wire: nothing is decoded and encoded again.
-  ctx.subscribe_serialized<T>(topic, writers, q, [rec, id](std::vector<std::uint8_t> bytes, const bus::SampleInfo& info) {
-    rec->add_sample(id, info.reception_ns ? info.reception_ns : runtime::wall_clock_ns(), info.source_timestamp_ns,
-                   std::move(bytes));
+  ctx.subscribe_serialized<T>(topic, writers, q, [rec, id, also](std::vector<std::uint8_t> bytes, const bus::SampleInfo& info) {
+    const int64_t receive_ns = info.reception_ns ? info.reception_ns : runtime::wall_clock_ns();
+    if (also) also(bytes, receive_ns);
+    rec->add_sample(id, receive_ns, info.source_timestamp_ns, std::move(bytes));
   });
 }
+
+// The 3D scene of an MCAP recording, so that Foxglove shows it as it does live: /tf and /scene
+// (tandem/scene/scene.hpp, JSON), built from the recorded state, reference and human wrench at
+// every 50 ms of sim time (the bridge's 20 Hz), stamped with that state's receive time.
+class SceneTrack : public std::enable_shared_from_this<SceneTrack> {
+ public:
+  SceneTrack(const std::shared_ptr<record::Writer>& rec, const control::Params& params)
+      : rec_(rec), geometry_(scene::geometry_of(params.plant.vehicle)),
+        every_(std::max<long long>(1, std::llround(0.05 / params.control.dt_s()))) {
+    tf_id_ = rec->add_topic({"/tf", "foxglove.FrameTransforms", "", scene::frame_transforms_schema(), "json", "jsonschema"});
+    scene_id_ = rec->add_topic({"/scene", "foxglove.SceneUpdate", "", scene::scene_update_schema(), "json", "jsonschema"});
+  }
+  SampleHook state() {
+    // The hooks hold the track: the readers, and their callbacks, outlive the service's body.
+    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t t) {
+      auto s = record::decode_cdr<msg::PlantState>(bytes);
+      if (!s || s->header.step % every_ != 0) return;
+      std::string tf, update;
+      {
+        std::lock_guard lock(mutex_);
+        tf = scene::frame_transforms(*s, geometry_, t).dump();
+        update = scene::scene_update(geometry_, wrench_, reference_, path_, s, t).dump();
+      }
+      rec_->add_sample(tf_id_, t, t, std::vector<std::uint8_t>(tf.begin(), tf.end()));
+      rec_->add_sample(scene_id_, t, t, std::vector<std::uint8_t>(update.begin(), update.end()));
+    };
+  }
+  SampleHook reference() {
+    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t) {
+      if (auto r = record::decode_cdr<msg::Reference>(bytes)) {
+        std::lock_guard lock(mutex_);
+        reference_ = *r;
+        path_.add(r->position_m);
+      }
+    };
+  }
+  SampleHook wrench() {
+    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t) {
+      if (auto w = record::decode_cdr<msg::HumanWrench>(bytes)) {
+        std::lock_guard lock(mutex_);
+        wrench_ = *w;
+      }
+    };
+  }
+
+ private:
+  std::shared_ptr<record::Writer> rec_;
+  scene::Geometry geometry_;
+  long long every_;
+  int tf_id_ = 0, scene_id_ = 0;
+  std::mutex mutex_;
+  std::optional<msg::Reference> reference_;
+  std::optional<msg::HumanWrench> wrench_;
+  scene::ReferencePath path_;
+};
 
 nlohmann::json metadata(runtime::ServiceContext& ctx) {
   const auto& p = ctx.params();
@@ -98,10 +163,14 @@ int main(int argc, char** argv) {
     std::shared_ptr<record::Writer> rec = record::open_writer(output);
     const int n = ctx.params().plant.vehicle.uav_count();
     const auto w = [no_wait](int count) { return no_wait ? 0 : count; };
-    record_topic<msg::PlantState>(ctx, rec, topics::state, w(1));
+    // MCAP recordings carry the 3D scene too (a .db3 holds CDR topics only).
+    std::shared_ptr<SceneTrack> scene_track;
+    if (std::filesystem::path(output).extension() == ".mcap") scene_track = std::make_shared<SceneTrack>(rec, ctx.params());
+    const auto hook = [&](SampleHook (SceneTrack::*which)()) { return scene_track ? ((*scene_track).*which)() : SampleHook{}; };
+    record_topic<msg::PlantState>(ctx, rec, topics::state, w(1), hook(&SceneTrack::state));
     record_topic<msg::FtRaw>(ctx, rec, topics::ft_raw, w(1));
-    record_topic<msg::HumanWrench>(ctx, rec, topics::human_wrench, w(1));
-    record_topic<msg::Reference>(ctx, rec, topics::reference, w(1));
+    record_topic<msg::HumanWrench>(ctx, rec, topics::human_wrench, w(1), hook(&SceneTrack::wrench));
+    record_topic<msg::Reference>(ctx, rec, topics::reference, w(1), hook(&SceneTrack::reference));
     record_topic<msg::AttitudeSetpoint>(ctx, rec, topics::setpoint, w(1));
     record_topic<msg::WrenchCmd>(ctx, rec, topics::wrench_cmd, w(1));
     // The allocation is one topic per UAV (its slice), each recorded under its own name.

@@ -145,7 +145,26 @@ class RecorderCapturesEverySample(t.AgainstTheSimulator):
         self.assertEqual(sorted(seen["channels"]), sorted(python_counts))
         expected = {topic: steps * n for topic, n in PER_STEP.items() if topic != "tandem/allocation"}
         expected.update({f"tandem/allocation/uav{u}": steps for u in range(1, UAVS + 1)})
+        # The 3D scene the recorder derives: /tf and /scene, JSON, one of each every 50 steps
+        # (50 ms of sim time) of the recorded states.
+        scene_count = (steps + 49) // 50
+        expected.update({"/tf": scene_count, "/scene": scene_count})
+        for topic, schema in (("/tf", "foxglove.FrameTransforms"), ("/scene", "foxglove.SceneUpdate")):
+            ch = seen["channels"][topic]
+            self.assertEqual((ch["schema"], ch["schema_encoding"], ch["message_encoding"]), (schema, "jsonschema", "json"), topic)
+        last_tf = seen["channels"]["/tf"]["last"]["sample"]["transforms"]
+        self.assertEqual([x["child_frame_id"] for x in last_tf], ["payload", "uav1", "uav2"])
+        head_rows = read_rows(plant_csv)
+        final = head_rows[1][-1]
+        self.assertAlmostEqual(last_tf[0]["translation"]["x"], float(final[head_rows[0].index("x_m")]), delta=0.05)
+        scene = seen["channels"]["/scene"]["last"]["sample"]
+        self.assertEqual([e["id"] for e in scene["entities"]], ["beam", "uav1", "uav2", "human_force", "reference"])
+        reference = next(e for e in scene["entities"] if e["id"] == "reference")
+        self.assertGreater(len(reference["lines"][0]["points"]), 20, "the recorded reference path")
         for topic, ch in seen["channels"].items():
+            if topic in ("/tf", "/scene"):
+                self.assertEqual(ch["indexed_count"], expected[topic], topic)
+                continue
             self.assertEqual(ch["schema_encoding"], "omgidl", topic)
             self.assertEqual(ch["message_encoding"], "cdr", topic)
             self.assertEqual(ch["schema"], rec.topic(topic).type, topic)

@@ -30,8 +30,15 @@ async function main() {
   const readers = new Map();
   for (const [id, channel] of indexed.channelsById) {
     const schema = indexed.schemasById.get(channel.schemaId);
-    const definitions = parseIDL(new TextDecoder().decode(schema.data));
-    readers.set(id, new MessageReader(schema.name, definitions));
+    if (channel.messageEncoding === "json") {
+      // A derived JSON channel (the 3D scene): its JSON Schema must parse, its messages too.
+      JSON.parse(new TextDecoder().decode(schema.data));
+      const text = new TextDecoder();
+      readers.set(id, { readMessage: (bytes) => JSON.parse(text.decode(bytes)) });
+    } else {
+      const definitions = parseIDL(new TextDecoder().decode(schema.data));
+      readers.set(id, new MessageReader(schema.name, definitions));
+    }
     out.channels[channel.topic] = { id, schema: schema.name, schema_encoding: schema.encoding,
                                     message_encoding: channel.messageEncoding, indexed_count: 0, stream_count: 0 };
   }

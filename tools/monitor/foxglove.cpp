@@ -4,7 +4,7 @@
 // with the project's IDL, the type's scoped name); a subscribed client gets each sample's CDR
 // bytes as they came off the wire, in binary Message Data frames. Two derived channels, JSON
 // encoded, for the 3D panel: /tf (foxglove.FrameTransforms) and /scene (foxglove.SceneUpdate),
-// at 20 Hz (scene.hpp). Capabilities: `time` (a Time frame every 100 ms, the wall clock) and
+// at 20 Hz (tandem/scene/scene.hpp). Capabilities: `time` (a Time frame every 100 ms, the wall clock) and
 // `clientPublish`: a client's geometry_msgs/msg/Twist (Foxglove's Teleop panel) or
 // tandem::HumanForceCmd, JSON encoded, becomes a live push on tandem/human_force_cmd.
 // docs/monitoring.md, "Foxglove".
@@ -32,9 +32,9 @@
 #include <unistd.h>
 
 #include "monitor.hpp"
-#include "scene.hpp"
 #include "tandem/config/config.hpp"
 #include "tandem/record/mcap.hpp"
+#include "tandem/scene/scene.hpp"
 #include "tandem/runtime/topics.hpp"
 
 namespace tandem::monitor {

@@ -110,6 +110,8 @@ def export(rec, out_dir):
         raise UsageError(f"--csv {out_dir!r}: cannot create it: {error.strerror}") from None
     written = []
     for t in rec.topics:
+        if t.serialization_format != "cdr":
+            continue   # a derived JSON channel (the 3D scene, /scene and /tf): for Foxglove, not a table
         columns, rows = rec.table(t.name)
         if not rows:
             continue

@@ -129,12 +129,12 @@ void McapWriter::write(const std::vector<std::uint8_t>& bytes) {
 }
 
 std::vector<std::uint8_t> McapWriter::schema_record(std::uint16_t id) const {
-  return Record(kSchema).u16(id).str(schema_types_[id - 1]).str("omgidl").bytes32(schema_idl_[id - 1]).framed();
+  return Record(kSchema).u16(id).str(schema_types_[id - 1]).str(schema_encodings_[id - 1]).bytes32(schema_idl_[id - 1]).framed();
 }
 
 std::vector<std::uint8_t> McapWriter::channel_record(std::uint16_t id) const {
   const Channel& c = channels_[id - 1];
-  return Record(kChannel).u16(id).u16(c.schema_id).str(c.topic.name).str("cdr").map({{"offered_qos_profiles", c.topic.qos_yaml}}).framed();
+  return Record(kChannel).u16(id).u16(c.schema_id).str(c.topic.name).str(c.topic.message_encoding).map({{"offered_qos_profiles", c.topic.qos_yaml}}).framed();
 }
 
 int McapWriter::add_topic(const TopicInfo& topic) {
@@ -146,6 +146,7 @@ int McapWriter::add_topic(const TopicInfo& topic) {
   if (added) {
     schema_types_.push_back(topic.type);
     schema_idl_.push_back(topic.idl);
+    schema_encodings_.push_back(topic.schema_encoding);
     write(schema_record(it->second));
   }
   channels_.push_back({topic, it->second});

@@ -57,6 +57,10 @@ void RecordingWriter::exec(const char* sql) {
 }
 
 int RecordingWriter::add_topic(const TopicInfo& topic) {
+  if (topic.message_encoding != "cdr") {
+    throw RecordingError("recording '" + path_.string() + "': topic " + topic.name + " is " + topic.message_encoding +
+                         ": a .db3 recording holds CDR topics only (use .mcap)");
+  }
   const std::string& name = topic.name;
   const std::string& type = topic.type;
   const std::string& qos_yaml = topic.qos_yaml;

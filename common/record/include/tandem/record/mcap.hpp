@@ -84,6 +84,7 @@ class McapWriter : public Writer {
   std::map<std::string, std::uint16_t> schema_ids_;      // by type name
   std::vector<std::string> schema_types_;                // index = schema id - 1
   std::vector<std::string> schema_idl_;
+  std::vector<std::string> schema_encodings_;
   bool stopping_ = false, closed_ = false;
   std::string error_;
   std::atomic<std::uint64_t> total_{0};

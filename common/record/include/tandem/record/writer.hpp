@@ -27,7 +27,11 @@ struct TopicInfo {
   std::string name;
   std::string type;   // e.g. tandem::PlantState
   std::string qos_yaml;
-  std::string idl;
+  std::string idl;    // the schema's text
+  // A DDS topic is CDR with the IDL; a channel the recorder derives (the 3D scene) is JSON with
+  // a JSON Schema (MCAP's well-known encodings).
+  std::string message_encoding = "cdr";
+  std::string schema_encoding = "omgidl";
 };
 
 struct TopicCount {

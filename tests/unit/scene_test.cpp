@@ -1,4 +1,4 @@
-#include "scene.hpp"
+#include "tandem/scene/scene.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,14 +7,14 @@
 #include <cmath>
 #include <numbers>
 
-namespace scene = tandem::monitor::scene;
+namespace scene = tandem::scene;
 namespace msg = tandem::msg;
 
 namespace {
 
 scene::Geometry two_uavs() { return scene::geometry_of(tandem::control::VehicleParams{}); }
 
-const tandem::monitor::Json& entity(const tandem::monitor::Json& update, const std::string& id) {
+const tandem::scene::Json& entity(const tandem::scene::Json& update, const std::string& id) {
   for (const auto& e : update["entities"]) {
     if (e["id"] == id) return e;
   }
@@ -105,10 +105,10 @@ TEST(SceneUpdate, NoArrowWithoutAForceAndNoPathOfOnePoint) {
 }
 
 TEST(SceneSchemas, AreJsonSchemasNamedForTheirTypes) {
-  const auto scene_schema = tandem::monitor::Json::parse(scene::scene_update_schema());
+  const auto scene_schema = tandem::scene::Json::parse(scene::scene_update_schema());
   EXPECT_EQ(scene_schema["title"], "foxglove.SceneUpdate");
   EXPECT_EQ(scene_schema["properties"]["entities"]["items"]["properties"]["arrows"]["type"], "array");
-  const auto tf_schema = tandem::monitor::Json::parse(scene::frame_transforms_schema());
+  const auto tf_schema = tandem::scene::Json::parse(scene::frame_transforms_schema());
   EXPECT_EQ(tf_schema["title"], "foxglove.FrameTransforms");
   EXPECT_EQ(tf_schema["properties"]["transforms"]["items"]["properties"]["rotation"]["properties"].size(), 4u);
 }

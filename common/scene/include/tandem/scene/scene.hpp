@@ -1,5 +1,5 @@
-// The bridge's derived channels for Foxglove's 3D panel, built from Tandem's samples (no DDS,
-// no clock here): frame transforms (world -> payload -> uav<i>) and a SceneUpdate with the beam,
+// The derived channels for Foxglove's 3D panel -- live from the bridge (`tandem monitor
+// foxglove`) and in MCAP recordings -- built from Tandem's samples (no DDS, no clock here): frame transforms (world -> payload -> uav<i>) and a SceneUpdate with the beam,
 // each quadrotor at its attachment point, the measured human force as an arrow at the grip
 // and the reference path. JSON-encoded Foxglove schemas (foxglove.FrameTransforms,
 // foxglove.SceneUpdate); docs/monitoring.md, "A 3D scene".
@@ -9,12 +9,17 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <string>
 #include <vector>
 
-#include "monitor.hpp"
-#include "tandem/control/params.hpp"
+#include <nlohmann/json.hpp>
 
-namespace tandem::monitor::scene {
+#include "tandem/control/params.hpp"
+#include "tandem/msg/messages.hpp"
+
+namespace tandem::scene {
+
+using Json = nlohmann::ordered_json;
 
 /// What the scene draws of the vehicle (config/default.yaml's plant keys).
 struct Geometry {
@@ -55,4 +60,4 @@ Json scene_update(const Geometry& geometry, const std::optional<msg::HumanWrench
 const std::string& frame_transforms_schema();
 const std::string& scene_update_schema();
 
-}  // namespace tandem::monitor::scene
+}  // namespace tandem::scene

@@ -1,4 +1,4 @@
-#include "scene.hpp"
+#include "tandem/scene/scene.hpp"
 
 #include <Eigen/Geometry>
 
@@ -7,7 +7,7 @@
 
 #include "tandem/control/force_sensing.hpp"
 
-namespace tandem::monitor::scene {
+namespace tandem::scene {
 
 namespace {
 
@@ -199,4 +199,4 @@ const std::string& scene_update_schema() {
   return schema;
 }
 
-}  // namespace tandem::monitor::scene
+}  // namespace tandem::scene
