@@ -35,7 +35,7 @@ COMMANDS = {
     "keystore": Entry("tandem_cli.keystore", "create a DDS Security keystore, issue or rotate "
                       "a service's identity and permissions"),
     "monitor": Entry("tandem_cli.monitor", "watch a running system over DDS: list, hz, echo, latency, "
-                     "health"),
+                     "health, foxglove"),
     "push": Entry("tandem_cli.monitor", "push the beam yourself from this terminal (a realtime run)", "PUSH"),
     "record": Entry("tandem_cli.record", "read a recording: its topics and counts, or CSV"),
     "_supervise": Entry("tandem_cli.updown", "the detached supervisor of 'up'", "SUPERVISE"),
