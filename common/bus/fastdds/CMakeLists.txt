@@ -63,6 +63,12 @@ inline constexpr const char kLanXml[] = R\"tandemxml(@TANDEM_FAST_LAN_XML@)tande
 
 add_library(tandem_bus_fastdds MODULE
   src/backend.cpp
+  src/qos.cpp
+  src/participant_ids.cpp
+  src/participant_state.cpp
+  src/writer.cpp
+  src/reader.cpp
+  src/participant.cpp
   src/profiles.cpp
   src/discovery.cpp
   ${conv_source}
