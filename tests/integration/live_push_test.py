@@ -48,10 +48,12 @@ class LivePush(unittest.TestCase):
         self.addCleanup(lambda: tmux("kill-server"))
         deadline = time.monotonic() + 20
         pane = ""
-        while "position [" not in pane and time.monotonic() < deadline:
+        # The status line shows the state, and that the plant has matched the pushes' writer.
+        while "plant listening" not in pane and time.monotonic() < deadline:
             time.sleep(0.2)
             pane = tmux("capture-pane", "-p", "-t", "push").stdout
         self.assertIn("position [", pane, f"tandem push never showed the state:\n{pane}")
+        self.assertIn("plant listening", pane, f"the plant never matched tandem push's writer:\n{pane}")
         end = time.monotonic() + seconds
         pushing_seen = ""
         while time.monotonic() < end:
@@ -66,23 +68,28 @@ class LivePush(unittest.TestCase):
         tmux("send-keys", "-t", "push", "q")
         return pushing_seen
 
-    def push_from_foxglove(self, seconds: float) -> dict:
+    def start_bridge(self) -> str:
+        """The bridge, started with the system: its push writer is matched by the plant long
+        before the client pushes (as a bridge a person opens Foxglove on would be)."""
         bridge = subprocess.Popen([str(t.BIN / "tandem"), "monitor", "--dds", "fastdds", "foxglove", "--port", "0",
                                    "--teleop-force-n", str(PUSH_N)],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        try:
-            line = bridge.stdout.readline()
-            self.assertIn("listening on ws://127.0.0.1:", line)
-            url = line.split("listening on ")[1].split()[0]
-            client = subprocess.run([self.node, str(t.SOURCE / "tests" / "js" / "foxglove_push.cjs"), url, str(seconds),
-                                     "1.0", "20"], capture_output=True, text=True, timeout=60,
-                                    env={**os.environ, "NODE_PATH": str(self.modules)})
-            self.assertEqual(client.returncode, 0, client.stdout + client.stderr)
-            self.assertIsNone(bridge.poll(), "the bridge exited")
-            return json.loads(client.stdout.strip().splitlines()[-1])
-        finally:
+        def stop():
             bridge.terminate()
             bridge.communicate(timeout=30)
+        self.addCleanup(stop)
+        self.bridge = bridge
+        line = bridge.stdout.readline()
+        self.assertIn("listening on ws://127.0.0.1:", line)
+        return line.split("listening on ")[1].split()[0]
+
+    def push_from_foxglove(self, url: str, seconds: float) -> dict:
+        client = subprocess.run([self.node, str(t.SOURCE / "tests" / "js" / "foxglove_push.cjs"), url, str(seconds),
+                                 "1.0", "20"], capture_output=True, text=True, timeout=60,
+                                env={**os.environ, "NODE_PATH": str(self.modules)})
+        self.assertEqual(client.returncode, 0, client.stdout + client.stderr)
+        self.assertIsNone(self.bridge.poll(), "the bridge exited")
+        return json.loads(client.stdout.strip().splitlines()[-1])
 
     def test_push_from_a_terminal_and_from_foxglove_in_realtime(self):
         with t.tempdir() as tmp:
@@ -93,10 +100,11 @@ class LivePush(unittest.TestCase):
                         "--mode", "realtime", "--dds", "cyclonedds"], timeout=120)
             self.assertEqual(up.returncode, 0, f"tandem up failed:\n{up.stdout}\n{up.stderr}")
             try:
+                url = self.start_bridge()
                 time.sleep(4.0)   # past the take-off
                 pane = self.push_in_a_terminal(2.0)
                 time.sleep(1.0)
-                fox = self.push_from_foxglove(2.0)
+                fox = self.push_from_foxglove(url, 2.0)
                 deadline = time.monotonic() + 60
                 while not (out / "summary.json").exists() and time.monotonic() < deadline:
                     time.sleep(0.5)
@@ -117,6 +125,7 @@ class LivePush(unittest.TestCase):
         self.assertTrue(any("channel 777, which this client did not advertise" in m for m in errors), errors)
         self.assertTrue(any('linear.x = "fast": expected a finite number' in m for m in errors), errors)
         self.assertEqual(len(errors), 3, errors)
+        self.assertEqual([s for s in fox["statuses"] if s["level"] == 1], [], "a warning: no plant took the pushes?")
         # The plant applied both, from both sources, the bound once.
         live = summary["live_push"]
         self.assertEqual(sorted(live["sources"]), ["foxglove:/cmd_vel", "foxglove:/tandem_push", "tandem-push"], live)

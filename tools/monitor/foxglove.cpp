@@ -114,6 +114,7 @@ class Client : public std::enable_shared_from_this<Client> {
   std::map<uint32_t, uint32_t> subscriptions_;                // subscription id -> channel id
   std::map<uint32_t, std::vector<uint32_t>> by_channel_;      // channel id -> subscription ids
   std::map<uint32_t, ClientChannel> published_;               // this client's advertised channels
+  bool warned_no_plant_ = false;
 };
 
 class Server {
@@ -125,6 +126,8 @@ class Server {
     channels_[kTransformsChannel] = Channel{kTransformsChannel, "/tf", "foxglove.FrameTransforms", nullptr, true};
     channels_[kSceneChannel] = Channel{kSceneChannel, "/scene", "foxglove.SceneUpdate", nullptr, true};
     watch_for_scene();
+    push_writer_ = session_.participant().writer<msg::HumanForceCmd>(
+        runtime::topics::human_force_cmd, runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0));
   }
 
   uint16_t port() const { return acceptor_.local_endpoint().port(); }
@@ -134,20 +137,18 @@ class Server {
     scene_tick();
   }
   const FoxgloveOptions& options() const { return options_; }
-  /// A client's live push, on tandem/human_force_cmd (the writer is made on first use).
-  void push(const std::array<double, 3>& force_n, double hold_s, const std::string& source) {
-    if (!push_writer_) {
-      push_writer_.emplace(session_.participant().writer<msg::HumanForceCmd>(
-          runtime::topics::human_force_cmd,
-          runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0)));
-    }
+  /// A client's live push, on tandem/human_force_cmd. The writer exists from the start, so that
+  /// a plant has matched it before the first push (a volatile writer's samples before the
+  /// match reach nobody). Returns false when no reader (no plant of a realtime run) takes it.
+  bool push(const std::array<double, 3>& force_n, double hold_s, const std::string& source) {
     msg::HumanForceCmd c;
     c.header.seq = ++push_seq_;
     c.header.stamp_ns = now_ns();
     c.force_n = force_n;
     c.hold_s = hold_s;
     c.source = source;
-    push_writer_->write(c);
+    push_writer_.write(c);
+    return push_writer_.status().matched_readers > 0;
   }
   const std::map<uint32_t, Channel>& channels() const { return channels_; }
   Json server_info() const {
@@ -327,7 +328,7 @@ class Server {
   std::optional<msg::Reference> reference_;
   std::optional<msg::HumanWrench> wrench_;
   scene::ReferencePath path_;
-  std::optional<bus::Writer<msg::HumanForceCmd>> push_writer_;
+  bus::Writer<msg::HumanForceCmd> push_writer_;
   uint64_t push_seq_ = 0;
   std::map<uint32_t, Channel> channels_;
   std::map<Client*, std::weak_ptr<Client>> clients_;
@@ -521,7 +522,11 @@ void Client::client_message(const std::string& data) {
       hold_s = *h;
     }
   }
-  server_.push(force, hold_s, "foxglove:" + channel.topic);
+  if (!server_.push(force, hold_s, "foxglove:" + channel.topic) && !warned_no_plant_) {
+    warned_no_plant_ = true;
+    status(kWarning, "client message on channel " + std::to_string(id) + " (" + channel.topic + "): no plant takes "
+                     "live pushes (tandem/human_force_cmd has no reader: is a realtime run up?)");
+  }
 }
 
 void Client::unsubscribe(const Json& request) {

@@ -126,12 +126,14 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
     if (Clock::now() >= next_status) {
       next_status = Clock::now() + std::chrono::milliseconds(100);
       const auto f = held.force_n(now);
+      // Who takes the pushes: a plant of a realtime run reads tandem/human_force_cmd.
+      const char* taken = writer.status().matched_readers > 0 ? "plant listening" : "no plant takes pushes (a realtime run?)";
       std::lock_guard lock(mutex);
-      char line[256];
+      char line[320];
       if (state) {
-        std::snprintf(line, sizeof line, "force [%5.1f %5.1f %5.1f] N (set %.1f N) | position [%6.3f %6.3f %6.3f] m | %s, %s",
+        std::snprintf(line, sizeof line, "force [%5.1f %5.1f %5.1f] N (set %.1f N) | position [%6.3f %6.3f %6.3f] m | %s, %s | %s",
                       f[0], f[1], f[2], held.magnitude_n(), state->position_m[0], state->position_m[1], state->position_m[2],
-                      mode_name(state->control_mode), reference ? phase_name(reference->phase) : "no reference");
+                      mode_name(state->control_mode), reference ? phase_name(reference->phase) : "no reference", taken);
       } else {
         std::snprintf(line, sizeof line, "force [%5.1f %5.1f %5.1f] N (set %.1f N) | waiting for tandem/state on domain %d",
                       f[0], f[1], f[2], held.magnitude_n(), session.domain());
