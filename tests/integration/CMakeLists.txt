@@ -8,7 +8,7 @@ file(GLOB integration_tools CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/
 foreach(src ${integration_tools})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE tandem_bus Threads::Threads)
+  target_link_libraries(${name} PRIVATE tandem_bus tandem_msgs Threads::Threads)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 endforeach()
 
@@ -17,7 +17,7 @@ file(GLOB bus_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bus_*_test.cpp
 foreach(src ${bus_tests})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE tandem_bus tandem_record GTest::gtest_main Threads::Threads)
+  target_link_libraries(${name} PRIVATE tandem_bus tandem_msgs tandem_record GTest::gtest_main Threads::Threads)
   target_compile_definitions(${name} PRIVATE TANDEM_TEST_BIN_DIR="${CMAKE_BINARY_DIR}/tests")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   foreach(tool ${integration_tools})

@@ -4,7 +4,7 @@
 # The bus side of the ping-pong baseline (the raw sides are in common/bus/<vendor>/bench).
 add_executable(tandem-bench-bus-pingpong bus_pingpong.cpp)
 target_include_directories(tandem-bench-bus-pingpong PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tandem-bench-bus-pingpong PRIVATE tandem_bus Threads::Threads)
+target_link_libraries(tandem-bench-bus-pingpong PRIVATE tandem_bus tandem_msgs Threads::Threads)
 
 # Allocation compute time against the number of quadrotors (pure control code).
 add_executable(tandem-bench-allocation allocation_bench.cpp)

@@ -1,5 +1,7 @@
 // Tandem's publish/subscribe API: one participant per process, typed writers and readers over
-// the project's own message structs (tandem::msg::*), on the DDS vendor chosen at run time.
+// step-stamped sample types (sample.hpp; the IDL's structs, tandem::msg::*, are the ones the
+// vendor plugins convert), on the DDS vendor chosen at run time. The bus itself includes no
+// application type.
 #pragma once
 
 #include <memory>

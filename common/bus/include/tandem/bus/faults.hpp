@@ -22,11 +22,12 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <concepts>
 #include <type_traits>
 #include <vector>
 
 #include "tandem/bus/backend.hpp"
-#include "tandem/msg/messages.hpp"
+#include "tandem/bus/sample.hpp"
 
 namespace tandem::bus {
 
@@ -205,7 +206,7 @@ void corrupt_value(T& value, double replacement, std::size_t& count) {
     ++count;
   } else if constexpr (is_std_array<T>::value) {
     for (auto& element : value) corrupt_value(element, replacement, count);
-  } else if constexpr (std::is_same_v<T, msg::Header>) {
+  } else if constexpr (StepHeader<T>) {
     // Left intact: the step places the sample in time, and a fault must not move it.
   } else if constexpr (MutVisitable<T>) {
     value.visit([&](const char*, auto& field) { corrupt_value(field, replacement, count); });
@@ -229,7 +230,7 @@ uint64_t hash_value(const T& value) {
 
 /// Replaces every floating-point field of `sample` (arrays and nested structs included, the
 /// header excluded) with the value of `kind`; returns how many values it replaced.
-template <class T>
+template <StepStampedSample T>
 std::size_t corrupt_sample(T& sample, Corruption kind) {
   const double replacement = corruption_value(kind);
   std::size_t count = 0;
@@ -240,7 +241,7 @@ std::size_t corrupt_sample(T& sample, Corruption kind) {
 /// Distinguishes the samples of one step: the writer's seq and, for keyed types, the key (the
 /// first field: uav_id, sensor_id, service), so the instances of a keyed topic are dropped
 /// independently.
-template <class T>
+template <StepStampedSample T>
 uint64_t sample_identity(const T& sample) {
   uint64_t h = detail::mix64(sample.header.seq);
   if constexpr (T::kKeyed) {
