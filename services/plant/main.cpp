@@ -541,12 +541,21 @@ int main(int argc, char** argv) {
     nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},
                           {"steps_per_s", wall_s > 0 ? double(p->log.summary().steps) / wall_s : 0.0}};
     if (ctx.mode() == runtime::Mode::lockstep) {
-      static const char* hop_names[] = {"state_to_reference", "reference_to_setpoint", "setpoint_to_wrench_cmd",
-                                        "wrench_cmd_to_rotor_cmd", "rotor_cmd_to_plant"};
+      // The step-indexed segments of record_hops() in chain order (index), and the DDS hops in
+      // each (the bench reads both from here): plant -> force bridge -> admittance, admittance -> position
+      // controller, -> attitude controller, -> allocator -> agents, agents -> plant.
+      static const std::pair<const char*, int> segments[] = {{"state_to_reference", 2}, {"reference_to_setpoint", 1},
+                                                             {"setpoint_to_wrench_cmd", 1}, {"wrench_cmd_to_rotor_cmd", 2},
+                                                             {"rotor_cmd_to_plant", 1}};
+      static_assert(std::size(segments) == std::tuple_size_v<decltype(p->hop_ns)>);
+      int chain_hops = 0;
       for (std::size_t h = 0; h < p->hop_ns.size(); ++h) {
         const auto hop = runtime::summarize_latencies(p->hop_ns[h]);
-        timing["hops_us"][hop_names[h]] = {{"p50", hop.p50_us}, {"p99", hop.p99_us}, {"mean", hop.mean_us}};
+        timing["hops_us"][segments[h].first] = {{"p50", hop.p50_us}, {"p99", hop.p99_us}, {"mean", hop.mean_us},
+                                                {"hops", segments[h].second}, {"index", h}};
+        chain_hops += segments[h].second;
       }
+      timing["chain_hops"] = chain_hops;
     } else {
       std::lock_guard lock(p->mutex);
       const auto lat = runtime::summarize_latencies(p->latencies_ns);

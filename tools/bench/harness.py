@@ -42,13 +42,9 @@ SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocatio
 # The environment switch of real-time scheduling (common/runtime, docs/realtime.md).
 SCHED_ENV = "TANDEM_SCHED_POLICY"
 VENDORS = ("fastdds", "cyclonedds")
-# The critical path of a lockstep step: ft_raw, human_wrench, reference, setpoint, wrench_cmd,
-# allocation, rotor_cmd (docs/architecture.md).
-CHAIN_HOPS = 7
-# The plant's step-indexed segments (summary.json timing.hops_us) and the hops in each.
-SEGMENTS = (("state_to_reference", 2), ("reference_to_setpoint", 1),
-            ("setpoint_to_wrench_cmd", 1), ("wrench_cmd_to_rotor_cmd", 2),
-            ("rotor_cmd_to_plant", 1))
+# The critical path of a lockstep step (ft_raw, human_wrench, reference, setpoint, wrench_cmd,
+# allocation, rotor_cmd; docs/architecture.md): its segments and the DDS hops in each come from
+# the plant, which measures them (summary.json timing.hops_us.<segment>.hops, timing.chain_hops).
 MIXED = ("position-ctrl", "allocator", "agent-2")  # on Cyclone; everything else on Fast DDS
 # The environment switch of the hot-path optimisations (common/runtime, docs/benchmarks.md).
 LEGACY_ENV = "TANDEM_LEGACY_HOT_PATH"
@@ -873,8 +869,9 @@ def lockstep_figures(run, one_way_us):
     steps_per_s = timing["steps_per_s"]
     chain_us = 1e6 / steps_per_s if steps_per_s > 0 else None
     hops = {}
-    for name, count in SEGMENTS:
-        seg = timing.get("hops_us", {}).get(name, {})
+    chain_hops = timing.get("chain_hops")
+    for name, seg in sorted(timing.get("hops_us", {}).items(), key=lambda item: item[1]["index"]):
+        count = seg["hops"]
         hops[name] = {"hops": count, "p50_us": seg.get("p50"), "p99_us": seg.get("p99"),
                       "mean_us": round(seg["mean"], 1) if seg.get("mean") else None,
                       "per_hop_p50_us": round(seg["p50"] / count, 1) if seg.get("p50") else None}
@@ -882,7 +879,7 @@ def lockstep_figures(run, one_way_us):
             hops[name]["per_hop_over_raw"] = round(seg["p50"] / count / one_way_us, 2)
     out = {"steps": run["steps"], "steps_per_s": round(steps_per_s, 1),
            "chain_time_us": round(chain_us, 1) if chain_us else None,
-           "hops": CHAIN_HOPS, "raw_one_way_us": round(one_way_us, 2) if one_way_us else None,
+           "hops": chain_hops, "raw_one_way_us": round(one_way_us, 2) if one_way_us else None,
            "vendors": run["vendors"], "dds_libraries": run["dds_libraries"], "flight": run["flight"],
            "segments": hops}
     p50s = [h["p50_us"] for h in hops.values()]
@@ -890,11 +887,11 @@ def lockstep_figures(run, one_way_us):
         # The step as the sum of its segments' medians: what a step costs without the
         # scheduling outliers that the mean (1 / steps_per_s) includes.
         out["chain_time_p50_sum_us"] = round(sum(p50s), 1)
-    if chain_us and one_way_us:
-        out["raw_bound_us"] = round(CHAIN_HOPS * one_way_us, 1)
-        out["chain_over_raw_bound"] = round(chain_us / (CHAIN_HOPS * one_way_us), 2)
+    if chain_us and one_way_us and chain_hops:
+        out["raw_bound_us"] = round(chain_hops * one_way_us, 1)
+        out["chain_over_raw_bound"] = round(chain_us / (chain_hops * one_way_us), 2)
         if all(p50s):
-            out["chain_p50_over_raw_bound"] = round(sum(p50s) / (CHAIN_HOPS * one_way_us), 2)
+            out["chain_p50_over_raw_bound"] = round(sum(p50s) / (chain_hops * one_way_us), 2)
     if "processes" in run:
         out["processes"] = run["processes"]
         out["process_totals"] = process_totals(run["processes"])
