@@ -2,6 +2,8 @@
 // profile), in this process and across processes (tests/integration/tools/bus_peer), and
 // across vendors when the Fast DDS backend is built.
 #include <gtest/gtest.h>
+
+#include "peer.hpp"
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -34,6 +36,8 @@ namespace msg = tandem::msg;
 using namespace std::chrono_literals;
 
 namespace {
+
+using tandem::test::Peer;
 
 // CTest gives every test executable its own TANDEM_DOMAIN_ID; a manual run gets a fixed one.
 // Peer processes inherit it.
@@ -129,96 +133,6 @@ T filled(int start) {
 // A child process (bus_peer) with its stdin and stdout on pipes. Closing stdin (or destroying
 // this object) makes the peer exit.
 
-class Peer {
- public:
-  explicit Peer(const std::vector<std::string>& args) {
-    int in[2], out[2];
-    if (pipe(in) != 0 || pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = fork();
-    if (pid_ < 0) throw std::runtime_error("fork failed");
-    if (pid_ == 0) {
-      dup2(in[0], STDIN_FILENO);
-      dup2(out[1], STDOUT_FILENO);
-      close(in[0]);
-      close(in[1]);
-      close(out[0]);
-      close(out[1]);
-      std::vector<char*> argv;
-      const std::string exe = kBinDir + "/bus_peer";
-      argv.push_back(const_cast<char*>(exe.c_str()));
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      execv(exe.c_str(), argv.data());
-      _exit(127);
-    }
-    close(in[0]);
-    close(out[1]);
-    stdin_ = in[1];
-    stdout_ = out[0];
-  }
-  Peer(const Peer&) = delete;
-  Peer& operator=(const Peer&) = delete;
-  ~Peer() { stop(); }
-
-  /// Reads stdout lines until one equals `line`; false on timeout or end of output.
-  bool wait_for_line(const std::string& line, std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      for (auto pos = buffer_.find('\n'); pos != std::string::npos; pos = buffer_.find('\n')) {
-        const std::string got = buffer_.substr(0, pos);
-        buffer_.erase(0, pos + 1);
-        lines_.push_back(got);
-        if (got == line) return true;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
-      if (left <= 0ms) return false;
-      pollfd fd{stdout_, POLLIN, 0};
-      if (poll(&fd, 1, static_cast<int>(left.count())) <= 0) continue;
-      char buf[512];
-      const ssize_t n = read(stdout_, buf, sizeof buf);
-      if (n <= 0) return false;
-      buffer_.append(buf, static_cast<std::size_t>(n));
-    }
-  }
-
-  void kill_hard() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-      pid_ = -1;
-    }
-  }
-
-  /// Stops the peer (stdin EOF, then SIGTERM, then SIGKILL) and returns its exit status.
-  int stop() {
-    if (stdin_ >= 0) close(stdin_), stdin_ = -1;
-    int status = -1;
-    if (pid_ > 0) {
-      const auto end = std::chrono::steady_clock::now() + 3s;
-      while (waitpid(pid_, &status, WNOHANG) == 0) {
-        if (std::chrono::steady_clock::now() > end) {
-          ::kill(pid_, SIGKILL);
-          waitpid(pid_, &status, 0);
-          break;
-        }
-        if (std::chrono::steady_clock::now() > end - 2s) ::kill(pid_, SIGTERM);
-        std::this_thread::sleep_for(10ms);
-      }
-      pid_ = -1;
-    }
-    if (stdout_ >= 0) close(stdout_), stdout_ = -1;
-    return status;
-  }
-
-  pid_t pid() const { return pid_; }
-
- private:
-  pid_t pid_ = -1;
-  int stdin_ = -1;
-  int stdout_ = -1;
-  std::string buffer_;
-  std::vector<std::string> lines_;
-};
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path);

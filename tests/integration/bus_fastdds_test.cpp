@@ -1,6 +1,8 @@
 // The Fast DDS backend through the public bus API: real participants on the loopback profile,
 // on the domain $TANDEM_DOMAIN_ID, and (when the helper exists) a bus_peer process per vendor.
 #include <gtest/gtest.h>
+
+#include "peer.hpp"
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -28,6 +30,8 @@
 #include "tandem/msg/messages.hpp"
 
 namespace {
+
+using tandem::test::Peer;
 
 using namespace std::chrono_literals;
 using tandem::bus::BusError;
@@ -606,70 +610,6 @@ TEST_F(FastBus, ProcessMapsFastDdsAndNotCyclone) {
 // ---------------------------------------------------------------------------------------------
 // Cross-process, through the bus_peer helper
 
-class Peer {
- public:
-  Peer(const std::string& program, std::vector<std::string> args) {
-    std::vector<char*> argv{const_cast<char*>(program.c_str())};
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    // The peer exits when its stdin closes: it cannot outlive this test even if we crash.
-    int in[2];
-    int out[2];
-    if (pipe(in) != 0 || pipe(out) != 0) throw std::runtime_error("pipe");
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(in[0], STDIN_FILENO);
-      dup2(out[1], STDOUT_FILENO);
-      close(in[0]);
-      close(in[1]);
-      close(out[0]);
-      close(out[1]);
-      execv(program.c_str(), argv.data());
-      _exit(127);
-    }
-    close(in[0]);
-    close(out[1]);
-    stdin_ = in[1];
-    fd_ = out[0];
-  }
-  ~Peer() {
-    if (stdin_ >= 0) close(stdin_);
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      int status = 0;
-      for (int i = 0; i < 300 && waitpid(pid_, &status, WNOHANG) == 0; ++i) {
-        std::this_thread::sleep_for(10ms);
-      }
-      if (waitpid(pid_, &status, WNOHANG) == 0) {
-        kill(pid_, SIGKILL);
-        waitpid(pid_, &status, 0);
-      }
-    }
-    if (fd_ >= 0) close(fd_);
-  }
-  // True once the peer printed a line containing `word`.
-  bool wait_for_line(const std::string& word, std::chrono::milliseconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < until) {
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, 50) <= 0) continue;
-      char buf[512];
-      const ssize_t n = read(fd_, buf, sizeof buf);
-      if (n <= 0) return false;  // the peer exited
-      output_.append(buf, static_cast<size_t>(n));
-      if (output_.find(word) != std::string::npos) return true;
-    }
-    return false;
-  }
-  const std::string& output() const { return output_; }
-  void kill_now() { kill(pid_, SIGKILL); }
-
- private:
-  pid_t pid_ = -1;
-  int stdin_ = -1;
-  int fd_ = -1;
-  std::string output_;
-};
 
 void ping_pong_through(const std::string& vendor) {
   const std::string program = std::string(TANDEM_TEST_BIN_DIR) + "/bus_peer";
@@ -681,7 +621,7 @@ void ping_pong_through(const std::string& vendor) {
   auto p = participant("pinger");
   auto pong = p.reader<msg::PlantState>("test/pong", Qos{});
   auto ping = p.writer<msg::PlantState>("test/ping", Qos{});
-  Peer peer(program, {"--dds", vendor, "--mode", "echo"});
+  Peer peer({"--dds", vendor, "--mode", "echo"}, program);
   ASSERT_TRUE(peer.wait_for_line("ready", 30s)) << "bus_peer said: " << peer.output();
   ASSERT_TRUE(ping.wait_for_readers(1, kMatchTimeout));
   ASSERT_TRUE(pong.wait_for_writers(1, kMatchTimeout));
@@ -715,8 +655,8 @@ TEST_F(FastBus, LivelinessLossIsCountedWhenAWriterProcessIsKilled) {
   Qos qos;
   qos.liveliness_lease = 300ms;
   auto reader = p.reader<msg::PlantState>("test/killed", qos);
-  Peer peer(program, {"--dds", "fastdds", "--mode", "pub", "--topic", "test/killed", "--lease-ms",
-                      "300", "--period-ms", "20", "--name", "doomed"});
+  Peer peer({"--dds", "fastdds", "--mode", "pub", "--topic", "test/killed", "--lease-ms", "300", "--period-ms", "20",
+             "--name", "doomed"});
   ASSERT_TRUE(peer.wait_for_line("ready", 30s)) << "bus_peer said: " << peer.output();
   msg::PlantState got;
   ASSERT_TRUE(take_within(reader, got, 5s));
@@ -727,7 +667,7 @@ TEST_F(FastBus, LivelinessLossIsCountedWhenAWriterProcessIsKilled) {
   }
   EXPECT_EQ(reader.status().alive_writers, 1);
   EXPECT_EQ(reader.status().liveliness_changes, 0u);
-  peer.kill_now();
+  peer.kill_hard();
   const auto until = std::chrono::steady_clock::now() + 5s;
   while (reader.status().liveliness_changes == 0 && std::chrono::steady_clock::now() < until) {
     std::this_thread::sleep_for(5ms);

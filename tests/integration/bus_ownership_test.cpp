@@ -6,6 +6,8 @@
 // either vendor and mixed, the reader on Cyclone DDS (see the note at the end for Fast DDS).
 // The failover times are printed, not asserted (a shared machine).
 #include <gtest/gtest.h>
+
+#include "peer.hpp"
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -28,6 +30,8 @@ using namespace std::chrono_literals;
 
 namespace {
 
+using tandem::test::Peer;
+
 const std::string kBinDir = TANDEM_TEST_BIN_DIR;
 constexpr int kLeaseMs = 20;   // the hot-standby topics' lease (control.standby.liveliness_lease_ms)
 
@@ -37,104 +41,6 @@ int64_t now_ns() {
 }
 
 // A bus_peer child with its stdin and stdout on pipes; closing stdin makes it exit cleanly.
-class Peer {
- public:
-  explicit Peer(const std::vector<std::string>& args) {
-    // Close-on-exec: a later peer must not inherit this one's stdin, or closing it would not
-    // reach this peer as end of file.
-    int in[2], out[2];
-    if (pipe2(in, O_CLOEXEC) != 0 || pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
-    pid_ = fork();
-    if (pid_ < 0) throw std::runtime_error("fork failed");
-    if (pid_ == 0) {
-      dup2(in[0], STDIN_FILENO);
-      dup2(out[1], STDOUT_FILENO);
-      close(in[0]), close(in[1]), close(out[0]), close(out[1]);
-      std::vector<char*> argv;
-      const std::string exe = kBinDir + "/bus_peer";
-      argv.push_back(const_cast<char*>(exe.c_str()));
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      execv(exe.c_str(), argv.data());
-      _exit(127);
-    }
-    close(in[0]);
-    close(out[1]);
-    stdin_ = in[1];
-    stdout_ = out[0];
-  }
-  Peer(const Peer&) = delete;
-  Peer& operator=(const Peer&) = delete;
-  ~Peer() { stop(); }
-
-  /// The next stdout line, or nothing after the timeout / at end of output.
-  std::optional<std::string> line(std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      if (auto pos = buffer_.find('\n'); pos != std::string::npos) {
-        std::string got = buffer_.substr(0, pos);
-        buffer_.erase(0, pos + 1);
-        return got;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
-      if (left <= 0ms) return std::nullopt;
-      pollfd fd{stdout_, POLLIN, 0};
-      if (poll(&fd, 1, static_cast<int>(left.count())) <= 0) continue;
-      char buf[4096];
-      const ssize_t n = read(stdout_, buf, sizeof buf);
-      if (n <= 0) return std::nullopt;
-      buffer_.append(buf, static_cast<std::size_t>(n));
-    }
-  }
-  bool wait_for_line(const std::string& want, std::chrono::milliseconds timeout) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-      auto got = line(std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now()));
-      if (!got) return false;
-      if (*got == want) return true;
-    }
-    return false;
-  }
-  /// One line to the peer's stdin (bus_peer pub takes "strength N").
-  void send(const std::string& text) {
-    const std::string l = text + "\n";
-    if (stdin_ < 0 || write(stdin_, l.data(), l.size()) != static_cast<ssize_t>(l.size())) {
-      throw std::runtime_error("cannot write to the peer's stdin");
-    }
-  }
-  void kill_hard() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-      pid_ = -1;
-    }
-  }
-  /// Clean exit: stdin EOF, the peer deletes its entities (its writer is unmatched at once).
-  int stop() {
-    if (stdin_ >= 0) close(stdin_), stdin_ = -1;
-    int status = -1;
-    if (pid_ > 0) {
-      const auto end = std::chrono::steady_clock::now() + 5s;
-      while (waitpid(pid_, &status, WNOHANG) == 0) {
-        if (std::chrono::steady_clock::now() > end) {
-          ::kill(pid_, SIGKILL);
-          waitpid(pid_, &status, 0);
-          break;
-        }
-        std::this_thread::sleep_for(5ms);
-      }
-      pid_ = -1;
-    }
-    if (stdout_ >= 0) close(stdout_), stdout_ = -1;
-    return status;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int stdin_ = -1;
-  int stdout_ = -1;
-  std::string buffer_;
-};
 
 struct Sample {
   long seq = 0;
