@@ -117,14 +117,12 @@ struct Plant {
   /// command is counted and reported, a limited one counted and logged once.
   void on_live_push(const msg::HumanForceCmd& c) {
     std::lock_guard lock(mutex);
-    ++live_commands;
     live_sources.insert(c.source);
     const auto outcome = live_push.command(chain::to_vec3(c.force_n), c.hold_s);
     if (outcome.verdict == control::LivePush::Verdict::rejected) {
-      ++live_rejected;
       live_last_rejection = outcome.reason + " (from '" + c.source + "')";
       ctx.reject(topics::human_force_cmd, live_last_rejection);
-    } else if (outcome.verdict == control::LivePush::Verdict::limited && live_limited++ == 0) {
+    } else if (outcome.verdict == control::LivePush::Verdict::limited && live_push.counts().limited == 1) {
       ctx.log().warn("{}: {} (from '{}'; further ones counted in summary.json live_push.limited)",
                      topics::human_force_cmd, outcome.reason, c.source);
     }
@@ -137,7 +135,6 @@ struct Plant {
       std::lock_guard lock(mutex);
       f = live_push.force_at(stage.step());
     }
-    live_impulse_ns += f * ctx.params().control.dt_s();
     stage.set_live_force(f);
   }
 
@@ -430,11 +427,9 @@ struct Plant {
   KeptState<msg::PositionCtrlState> kept_position;
   KeptState<msg::AdmittanceState> kept_admittance;
   KeptState<msg::BridgeState> kept_bridge;
-  control::LivePush live_push;   // under the mutex
-  uint64_t live_commands = 0, live_limited = 0, live_rejected = 0;
+  control::LivePush live_push;   // under the mutex, like the two below
   std::string live_last_rejection;
   std::set<std::string> live_sources;
-  control::Vec3 live_impulse_ns = control::Vec3::Zero();   // the plant loop's own
 };
 
 std::vector<std::string> expected_services(const std::string& spec, int n) {
@@ -585,9 +580,10 @@ int main(int argc, char** argv) {
       rejected[ctx.name()] = ctx.samples_rejected();
       summary["samples_rejected"] = rejected;
       if (live_push) {
-        summary["live_push"] = {{"commands", p->live_commands}, {"limited", p->live_limited},
-                                {"rejected", p->live_rejected}, {"last_rejection", p->live_last_rejection},
-                                {"sources", p->live_sources}, {"impulse_ns", chain::to_array(p->live_impulse_ns)}};
+        const auto& live = p->live_push.counts();
+        summary["live_push"] = {{"commands", live.commands}, {"limited", live.limited}, {"rejected", live.rejected},
+                                {"last_rejection", p->live_last_rejection}, {"sources", p->live_sources},
+                                {"impulse_ns", chain::to_array(live.impulse_ns)}};
       }
     }
     p->trajectory->close();

@@ -64,7 +64,7 @@ void record_topic(runtime::ServiceContext& ctx, const std::shared_ptr<record::Wr
 class SceneTrack : public std::enable_shared_from_this<SceneTrack> {
  public:
   SceneTrack(const std::shared_ptr<record::Writer>& rec, const control::Params& params)
-      : rec_(rec), geometry_(scene::geometry_of(params.plant.vehicle)),
+      : rec_(rec), tracker_(scene::geometry_of(params.plant.vehicle)),
         every_(std::max<long long>(1, std::llround(0.05 / params.control.dt_s()))) {
     tf_id_ = rec->add_topic({"/tf", "foxglove.FrameTransforms", "", scene::frame_transforms_schema(), "json", "jsonschema"});
     scene_id_ = rec->add_topic({"/scene", "foxglove.SceneUpdate", "", scene::scene_update_schema(), "json", "jsonschema"});
@@ -77,40 +77,32 @@ class SceneTrack : public std::enable_shared_from_this<SceneTrack> {
       std::string tf, update;
       {
         std::lock_guard lock(mutex_);
-        tf = scene::frame_transforms(*s, geometry_, t).dump();
-        update = scene::scene_update(geometry_, wrench_, reference_, path_, s, t).dump();
+        tracker_.add(*s);
+        tf = tracker_.transforms(t).dump();
+        update = tracker_.update(t).dump();
       }
       rec_->add_sample(tf_id_, t, t, std::vector<std::uint8_t>(tf.begin(), tf.end()));
       rec_->add_sample(scene_id_, t, t, std::vector<std::uint8_t>(update.begin(), update.end()));
     };
   }
-  SampleHook reference() {
-    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t) {
-      if (auto r = record::decode_cdr<msg::Reference>(bytes)) {
-        std::lock_guard lock(mutex_);
-        reference_ = *r;
-        path_.add(r->position_m);
-      }
-    };
-  }
-  SampleHook wrench() {
-    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t) {
-      if (auto w = record::decode_cdr<msg::HumanWrench>(bytes)) {
-        std::lock_guard lock(mutex_);
-        wrench_ = *w;
-      }
-    };
-  }
+  SampleHook reference() { return hook<msg::Reference>(); }
+  SampleHook wrench() { return hook<msg::HumanWrench>(); }
 
  private:
+  template <class T>
+  SampleHook hook() {
+    return [this, self = shared_from_this()](const std::vector<std::uint8_t>& bytes, int64_t) {
+      if (auto sample = record::decode_cdr<T>(bytes)) {
+        std::lock_guard lock(mutex_);
+        tracker_.add(*sample);
+      }
+    };
+  }
   std::shared_ptr<record::Writer> rec_;
-  scene::Geometry geometry_;
+  scene::Tracker tracker_;   // under mutex_
   long long every_;
   int tf_id_ = 0, scene_id_ = 0;
   std::mutex mutex_;
-  std::optional<msg::Reference> reference_;
-  std::optional<msg::HumanWrench> wrench_;
-  scene::ReferencePath path_;
 };
 
 nlohmann::json metadata(runtime::ServiceContext& ctx) {

@@ -29,6 +29,9 @@ TEST(LivePush, HoldsForItsHoldTimeFromTheNextStep) {
     else EXPECT_EQ(f, tc::Vec3::Zero()) << k;
   }
   EXPECT_EQ(steps_pushed, 250);   // 0.25 s at 1 kHz, steps 10 .. 259
+  EXPECT_EQ(push.counts().commands, 1);
+  EXPECT_NEAR(push.counts().impulse_ns.x(), 4.0 * 0.25, 1e-12);   // the force applied, integrated
+  EXPECT_EQ(push.counts().impulse_ns.y(), 0.0);
 }
 
 TEST(LivePush, ANewerCommandReplacesAndZeroHoldReleases) {
@@ -52,6 +55,8 @@ TEST(LivePush, AForceAboveTheLimitIsAppliedAtTheLimitAlongIt) {
   const tc::Vec3 f = push.force_at(0);
   EXPECT_NEAR(f.x(), 6.0, 1e-12);
   EXPECT_NEAR(f.y(), 8.0, 1e-12);
+  EXPECT_EQ(push.counts().limited, 1);
+  EXPECT_EQ(push.counts().rejected, 0);
 }
 
 TEST(LivePush, AHoldAboveTheLimitIsCut) {
@@ -81,4 +86,7 @@ TEST(LivePush, NonFiniteCommandsAreRejectedAndChangeNothing) {
   EXPECT_EQ(inf_hold.verdict, tc::LivePush::Verdict::rejected);
   // The accepted command still acts.
   EXPECT_EQ(push.force_at(1).x(), 2.0);
+  EXPECT_EQ(push.counts().commands, 4);
+  EXPECT_EQ(push.counts().rejected, 3);
+  EXPECT_EQ(push.counts().limited, 0);
 }

@@ -123,3 +123,26 @@ TEST(SceneGeometry, NUavsFromTheParameters) {
   EXPECT_EQ(scene::frame_transforms(s, g, 0)["transforms"].size(), 4u);
   EXPECT_EQ(scene::scene_update(g, std::nullopt, std::nullopt, scene::ReferencePath{}, s, 0)["entities"].size(), 6u);
 }
+
+TEST(SceneTracker, DrawsWhatTheFreeFunctionsDrawOfTheNewestSamples) {
+  scene::Tracker tracker(two_uavs());
+  EXPECT_FALSE(tracker.has_state());
+  msg::PlantState old_state{}, s{};
+  s.position_m = {0.5, 0.1, 1.5};
+  msg::Reference r1{}, r2{};
+  r1.position_m = {0.0, 0.0, 1.0};
+  r2.position_m = {0.3, 0.0, 1.0};
+  msg::HumanWrench w{};
+  w.force_n = {2.0, 0.0, 0.0};
+  tracker.add(old_state);
+  tracker.add(s);
+  tracker.add(r1);
+  tracker.add(r2);
+  tracker.add(w);
+  ASSERT_TRUE(tracker.has_state());
+  scene::ReferencePath path;
+  path.add(r1.position_m);
+  path.add(r2.position_m);
+  EXPECT_EQ(tracker.transforms(7), scene::frame_transforms(s, two_uavs(), 7));
+  EXPECT_EQ(tracker.update(7), scene::scene_update(two_uavs(), w, r2, path, s, 7));
+}

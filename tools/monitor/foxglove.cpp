@@ -122,12 +122,10 @@ class Server {
   Server(Session& session, net::io_context& io, const tcp::endpoint& at, const FoxgloveOptions& options,
          scene::Geometry geometry)
       : session_(session), io_(io), acceptor_(io, at), idl_(record::omgidl_schema_text()), timer_(io), scene_timer_(io),
-        options_(options), geometry_(std::move(geometry)) {
+        options_(options), tracker_(std::move(geometry)), push_writer_(session.participant()) {
     channels_[kTransformsChannel] = Channel{kTransformsChannel, "/tf", "foxglove.FrameTransforms", nullptr, true};
     channels_[kSceneChannel] = Channel{kSceneChannel, "/scene", "foxglove.SceneUpdate", nullptr, true};
     watch_for_scene();
-    push_writer_ = session_.participant().writer<msg::HumanForceCmd>(
-        runtime::topics::human_force_cmd, runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0));
   }
 
   uint16_t port() const { return acceptor_.local_endpoint().port(); }
@@ -137,18 +135,10 @@ class Server {
     scene_tick();
   }
   const FoxgloveOptions& options() const { return options_; }
-  /// A client's live push, on tandem/human_force_cmd. The writer exists from the start, so that
-  /// a plant has matched it before the first push (a volatile writer's samples before the
-  /// match reach nobody). Returns false when no reader (no plant of a realtime run) takes it.
+  /// A client's live push; false when no reader (no plant of a realtime run) takes it.
   bool push(const std::array<double, 3>& force_n, double hold_s, const std::string& source) {
-    msg::HumanForceCmd c;
-    c.header.seq = ++push_seq_;
-    c.header.stamp_ns = now_ns();
-    c.force_n = force_n;
-    c.hold_s = hold_s;
-    c.source = source;
-    push_writer_.write(c);
-    return push_writer_.status().matched_readers > 0;
+    push_writer_.write(force_n, hold_s, source);
+    return push_writer_.taken();
   }
   const std::map<uint32_t, Channel>& channels() const { return channels_; }
   Json server_info() const {
@@ -221,18 +211,15 @@ class Server {
     auto& participant = session_.participant();
     state_reader_ = participant.reader<msg::PlantState>(runtime::topics::state, reader_qos(4));
     state_reader_.on_sample([this](const msg::PlantState& s, const bus::SampleInfo&) {
-      net::post(io_, [this, s] { state_ = s; });
+      net::post(io_, [this, s] { tracker_.add(s); });
     });
     reference_reader_ = participant.reader<msg::Reference>(runtime::topics::reference, reader_qos(4));
     reference_reader_.on_sample([this](const msg::Reference& r, const bus::SampleInfo&) {
-      net::post(io_, [this, r] {
-        reference_ = r;
-        path_.add(r.position_m);
-      });
+      net::post(io_, [this, r] { tracker_.add(r); });
     });
     wrench_reader_ = participant.reader<msg::HumanWrench>(runtime::topics::human_wrench, reader_qos(4));
     wrench_reader_.on_sample([this](const msg::HumanWrench& w, const bus::SampleInfo&) {
-      net::post(io_, [this, w] { wrench_ = w; });
+      net::post(io_, [this, w] { tracker_.add(w); });
     });
   }
   // Every 50 ms, to the clients subscribed to them: /tf once there is a state, /scene always.
@@ -241,12 +228,12 @@ class Server {
     scene_timer_.async_wait([this](beast::error_code ec) {
       if (ec) return;
       const int64_t t = now_ns();
-      if (state_ && subscribed(kTransformsChannel)) {
-        const std::string text = scene::frame_transforms(*state_, geometry_, t).dump();
+      if (tracker_.has_state() && subscribed(kTransformsChannel)) {
+        const std::string text = tracker_.transforms(t).dump();
         deliver(kTransformsChannel, t, reinterpret_cast<const uint8_t*>(text.data()), text.size());
       }
       if (subscribed(kSceneChannel)) {
-        const std::string text = scene::scene_update(geometry_, wrench_, reference_, path_, state_, t).dump();
+        const std::string text = tracker_.update(t).dump();
         deliver(kSceneChannel, t, reinterpret_cast<const uint8_t*>(text.data()), text.size());
       }
       scene_tick();
@@ -320,16 +307,11 @@ class Server {
   std::set<std::string> known_;
   net::steady_timer scene_timer_;
   FoxgloveOptions options_;
-  scene::Geometry geometry_;
+  scene::Tracker tracker_;                      // the io thread's
   bus::Reader<msg::PlantState> state_reader_;
   bus::Reader<msg::Reference> reference_reader_;
   bus::Reader<msg::HumanWrench> wrench_reader_;
-  std::optional<msg::PlantState> state_;        // the io thread's, like everything below
-  std::optional<msg::Reference> reference_;
-  std::optional<msg::HumanWrench> wrench_;
-  scene::ReferencePath path_;
-  bus::Writer<msg::HumanForceCmd> push_writer_;
-  uint64_t push_seq_ = 0;
+  PushWriter push_writer_;   // from the start: a plant matches it before the first push
   std::map<uint32_t, Channel> channels_;
   std::map<Client*, std::weak_ptr<Client>> clients_;
 };

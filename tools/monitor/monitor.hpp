@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -91,6 +92,22 @@ Json field_json(const F& f) {
     return o;
   }
 }
+
+/// A person's live push on tandem/human_force_cmd (`push`, and the Foxglove bridge's Teleop):
+/// the writer with the topic's QoS, made at once so that a plant matches it before the first
+/// push (a volatile writer's samples before the match reach nobody), and stamped commands.
+class PushWriter {
+ public:
+  explicit PushWriter(bus::Participant& participant);
+  void write(const std::array<double, 3>& force_n, double hold_s, const std::string& source);
+  /// A reader (the plant of a realtime run) takes the pushes.
+  bool taken() const { return writer_.status().matched_readers > 0; }
+  uint64_t written() const { return seq_; }
+
+ private:
+  bus::Writer<msg::HumanForceCmd> writer_;
+  uint64_t seq_ = 0;
+};
 
 /// One line: `key=value` pairs, nested keys dotted, doubles with 6 significant digits.
 std::string one_line(const Json& sample);

@@ -60,8 +60,7 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
                        std::to_string(options.max_force_n) + " N)");
   }
   auto& participant = session.participant();
-  auto writer = participant.writer<msg::HumanForceCmd>(
-      runtime::topics::human_force_cmd, runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0));
+  PushWriter writer(participant);
   std::mutex mutex;
   std::optional<msg::PlantState> state;
   std::optional<msg::Reference> reference;
@@ -84,19 +83,9 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
   const auto start = Clock::now();
   const auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   const auto period = std::chrono::duration<double>(1.0 / options.rate_hz);
-  uint64_t seq = 0;
   bool was_pushing = false, quit = false, input_open = true;
   auto next_publish = Clock::now(), next_status = Clock::now();
-  const auto publish = [&](const std::array<double, 3>& force, double hold_s) {
-    msg::HumanForceCmd c;
-    c.header.seq = ++seq;
-    c.header.stamp_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                            std::chrono::system_clock::now().time_since_epoch()).count();
-    c.force_n = force;
-    c.hold_s = hold_s;
-    c.source = "tandem-push";
-    writer.write(c);
-  };
+  const auto publish = [&](const std::array<double, 3>& force, double hold_s) { writer.write(force, hold_s, "tandem-push"); };
   while (!quit && !session.stopped() && (options.duration_s <= 0.0 || seconds() < options.duration_s)) {
     pollfd in{STDIN_FILENO, POLLIN, 0};
     const int ready = input_open ? ::poll(&in, 1, 10) : (::usleep(10000), 0);
@@ -127,7 +116,7 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
       next_status = Clock::now() + std::chrono::milliseconds(100);
       const auto f = held.force_n(now);
       // Who takes the pushes: a plant of a realtime run reads tandem/human_force_cmd.
-      const char* taken = writer.status().matched_readers > 0 ? "plant listening" : "no plant takes pushes (a realtime run?)";
+      const char* taken = writer.taken() ? "plant listening" : "no plant takes pushes (a realtime run?)";
       std::lock_guard lock(mutex);
       char line[320];
       if (state) {
@@ -145,7 +134,7 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
   if (was_pushing) publish({0.0, 0.0, 0.0}, 0.0);
   // Time for the reliable writer to deliver the release (without it the last force still ends
   // within its short hold).
-  if (seq > 0) session.sleep_for(std::chrono::milliseconds(300));
+  if (writer.written() > 0) session.sleep_for(std::chrono::milliseconds(300));
   std::fprintf(stdout, "\n");
   return 0;
 }

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "monitor.hpp"
+#include "tandem/runtime/topics.hpp"
 
 namespace tandem::monitor {
 
@@ -71,6 +72,22 @@ std::string yaml(const Json& sample, int indent) {
     }
   }
   return out;
+}
+
+PushWriter::PushWriter(bus::Participant& participant)
+    : writer_(participant.writer<msg::HumanForceCmd>(
+          runtime::topics::human_force_cmd,
+          runtime::qos_for(runtime::topics::human_force_cmd, runtime::Mode::realtime, 0.0))) {}
+
+void PushWriter::write(const std::array<double, 3>& force_n, double hold_s, const std::string& source) {
+  msg::HumanForceCmd c;
+  c.header.seq = ++seq_;
+  c.header.stamp_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  c.force_n = force_n;
+  c.hold_s = hold_s;
+  c.source = source;
+  writer_.write(c);
 }
 
 bus::Qos reader_qos(int depth) {

@@ -16,6 +16,14 @@ std::string number(double v) {
 LivePush::LivePush(const LivePushParams& params, double dt_s) : params_(params), dt_s_(dt_s) {}
 
 LivePush::Outcome LivePush::command(const Vec3& force_n, double hold_s) {
+  ++counts_.commands;
+  const Outcome outcome = judge(force_n, hold_s);
+  if (outcome.verdict == Verdict::rejected) ++counts_.rejected;
+  if (outcome.verdict == Verdict::limited) ++counts_.limited;
+  return outcome;
+}
+
+LivePush::Outcome LivePush::judge(const Vec3& force_n, double hold_s) {
   if (!force_n.allFinite()) {
     return {Verdict::rejected, "force_n = [" + number(force_n.x()) + ", " + number(force_n.y()) + ", " +
                                    number(force_n.z()) + "]: expected finite components (N)"};
@@ -47,7 +55,9 @@ Vec3 LivePush::force_at(long long step) {
     until_step_ = step + pending_->second;
     pending_.reset();
   }
-  return step < until_step_ ? force_ : Vec3::Zero();
+  const Vec3 force = step < until_step_ ? force_ : Vec3::Zero();
+  counts_.impulse_ns += force * dt_s_;
+  return force;
 }
 
 }  // namespace tandem::control

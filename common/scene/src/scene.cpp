@@ -136,6 +136,12 @@ Json scene_update(const Geometry& geometry, const std::optional<msg::HumanWrench
   return {{"deletions", Json::array()}, {"entities", entities}};
 }
 
+Json Tracker::transforms(int64_t stamp_ns) const { return frame_transforms(*state_, geometry_, stamp_ns); }
+
+Json Tracker::update(int64_t stamp_ns) const {
+  return scene_update(geometry_, wrench_, reference_, path_, state_, stamp_ns);
+}
+
 namespace {
 
 Json number() { return {{"type", "number"}}; }

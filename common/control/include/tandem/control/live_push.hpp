@@ -24,17 +24,26 @@ class LivePush {
   /// dt_s: the plant's step.
   LivePush(const LivePushParams& params, double dt_s);
 
+  /// What came and what was applied (summary.json live_push).
+  struct Counts {
+    long long commands = 0, limited = 0, rejected = 0;
+    Vec3 impulse_ns = Vec3::Zero();   // the applied force, integrated over the steps asked
+  };
+
   /// A command that arrived now; it acts from the next force_at() on.
   Outcome command(const Vec3& force_n, double hold_s);
-  /// The live force during `step` (steps only increase from call to call).
+  /// The live force during `step` (steps only increase from call to call; each step asked once).
   Vec3 force_at(long long step);
+  const Counts& counts() const { return counts_; }
 
  private:
+  Outcome judge(const Vec3& force_n, double hold_s);   // command() without the counting
   LivePushParams params_;
   double dt_s_;
   std::optional<std::pair<Vec3, long long>> pending_;   // force, hold in steps
   Vec3 force_ = Vec3::Zero();
   long long until_step_ = -1;                          // exclusive
+  Counts counts_;
 };
 
 }  // namespace tandem::control

@@ -10,6 +10,7 @@
 #include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -55,6 +56,32 @@ Json frame_transforms(const msg::PlantState& state, const Geometry& geometry, in
 Json scene_update(const Geometry& geometry, const std::optional<msg::HumanWrench>& wrench,
                   const std::optional<msg::Reference>& reference, const ReferencePath& path,
                   const std::optional<msg::PlantState>& state, int64_t stamp_ns);
+
+/// What the scene is drawn from, kept as the samples come (the bridge's and the recorder's):
+/// the newest state, reference and human wrench, and the reference path. Not synchronised:
+/// its owner serialises the calls.
+class Tracker {
+ public:
+  explicit Tracker(Geometry geometry) : geometry_(std::move(geometry)) {}
+  void add(const msg::PlantState& state) { state_ = state; }
+  void add(const msg::Reference& reference) {
+    reference_ = reference;
+    path_.add(reference.position_m);
+  }
+  void add(const msg::HumanWrench& wrench) { wrench_ = wrench; }
+  bool has_state() const { return state_.has_value(); }
+  /// frame_transforms() of the newest state (call only when has_state()).
+  Json transforms(int64_t stamp_ns) const;
+  /// scene_update() of everything so far.
+  Json update(int64_t stamp_ns) const;
+
+ private:
+  Geometry geometry_;
+  std::optional<msg::PlantState> state_;
+  std::optional<msg::Reference> reference_;
+  std::optional<msg::HumanWrench> wrench_;
+  ReferencePath path_;
+};
 
 /// The JSON Schemas of the two message types, as advertised (schemaEncoding jsonschema).
 const std::string& frame_transforms_schema();
