@@ -40,3 +40,8 @@ services:
   force-bridge:  {priority: 50, cpus: []}
   recorder:      {priority: 0, cpus: []}
   recorder-lockstep: {priority: 50, cpus: []}
+  # tandem monitor (and its Foxglove bridge), an observer like the recorder: below the chain in
+  # realtime; with it in lockstep (`tandem monitor --mode lockstep`), where below it the
+  # monitor's readers received next to nothing.
+  monitor:       {priority: 0, cpus: []}
+  monitor-lockstep: {priority: 50, cpus: []}

@@ -262,10 +262,14 @@ class Monitor(unittest.TestCase):
     def test_latency_in_lockstep(self):
         # Lockstep as well as realtime: the monitor's best-effort readers take what reaches them
         # of a chain that runs as fast as the machine goes, and every hop is joined by step.
+        # With the chain (--mode lockstep: SCHED_FIFO 50 where allowed): below it, a monitor
+        # receives what real-time throttling leaves over, once a single step in 2 s.
         with system("cyclonedds", {}, mode="lockstep"):
-            res, _ = monitor("--json", "latency", "--duration-s", "2", vendor="cyclonedds")
+            res, _ = monitor("--json", "--mode", "lockstep", "latency", "--duration-s", "2", vendor="cyclonedds")
             self.assertEqual(res.returncode, 0, res.stderr)
-            hops = {h["name"]: h for h in json.loads(res.stdout)["hops"]}
+            report = json.loads(res.stdout)
+            self.assertRegex(report["monitor_scheduling"], r"^SCHED_FIFO priority 50,", res.stderr)
+            hops = {h["name"]: h for h in report["hops"]}
             self.assertEqual(len(hops), 7)
             for name, hop in hops.items():
                 self.assertGreater(hop["samples"], 100, name)

@@ -37,6 +37,8 @@ TEST(SchedulingPlan, BuiltInNamesEveryServiceKindWithAPriority) {
   }
   EXPECT_EQ(plan.service("recorder").priority, 0);   // outside the loop
   EXPECT_EQ(plan.service("recorder-lockstep").priority, plan.service("plant").priority);   // with the chain in lockstep
+  EXPECT_EQ(plan.service("monitor").priority, 0);    // an observer never delays a realtime loop
+  EXPECT_EQ(plan.service("monitor-lockstep").priority, plan.service("plant").priority);
   EXPECT_THROW(plan.service("no-such-service"), ConfigError);
 }
 

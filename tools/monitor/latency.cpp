@@ -136,7 +136,9 @@ int run_latency(Session& session, const Options& options, const LatencyOptions& 
   }
   readers.clear();
   if (rolling && !options.json) return 0;
-  const Json s = stamps.summary(false);
+  Json s = stamps.summary(false);
+  // A monitor the chain starves receives little of it (docs/monitoring.md: --mode lockstep).
+  s["monitor_scheduling"] = session.scheduling();
   if (options.json) {
     std::printf("%s\n", s.dump(2).c_str());
   } else {

@@ -22,6 +22,17 @@ int main(int argc, char** argv) {
   app.add_option("--network-profile", options.network_profile, "localhost (default) or lan")->capture_default_str();
   app.add_option("--dds-profile", options.dds_profile_file, "vendor XML profile file (overrides the built-in one)");
   app.add_flag("--json", options.json, "machine-readable output");
+  app.add_option("--mode", options.mode, "the system's mode, realtime or lockstep: the monitor takes the scheduling "
+                                         "plan's entry for it (lockstep: with the chain, which keeps every core busy)")
+      ->capture_default_str();
+  app.add_option("--sched-config", options.sched_config_file,
+                 "scheduling overlay YAML (layout: config/scheduling.yaml; default: $TANDEM_SCHED_CONFIG, else the built-in)")
+      ->envname("TANDEM_SCHED_CONFIG");
+  app.add_option("--sched-policy", options.sched_policy, "fifo (SCHED_FIFO where allowed) or other (default: "
+                                                         "$TANDEM_SCHED_POLICY, else the scheduling file's)")
+      ->envname("TANDEM_SCHED_POLICY");
+  app.add_option("--sched-priority", options.sched_priority,
+                 "SCHED_FIFO priority of the monitor, 1..98 (default: the scheduling file's for --mode)");
 
   ListOptions list;
   auto* list_cmd = app.add_subcommand("list", "participants (vendor, host, process), topics (type, writers, readers)");

@@ -34,13 +34,24 @@ struct Options {
   std::string network_profile = "localhost";
   std::string dds_profile_file;
   bool json = false;
+  // How the monitor itself is scheduled (config/scheduling.yaml, kinds monitor and
+  // monitor-lockstep): a lockstep chain keeps every core busy at SCHED_FIFO, and a monitor
+  // below it receives next to nothing of it.
+  std::string mode = "realtime";         // the system's mode: realtime or lockstep
+  std::optional<std::string> sched_policy;
+  std::optional<int> sched_priority;
+  std::string sched_config_file;
 };
 
 /// The monitor's participant and its stop flag (SIGINT/SIGTERM).
 class Session {
  public:
+  /// Schedules the process (before the participant, whose threads inherit it), then creates
+  /// the participant.
   explicit Session(const Options& options);
   bus::Participant& participant() { return *participant_; }
+  /// How the kernel schedules the monitor, read back ("SCHED_FIFO priority 50, ...").
+  const std::string& scheduling() const { return scheduling_; }
   int domain() const { return domain_; }
   bool stopped() const;
   /// Sleeps up to `d`; false if a stop was requested meanwhile.
@@ -60,6 +71,7 @@ class Session {
 
  private:
   int domain_;
+  std::string scheduling_;
   std::optional<bus::Participant> participant_;
 };
 

@@ -2,12 +2,15 @@
 #include <csignal>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <set>
 #include <thread>
 
 #include "monitor.hpp"
+#include "tandem/config/config.hpp"
+#include "tandem/runtime/scheduling.hpp"
 #include "tandem/runtime/topics.hpp"
 
 namespace tandem::monitor {
@@ -98,12 +101,43 @@ bus::Qos reader_qos(int depth) {
   return q;
 }
 
+namespace {
+
+// The plan's entry for the monitor in the system's mode; what the system refuses is one
+// warning line and a normal run, as for a service.
+std::string schedule(const Options& options) {
+  if (options.mode != "realtime" && options.mode != "lockstep") {
+    throw MonitorError("--mode '" + options.mode + "': expected realtime or lockstep");
+  }
+  try {
+    const config::SchedulingConfig plan = config::load_scheduling(
+        options.sched_config_file.empty() ? std::nullopt
+                                          : std::optional<std::filesystem::path>(options.sched_config_file));
+    runtime::SchedulingRequest request = runtime::scheduling_request(
+        plan, options.mode == "lockstep" ? "monitor-lockstep" : "monitor", options.sched_policy,
+        options.sched_priority, std::nullopt);
+    // An observer on no deadline: its memory need not be locked.
+    request.lock_memory = false;
+    request.prefault_heap_bytes = 0;
+    const runtime::SchedulingOutcome outcome = runtime::apply_scheduling(request);
+    for (const std::string& warning : outcome.warnings) std::fprintf(stderr, "tandem-monitor: warning: %s\n", warning.c_str());
+    return outcome.describe();
+  } catch (const std::invalid_argument& e) {
+    throw MonitorError(e.what());
+  } catch (const config::ConfigError& e) {
+    throw MonitorError(e.what());
+  }
+}
+
+}  // namespace
+
 Session::Session(const Options& options) {
   domain_ = options.domain >= 0 ? options.domain : bus::resolve_domain_id(0);
   if (domain_ > 232) {
     throw MonitorError("--domain " + std::to_string(domain_) + ": expected a DDS domain id in 0..232");
   }
   const bus::Vendor vendor = bus::resolve_vendor(options.dds);
+  scheduling_ = schedule(options);
   bus::ParticipantConfig pc;
   pc.domain_id = domain_;
   pc.name = "tandem-monitor";
