@@ -98,7 +98,7 @@ control:
     stale_after_periods: 3         # an input this many control periods old is lost
     realtime_min_stale_ms: 50      # realtime: never declare a loss before this wall time [ms]
     handback_fresh_inputs: 10      # consecutive fresh inputs before control is handed back
-    lockstep_input_timeout_ms: 200 # lockstep: wall time to wait for a step's input [ms]
+    lockstep_input_timeout_ms: 200 # lockstep: wall time the admittance waits for a step's input; the position controller, the agents and the plant wait 2, 3, 4 times this (docs/failsafe.md, "Lockstep waits") [ms]
     emergency_hold_s: 2.0          # agents' local controller: hold position this long [s]
     emergency_descent_speed_mps: 0.4   # then descend at this speed, <= 0.5 [m/s]
     state_loss_hold_s: 0.5         # state lost: agents hold the last command this long [s]

@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
+#include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_deadline.hpp"
 #include "tandem/runtime/step_inbox.hpp"
@@ -25,7 +26,7 @@ namespace {
 struct Agent {
   Agent(runtime::ServiceContext& ctx, int uav)
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), uav, !lockstep),
-        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)), deadline(ctx.params().control.failsafe.lockstep_input_timeout_ms),
+        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)), deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms, chain::LockstepWaiter::agent)),
         state_stale(std::chrono::duration<double>(ctx.params().control.stale_after_periods(true) * ctx.params().control.dt_s())) {}
 
   void on_allocation(const msg::Allocation& a) {

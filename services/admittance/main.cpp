@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
+#include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_deadline.hpp"
 #include "tandem/runtime/step_inbox.hpp"
@@ -23,7 +24,8 @@ struct Admittance {
         readings(ctx.params().controller_model.uav_count()),
         out(ctx.publisher<msg::Reference>(topics::reference, 2)),
         state_out(ctx.publisher<msg::AdmittanceState>(topics::admittance_state, 0)),
-        deadline(ctx.params().control.failsafe.lockstep_input_timeout_ms) {}
+        deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms,
+                                         chain::LockstepWaiter::admittance)) {}
 
   void on_wrench(const msg::HumanWrench& w) {
     std::lock_guard lock(mutex);

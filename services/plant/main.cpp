@@ -18,6 +18,7 @@
 #include <time.h>
 
 #include "tandem/chain/flight_log.hpp"
+#include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/chain/simulate.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/control/live_push.hpp"
@@ -190,7 +191,10 @@ struct Plant {
   /// True if every step was flown (false: stopped).
   bool run_lockstep(long long steps, double timeout_s) {
     const auto& fs = ctx.params().control.failsafe;
-    const auto input_timeout = std::chrono::duration<double, std::milli>(fs.lockstep_input_timeout_ms);
+    // The last of the chain's waits (chain::LockstepWaiter): an agent that lost its allocation
+    // answers (with its held or local command) after its own wait, and that answer must make it in.
+    const auto input_timeout =
+        std::chrono::duration<double, std::milli>(chain::lockstep_wait_ms(fs.lockstep_input_timeout_ms, chain::LockstepWaiter::plant));
     auto last_command_seen = std::chrono::steady_clock::now();
     // Tolerance 1: after a failsafe a returning service may answer one step late.
     const runtime::InputLiveness fresh_input(fs.stale_after_periods, fs.handback_fresh_inputs, 1);
@@ -222,10 +226,8 @@ struct Plant {
       // Until every input was fresh once, wait as long as for peers (start-up may be slow).
       const bool established = std::all_of(rotor_live.begin(), rotor_live.end(), [](const auto& l) { return l.established(); }) &&
                                ref_live.established() && sp_live.established() && w_live.established();
-      // Twice the services' own timeout: an agent that lost its allocation still answers (with
-      // its held or local command) after one timeout, and that answer must make it in.
       const auto deadline = std::chrono::steady_clock::now() +
-                            (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(2 * input_timeout)
+                            (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(input_timeout)
                                          : std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s)));
       while (!in_or_lost() && !ctx.stop_requested() && cv.wait_until(lock, deadline) != std::cv_status::timeout) {}
       if (ctx.stop_requested()) return false;
@@ -568,10 +570,10 @@ int main(int argc, char** argv) {
       std::lock_guard lock(p->mutex);
       nlohmann::json events = nlohmann::json::array();
       auto sorted = p->failsafe_events;
-      std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+      std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.header.step < b.header.step; });
       for (const auto& e : sorted) {
-        events.push_back({{"t_s", e.t_s}, {"service", e.service}, {"from", e.from_mode}, {"to", e.to_mode},
-                          {"reason", e.input + ": " + e.reason}});
+        events.push_back(runtime::failsafe_event_json(e.service, e.header.step, ctx.params().control.dt_s(), e.input,
+                                                      e.from_mode, e.to_mode, e.reason));
       }
       summary["failsafe_events"] = events;
       summary["missing_rotor_commands"] = p->missing_commands;

@@ -7,6 +7,7 @@
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
+#include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/chain/lost_uav.hpp"
 #include "tandem/chain/standby_sync.hpp"
 #include "tandem/runtime/hot_path.hpp"
@@ -27,7 +28,7 @@ struct Position {
         stage(ctx.params()), reference_fs(ctx.params(), !lockstep), lost_uav(ctx.params()),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
-        deadline(fs.lockstep_input_timeout_ms) {}
+        deadline(chain::lockstep_wait_ms(fs.lockstep_input_timeout_ms, chain::LockstepWaiter::position_ctrl)) {}
 
   void on_reference(const msg::Reference& r) {
     std::lock_guard lock(mutex);

@@ -90,8 +90,8 @@ int main(int argc, char** argv) {
     summary["failsafe_events"] = nlohmann::json::array();
     const double dt = params.control.dt_s();
     for (const auto& e : run.events) {
-      summary["failsafe_events"].push_back({{"t_s", e.transition.step * dt}, {"service", e.service}, {"input", e.transition.input},
-                                            {"from", e.transition.from}, {"to", e.transition.to}, {"reason", e.transition.reason}});
+      summary["failsafe_events"].push_back(tandem::runtime::failsafe_event_json(
+          e.service, e.transition.step, dt, e.transition.input, e.transition.from, e.transition.to, e.transition.reason));
     }
     summary["samples_rejected"] = run.rejected;
     summary["faults"] = tandem::sim::fault_records(faults, run, dt);

@@ -1,7 +1,7 @@
 """What the injected faults did: the `faults` key of summary.json and the end table.
 
 The table pairs each fault with the first failsafe transition the plant recorded after it
-(summary.json `failsafe_events`: [{t_s, service, from, to, reason}]), so that a run shows
+(summary.json `failsafe_events`: [{t_s, step, service, input, from, to, reason}]), so that a run shows
 how long detection took. Kept apart from the firing logic so that it can grow (recovery
 times, per-service columns) without touching the runner."""
 

@@ -98,6 +98,12 @@ void TrajectoryStream::close() {
   if (!closed) throw std::runtime_error("cannot write " + path_.string());
 }
 
+nlohmann::json failsafe_event_json(const std::string& service, long long step, double dt_s, const std::string& input,
+                                   const std::string& from, const std::string& to, const std::string& reason) {
+  return {{"t_s", static_cast<double>(step) * dt_s}, {"step", step}, {"service", service}, {"input", input},
+          {"from", from}, {"to", to}, {"reason", reason}};
+}
+
 nlohmann::json summary_to_json(const chain::FlightSummary& s) {
   nlohmann::json j;
   j["final_position_m"] = s.final_position_m;

@@ -56,6 +56,11 @@ class TrajectoryStream {
 
 nlohmann::json summary_to_json(const chain::FlightSummary& summary);
 
+/// One entry of summary.json `failsafe_events`, the same for the plant of a distributed run and
+/// for tandem-sim: {t_s, step, service, input, from, to, reason}; t_s is the step's sim time.
+nlohmann::json failsafe_event_json(const std::string& service, long long step, double dt_s, const std::string& input,
+                                   const std::string& from, const std::string& to, const std::string& reason);
+
 /// Pretty-printed JSON, written atomically (temporary file + rename).
 void write_json(const std::filesystem::path& path, const nlohmann::json& value);
 
