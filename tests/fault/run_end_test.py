@@ -25,7 +25,9 @@ takeoff: {altitude_m: 1.5, duration_s: 2.0}
 forces:
   - {start_s: 2.0, duration_s: 1.0, force_n: [2.0, 0.0, 0.0]}
 """
-PEER_TIMEOUT_S = 1.5
+# Above the plant's detection of a lost agent: stale_after_periods (3) steps of its lockstep wait,
+# 4 x lockstep_input_timeout_ms (docs/failsafe.md, "Lockstep waits"): 2.4 s by default.
+PEER_TIMEOUT_S = 4.0
 DT_S = 0.001
 
 
