@@ -8,6 +8,18 @@
 # Angles are written in degrees and held in radians.
 
 plant:
+  # The world (docs/worlds.md): builtin (dynamics_model below, RK4) | dart (DART 6.12: a free
+  # beam with each quadrotor welded to it; the sensors read the welds' wrenches; ground contact
+  # by collision; full rigid-body dynamics whatever dynamics_model says)
+  engine: builtin
+  dart:
+    substeps: 4                    # DART steps per control period (semi-implicit Euler), integer 1..1000
+    gear_height_m: 0.1             # landing gear's contact plane below the centre of mass [m]
+    # Beyond the paper: a compliant beam (two halves, a revolute spring at the centre about
+    # body x) and a payload centre of mass the controllers do not know.
+    beam_stiffness_nm_per_rad: rigid   # rigid | the hinge's stiffness [N m/rad]
+    beam_damping_nms_per_rad: 0.5      # the hinge's damping [N m s/rad]
+    payload_com_offset_m: [0.0, 0.0, 0.0]   # the beam's centre of mass displaced, body frame [m]
   dynamics_model: paper            # paper (eq. state_space_equ) | rigid_body (R = Rz Ry Rx)
   integrator_substeps: 2           # RK4 steps per control period, integer 1..100
   gravity_mps2: 9.81               # g [m/s^2]

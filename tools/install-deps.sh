@@ -9,6 +9,7 @@ base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libeigen3-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libsqlite3-dev
       libzstd-dev zlib1g-dev python3-zstandard libboost-dev
       libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+      libdart-dev   # the DART world (plant.engine: dart, docs/worlds.md)
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
       openssl libssl-dev

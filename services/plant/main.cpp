@@ -20,6 +20,7 @@
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/chain/simulate.hpp"
+#include "tandem/world/world.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/control/live_push.hpp"
 #include "tandem/runtime/liveness.hpp"
@@ -533,6 +534,7 @@ int main(int argc, char** argv) {
     nlohmann::json summary = runtime::summary_to_json(p->log.summary());
     summary["scenario"] = ctx.scenario().name;
     summary["mode"] = runtime::to_string(ctx.mode());
+    summary["world"] = world::describe(ctx.params());
     summary["sim_wall_s"] = wall_s;
     summary["end"] = end;
     nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},

@@ -377,7 +377,7 @@ TEST(ConfigParams, WrongTypeIsRejected) {
   expect_file_error("control: {position: {kp: [1, x, 3]}}\n",
                     {"key 'control.position.kp[1]': value 'x' is not a number"});
   expect_file_error("plant: 3\n", {"key 'plant': value 3 is not a mapping",
-                                   "expected a mapping with keys dynamics_model"});
+                                   "expected a mapping with keys engine, dart, dynamics_model"});
   expect_file_error("[1, 2]\n", {"cfg.yaml: top level: value [1, 2] is not a mapping"});
   expect_file_error("control: {rate_hz: {a: 1}}\n",
                     {"key 'control.rate_hz': value {a: 1} is not a number"});

@@ -10,6 +10,7 @@
 #include "faults.hpp"
 #include "tandem/chain/simulate.hpp"
 #include "tandem/config/config.hpp"
+#include "tandem/world/world.hpp"
 #include "tandem/runtime/outputs.hpp"
 
 int main(int argc, char** argv) {
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
     summary["sim_wall_s"] = wall_s;
     summary["sim_speed_x_realtime"] = wall_s > 0 ? scenario.duration_s / wall_s : 0.0;
     summary["mode"] = "in-process";
+    summary["world"] = tandem::world::describe(params);
     summary["timing"] = mode;
     summary["failsafe_events"] = nlohmann::json::array();
     const double dt = params.control.dt_s();

@@ -31,6 +31,8 @@ COMMANDS = {
     "deploy": Entry("tandem_cli.deploy", "build the container images of deploy/compose.yaml"),
     "campaign": Entry("tandem_cli.campaign", "fly a scenario under a grid of faults and judge "
                       "every flight: safe or not"),
+    "sweep": Entry("tandem_cli.sweep", "fly a scenario for each value of one parameter and find where "
+                   "the controllers stop holding the baseline's errors"),
     "bench": Entry("tandem_cli.bench", "measure the middleware, the distributed loop and the simulator"),
     "keystore": Entry("tandem_cli.keystore", "create a DDS Security keystore, issue or rotate "
                       "a service's identity and permissions"),

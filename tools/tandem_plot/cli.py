@@ -21,6 +21,8 @@ tandem-sim or by the distributed system, or a recording (--recording FILE, made 
   fig4c_path.png   3D path, actual and reference, start/end markers (paper Fig. 4c)
   rotors.png       every rotor speed w_<uav>_<rotor>_radps with limits if known,
                    human force, adaptive gains kv1..kv3
+  sweep.png        (--sweep FILE) a parameter sweep of `tandem sweep`: the metric against
+                   the swept value, the baseline and its limit, the threshold
   latency.png      (recordings only) histogram of the latency of every hop of the
                    chain, of the whole chain and of publication to the recorder
 
@@ -39,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run directory containing trajectory.csv (or a recording file)")
     p.add_argument("--recording", metavar="FILE",
                    help="plot a recording of tandem-recorder instead of a run directory")
+    p.add_argument("--sweep", metavar="FILE",
+                   help="plot the sweep.json of `tandem sweep` (sweep.png) instead of a run")
     p.add_argument("--out", metavar="OUTDIR", help="output directory (default DIR/figures)")
     p.add_argument("--title", metavar="T", help="figure title (default: summary.json 'scenario', "
                    "else the run directory name)")
@@ -74,6 +78,10 @@ def run_cli(argv: list[str] | None = None) -> int:
     if args.rotor_limits and not args.rotor_limits[1] > args.rotor_limits[0]:
         parser.error("--rotor-limits: MAX must be greater than MIN")
 
+    if args.sweep is not None:
+        if args.run is not None or args.recording is not None:
+            parser.error("--sweep FILE is plotted on its own (no DIR, no --recording)")
+        return _plot_sweep(args)
     if (args.run is None) == (args.recording is None):
         parser.error("give a run directory DIR or --recording FILE (one of them)")
     run = load_run(args.recording or args.run)
@@ -131,6 +139,25 @@ def run_cli(argv: list[str] | None = None) -> int:
         except OSError as exc:
             raise PlotInputError(f"{path}: cannot be written ({exc.strerror})") from None
         print(path)
+    return 0
+
+
+def _plot_sweep(args) -> int:
+    from .sweep import load_sweep, sweep_figure
+
+    sweep = load_sweep(args.sweep)
+    out = Path(args.out) if args.out else Path(args.sweep).resolve().parent
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PlotInputError(f"{out}: cannot create the output directory ({exc.strerror})") from None
+    path = out / "sweep.png"
+    fig = sweep_figure(sweep, args.title)
+    try:
+        fig.savefig(path, dpi=args.dpi)
+    except OSError as exc:
+        raise PlotInputError(f"{path}: cannot be written ({exc.strerror})") from None
+    print(path)
     return 0
 
 

@@ -45,40 +45,30 @@ PlantStage::PlantStage(const control::Params& params, const control::Scenario& s
     : params_(params),
       scenario_(scenario),
       dt_(params.control.dt_s()),
-      dynamics_(params.plant.vehicle, params.plant.dynamics_model),
+      mixer_(params.plant.vehicle.arm_length_m, params.plant.vehicle.rotor),
       sensors_(params.plant.vehicle, params.plant.sensors),
+      world_(world::make_world(params, scenario.initial_position_m)),
       noise_rng_(params.plant.sensors.noise_seed) {
-  state_.position_m = scenario.initial_position_m;
-  state_.on_ground = true;
   human_force_ = scenario_.human_force_at_step(step_, dt_);
 }
 
-control::PlantInput PlantStage::input_for_step(const Vec4& wrench) const {
-  control::PlantInput input;
-  input.thrust_n = wrench(0);
-  input.moment_nm = wrench.tail<3>();
-  input.human_force_n = human_force_;
-  return input;
-}
-
 msg::PlantState PlantStage::state_message() const {
+  const control::RigidBodyState& state = world_->state();
   msg::PlantState m;
   m.header.step = step_;
   m.time_s = time_s();
-  m.position_m = to_array(state_.position_m);
-  m.velocity_mps = to_array(state_.velocity_mps);
-  m.attitude_rad = to_array(state_.attitude_rad);
-  m.euler_rate_radps = to_array(dynamics_.euler_rates(state_));
-  m.body_rate_radps = to_array(dynamics_.body_rates(state_));
-  // What an IMU would measure now: the previous step's wrench still acts, the human force of
-  // this step has begun. Resting on the ground, the system does not accelerate.
-  if (!state_.on_ground) {
-    const control::StateDerivative d = dynamics_.derivative(state_, input_for_step(applied_wrench_));
-    m.accel_mps2 = to_array(d.accel_mps2);
-    m.angular_accel_radps2 = to_array(d.angular_accel_radps2);
-  }
+  m.position_m = to_array(state.position_m);
+  m.velocity_mps = to_array(state.velocity_mps);
+  m.attitude_rad = to_array(state.attitude_rad);
+  m.euler_rate_radps = to_array(world_->euler_rates());
+  m.body_rate_radps = to_array(world_->body_rates());
+  // What an IMU would measure now (the world says how it comes about).
+  Vec3 accel, angular_accel;
+  world_->accelerations(human_force_, accel, angular_accel);
+  m.accel_mps2 = to_array(accel);
+  m.angular_accel_radps2 = to_array(angular_accel);
   m.human_force_n = to_array(human_force_);
-  m.on_ground = state_.on_ground;
+  m.on_ground = state.on_ground;
   return m;
 }
 
@@ -98,8 +88,13 @@ const std::vector<msg::FtRaw>& PlantStage::sensor_messages(const msg::PlantState
   }
   const auto count = static_cast<std::size_t>(n);
   readings_.resize(count);
-  sensors_.readings(state_.attitude_rad, vec(s.accel_mps2), human_force_, std::span<const Vec3>(force_noise.data(), count),
-                    std::span<const Vec3>(torque_noise.data(), count), readings_);
+  force_body_.resize(count);
+  torque_body_.resize(count);
+  // The wrenches the world says each sensor carries, with the sensors' bias and noise.
+  world_->sensor_wrenches(human_force_, vec(s.accel_mps2), force_body_, torque_body_);
+  for (std::size_t i = 0; i < count; ++i) {
+    readings_[i] = sensors_.measured(i, force_body_[i], torque_body_[i], &force_noise[i], &torque_noise[i]);
+  }
   const auto& readings = readings_;
   std::vector<msg::FtRaw>& out = sensor_out_;
   out.resize(count);
@@ -122,10 +117,9 @@ void PlantStage::apply(const std::vector<msg::RotorCmd>& commands) {
       speeds[i](j) = std::clamp(ordered[i]->rotor_speed_radps[j], rotor.speed_min_radps, rotor.speed_max_radps);
     }
   }
-  applied_wrench_ = dynamics_.wrench_from_rotor_speeds(std::span<const Vec4>(speeds.data(), static_cast<std::size_t>(n)));
   applied_uav_wrench_.resize(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) applied_uav_wrench_[static_cast<std::size_t>(i)] = dynamics_.uav_wrench_from_rotor_speeds(speeds[i]);
-  dynamics_.step(state_, input_for_step(applied_wrench_), dt_, params_.plant.integrator_substeps);
+  for (int i = 0; i < n; ++i) applied_uav_wrench_[static_cast<std::size_t>(i)] = mixer_.wrench_from_speeds(speeds[i]);
+  world_->step(std::span<const Vec4>(speeds.data(), static_cast<std::size_t>(n)), human_force_, dt_);
   ++step_;
   human_force_ = scenario_.human_force_at_step(step_, dt_);
 }

@@ -74,10 +74,25 @@ const Table<c::LivePushParams>& live_push_table() {
   return table;
 }
 
+const Table<c::DartWorldParams>& dart_table() {
+  using D = c::DartWorldParams;
+  static const Table<D> table{
+      field("substeps", &D::substeps, integer(1, 1000)),
+      field("gear_height_m", &D::gear_height_m, number(gt(0), "m")),
+      field("beam_stiffness_nm_per_rad", &D::beam_stiffness_nm_per_rad, keyword_or("rigid", number(gt(0), "N m/rad"))),
+      field("beam_damping_nms_per_rad", &D::beam_damping_nms_per_rad, number(closed(0, 1e9), "N m s/rad")),
+      field("payload_com_offset_m", &D::payload_com_offset_m, vec3(closed(-100, 100))),
+  };
+  return table;
+}
+
 const Table<c::PlantParams>& plant_table() {
   using P = c::PlantParams;
   static const Table<P> table = [] {
     Table<P> t{
+        field("engine", &P::engine,
+              enumeration<c::PlantEngine>({{"builtin", c::PlantEngine::builtin}, {"dart", c::PlantEngine::dart}})),
+        field("dart", &P::dart, section(dart_table())),
         field("dynamics_model", &P::dynamics_model,
               enumeration<c::PlantModel>(
                   {{"paper", c::PlantModel::paper}, {"rigid_body", c::PlantModel::rigid_body}})),

@@ -195,6 +195,26 @@ Codec<std::optional<T>> optional_or(std::string keyword, Codec<T> inner) {
   return codec;
 }
 
+/// Either `keyword` meaning "not set" or a scalar read by `inner` (a number: a keyword that is a
+/// word cannot be confused with it).
+template <class T>
+Codec<std::optional<T>> keyword_or(std::string keyword, Codec<T> inner) {
+  Codec<std::optional<T>> codec;
+  codec.expected = keyword + " or " + inner.expected;
+  codec.parse = [keyword, inner, expected = codec.expected](
+                    const Context& ctx, const std::string& path, const YAML::Node& node,
+                    const std::optional<T>&) -> std::optional<T> {
+    if (node.IsScalar() && node.Scalar() == keyword) return std::nullopt;
+    if (!node.IsScalar()) fail_value(ctx, path, node, "is not valid", expected);
+    return inner.parse(ctx, path, node, T{});
+  };
+  codec.emit = [keyword, inner](const std::optional<T>& value) {
+    if (value) return inner.emit(*value);
+    return YAML::Node(keyword);
+  };
+  return codec;
+}
+
 // ---- fields and tables -------------------------------------------------------------------
 
 template <class S>

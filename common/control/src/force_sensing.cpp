@@ -34,7 +34,9 @@ Vec3 share_world(const VehicleParams& v, const Vec3& accel_mps2, const Vec3& hum
   return (v.payload_mass_kg * gravity_comp - human_force_n) / v.uav_count();
 }
 
-/// Noise- and bias-free reading of sensor i (sensor frame) for a given world-frame share.
+
+/// Noise- and bias-free reading of sensor i (sensor frame) for a given world-frame share: what
+/// the bridge expects a sensor to read.
 FtReading ideal_reading(const VehicleParams& v, double mounting_yaw_rad, std::size_t i,
                         const Eigen::Matrix3d& R, const Vec3& share_world_n) {
   const Eigen::Matrix3d sensor_to_body = rotation_z(mounting_yaw_rad);
@@ -86,17 +88,39 @@ void ForceSensorModel::readings(const Vec3& attitude_rad, const Vec3& accel_mps2
   if (!torque_noise.empty()) require_size(where, "torque_noise", torque_noise.size(), n);
   require_size(where, "out", out.size(), n);
 
+  std::vector<Vec3> force_body(out.size()), torque_body(out.size());
+  carried(attitude_rad, accel_mps2, human_force_n, force_body, torque_body);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i] = measured(i, force_body[i], torque_body[i], force_noise.empty() ? nullptr : &force_noise[i],
+                      torque_noise.empty() ? nullptr : &torque_noise[i]);
+  }
+}
+
+void ForceSensorModel::carried(const Vec3& attitude_rad, const Vec3& accel_mps2, const Vec3& human_force_n,
+                               std::span<Vec3> force_body_n, std::span<Vec3> torque_body_nm) const {
   const Eigen::Matrix3d R = rotation_body_to_world(attitude_rad);
   const Vec3 share = share_world(vehicle_, accel_mps2, human_force_n);
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    FtReading r = ideal_reading(vehicle_, sensors_.mounting_yaw_rad[i], i, R, share);
-    // Bias and noise live in the sensor frame, so they are added after the rotation.
-    r.force_n += sensors_.force_bias_n[i];
-    r.torque_nm += sensors_.torque_bias_nm[i];
-    if (!force_noise.empty()) r.force_n += force_noise[i];
-    if (!torque_noise.empty()) r.torque_nm += torque_noise[i];
-    out[i] = r;
+  for (std::size_t i = 0; i < force_body_n.size(); ++i) {
+    force_body_n[i] = R.transpose() * share;  // f_i_body = R^T F_i_world
+    // Moment of the share about the payload CoM as seen at the sensor: -(rho_i x f_i_body).
+    torque_body_nm[i] = -vehicle_.attachment_points_m[i].cross(force_body_n[i]);
   }
+}
+
+FtReading ForceSensorModel::measured(std::size_t i, const Vec3& force_body_n, const Vec3& torque_body_nm,
+                                     const Vec3* force_noise, const Vec3* torque_noise) const {
+  if (i >= sensors_.force_bias_n.size()) {
+    fail("ForceSensorModel::measured", "sensor index", static_cast<double>(i),
+         "0.." + std::to_string(vehicle_.uav_count() - 1) + " (one sensor per quadrotor)");
+  }
+  const Eigen::Matrix3d sensor_to_body = rotation_z(sensors_.mounting_yaw_rad[i]);
+  FtReading r{sensor_to_body.transpose() * force_body_n, sensor_to_body.transpose() * torque_body_nm};
+  // Bias and noise live in the sensor frame, so they are added after the rotation.
+  r.force_n += sensors_.force_bias_n[i];
+  r.torque_nm += sensors_.torque_bias_nm[i];
+  if (force_noise) r.force_n += *force_noise;
+  if (torque_noise) r.torque_nm += *torque_noise;
+  return r;
 }
 
 WrenchEstimator::WrenchEstimator(const VehicleParams& model, const SensorParams& sensor_geometry,

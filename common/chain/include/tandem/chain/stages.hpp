@@ -9,6 +9,7 @@
 // business; a stage sets only header.step.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <random>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "tandem/control/reference_generator.hpp"
 #include "tandem/control/scenario.hpp"
 #include "tandem/msg/messages.hpp"
+#include "tandem/world/world.hpp"
 
 namespace tandem::chain {
 
@@ -70,8 +72,7 @@ class PlantStage {
   /// Apply one rotor command per UAV (any order; ids 1..N each exactly once) for the current
   /// step and advance to the next step. Speeds are clamped to the plant's rotor limits.
   void apply(const std::vector<msg::RotorCmd>& commands);
-  const control::RigidBodyState& rigid_state() const { return state_; }
-  const control::PlantDynamics& dynamics() const { return dynamics_; }
+  const control::RigidBodyState& rigid_state() const { return world_->state(); }
   /// Reports in `state` (PlantState.command_held, held_thrust_n, held_moment_nm) that UAV
   /// `uav_index` (0-based) flies a held command, with the wrench its rotor speeds applied in
   /// the last step produce (the world's rotor model, after its speed clamp). The plant service
@@ -79,21 +80,20 @@ class PlantStage {
   void mark_held(msg::PlantState& state, int uav_index) const;
 
  private:
-  control::PlantInput input_for_step(const Vec4& wrench) const;
   control::Params params_;
   control::Scenario scenario_;
   double dt_;
-  control::PlantDynamics dynamics_;
+  control::Mixer mixer_;                   // the rotor model, for what a held command applies
   control::ForceSensorModel sensors_;
-  control::RigidBodyState state_;
+  std::unique_ptr<world::World> world_;    // plant.engine (docs/worlds.md)
   long long step_ = 0;
-  Vec4 applied_wrench_ = Vec4::Zero();   // wrench of the previous step, still acting at t_k
   std::vector<Vec4> applied_uav_wrench_;   // per UAV [F_qi, tau_qi] of the previous step
   Vec3 human_force_ = Vec3::Zero();      // of the current step
   std::mt19937_64 noise_rng_;
   std::normal_distribution<double> unit_normal_{0.0, 1.0};
   std::vector<msg::FtRaw> sensor_out_;              // sensor_messages()'s buffer
   std::vector<control::FtReading> readings_;        // and its readings
+  std::vector<Vec3> force_body_, torque_body_;      // the world's sensor wrenches
 };
 
 /// Force bridge: tares the sensors, compensates the payload's gravity and inertia from the

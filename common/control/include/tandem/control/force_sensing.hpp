@@ -30,7 +30,7 @@ class ForceSensorModel {
   ForceSensorModel(const VehicleParams& vehicle, const SensorParams& sensors);
   /// Noise-free-plus-bias readings of every sensor, plus the given noise samples
   /// (force_noise[i], torque_noise[i], already scaled; an empty list means no noise), into
-  /// `out` (one entry per sensor): no allocation, for the plant's step.
+  /// `out` (one entry per sensor).
   void readings(const Vec3& attitude_rad, const Vec3& accel_mps2, const Vec3& human_force_n,
                 std::span<const Vec3> force_noise, std::span<const Vec3> torque_noise,
                 std::span<FtReading> out) const;
@@ -38,6 +38,16 @@ class ForceSensorModel {
   std::vector<FtReading> readings(const Vec3& attitude_rad, const Vec3& accel_mps2,
                                   const Vec3& human_force_n, const std::vector<Vec3>& force_noise,
                                   const std::vector<Vec3>& torque_noise) const;
+  /// The bias-free, noise-free wrench each sensor carries in this model, body frame: an equal
+  /// share of what the payload's translational dynamics need, and its moment -(rho_i x f_i).
+  void carried(const Vec3& attitude_rad, const Vec3& accel_mps2, const Vec3& human_force_n, std::span<Vec3> force_body_n,
+               std::span<Vec3> torque_body_nm) const;
+  /// Sensor i's reading of a wrench it carries, given in the body frame (the force UAV i exerts
+  /// on the payload, and the moment), rotated into the sensor frame, with its bias and the given
+  /// noise (nullptr: none). The built-in readings above and a physics engine's joint wrenches
+  /// (world::DartWorld) both end here: one bias and noise model.
+  FtReading measured(std::size_t i, const Vec3& force_body_n, const Vec3& torque_body_nm, const Vec3* force_noise,
+                     const Vec3* torque_noise) const;
 
  private:
   VehicleParams vehicle_;

@@ -87,7 +87,31 @@ struct LivePushParams {
   double max_hold_s = 1.0;        // a longer hold is cut to this
 };
 
+/// The world the plant flies in (world::make_world, docs/worlds.md).
+enum class PlantEngine {
+  builtin,   // control::PlantDynamics (dynamics_model), RK4, built-in contact and readings
+  dart,      // DART 6.12: a free beam with the quadrotors welded to it, the sensors the welds' wrenches
+};
+
+struct DartWorldParams {
+  /// DART World steps per control period (semi-implicit Euler at dt / substeps).
+  int substeps = 4;
+  /// The landing gear's contact plane below the system's centre of mass: the ground lies this
+  /// far below z = 0, so that the state's height is 0 at rest, as in the built-in world [m].
+  double gear_height_m = 0.1;
+  /// A compliant beam: two halves joined at the centre by a revolute joint about body x (the
+  /// beam bends in its vertical plane) with this spring stiffness; nullopt: one rigid beam.
+  std::optional<double> beam_stiffness_nm_per_rad;
+  /// The hinge's damping (with a stiffness only).
+  double beam_damping_nms_per_rad = 0.5;
+  /// The payload's centre of mass displaced from where the geometry puts it (body frame), which
+  /// the controllers' model does not know.
+  Vec3 payload_com_offset_m = Vec3::Zero();
+};
+
 struct PlantParams {
+  PlantEngine engine = PlantEngine::builtin;
+  DartWorldParams dart{};
   PlantModel dynamics_model = PlantModel::paper;
   int integrator_substeps = 2;                    // RK4 sub-steps per control period
   VehicleParams vehicle{};
