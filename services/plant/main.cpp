@@ -20,12 +20,13 @@
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/chain/simulate.hpp"
-#include "tandem/world/world.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/control/live_push.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/outputs.hpp"
+#include "tandem/runtime/flight_record.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/state_store.hpp"
 #include "tandem/runtime/step_inbox.hpp"
 #include "tandem/runtime/timing.hpp"
 
@@ -34,56 +35,14 @@ namespace topics = runtime::topics;
 
 namespace {
 constexpr std::size_t kRing = 4096;
-constexpr long long kQuietSteps = 3;
-
-// Restart with state needs the last state sample after its writer died: TRANSIENT_LOCAL data
-// lives only as long as its writer. The plant (the world: it outlives every other service)
-// keeps the newest sample of each state topic and, once the topic has been quiet for
-// kQuietSteps steps (its writer stopped, or publishes only once, like the bridge's tare),
-// republishes that sample, so a restarted service finds exactly its predecessor's last state
-// (docs/failsafe.md). In a normal flight that costs no write per step.
-template <class T>
-struct KeptState {
-  KeptState(runtime::ServiceContext& ctx, const std::string& topic) : out(ctx.publisher<T>(topic, 0)) {}
-  /// From the topic's reader. Its own lock, not the plant's: Cyclone delivers the plant's own
-  /// republished sample to this reader synchronously, inside republish()'s write.
-  void saw(const T& sample) {
-    std::lock_guard lock(mutex);
-    if (!latest || sample.header.step > latest->header.step) latest = sample;
-  }
-  /// From the plant's loop only, at step k; publishes outside every lock.
-  void republish_if_quiet(long long k) {
-    std::optional<T> copy;
-    {
-      std::lock_guard lock(mutex);
-      if (!latest || latest->header.step <= republished || latest->header.step > k - kQuietSteps) return;
-      copy = latest;
-      republished = copy->header.step;
-    }
-    out.publish(*copy);
-  }
-  runtime::Publisher<T> out;
-  std::mutex mutex;
-  std::optional<T> latest;
-  long long republished = -1;
-};
-
 struct Plant {
   Plant(runtime::ServiceContext& ctx, int n)
-      : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), log(ctx.params(), ctx.scenario()), rotors(n),
+      : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), record(ctx.params(), ctx.scenario(), ctx.mode()), rotors(n),
         // The state's readers: force bridge, admittance, position and attitude controllers, n agents.
         latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 4 + n)),
         // The readings' readers: the bridge and the admittance (its own estimate).
         ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), publish_ns(kRing, 0), arrivals(kRing, 0),
-        kept_position(ctx, topics::position_ctrl_state), kept_admittance(ctx, topics::admittance_state),
-        kept_bridge(ctx, topics::bridge_state), live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
-
-  void keep_states(long long k) {
-    // With hot standby the backup keeps the controller's state alive (EXCLUSIVE ownership).
-    if (!ctx.params().control.standby.enabled) kept_position.republish_if_quiet(k);
-    kept_admittance.republish_if_quiet(k);
-    kept_bridge.republish_if_quiet(k);
-  }
+        states(ctx), live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
 
   template <class T>
   void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
@@ -140,10 +99,6 @@ struct Plant {
     stage.set_live_force(f);
   }
 
-  void on_status(const msg::FailsafeStatus& st) {
-    std::lock_guard lock(mutex);
-    failsafe_events.push_back(st);
-  }
 
   void on_heartbeat(const msg::Heartbeat& hb) {
     std::lock_guard lock(mutex);
@@ -275,20 +230,13 @@ struct Plant {
         throw runtime::PeerTimeout("step " + std::to_string(k) + ": no rotor command from any agent for " +
                                    std::to_string(timeout_s) + " s");
       }
-      if (all_in_once(got)) record_hops(s, r, sp, w, cmds);
-      record_step({s, r, sp, w, cmds, stage.human_force()});
+      if (all_in_once(got)) record.record_hops(s, r, sp, w, cmds);
+      record.record({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
       publish_sim_clock(k + 1);
-      keep_states(k);
+      states.keep(k);
     }
     return k == steps;
-  }
-
-  /// The flight record of step k: the log, and trajectory.csv as it goes (a plant killed
-  /// mid-flight leaves every row logged before).
-  void record_step(const chain::StepRecord& record) {
-    log.record(record);
-    if (trajectory && log.rows().size() > trajectory->rows()) trajectory->append(log.rows().back());
   }
 
   /// Applies the step's commands; the next state says who flew it (the chain or the agents'
@@ -311,16 +259,6 @@ struct Plant {
       std::fclose(f);
       std::rename(tmp.c_str(), clock_file.c_str());
     }
-  }
-
-  // Where a lockstep step's time goes, from the source stamps along the chain.
-  void record_hops(const msg::PlantState& s, const msg::Reference& r, const msg::AttitudeSetpoint& sp,
-                   const msg::WrenchCmd& w, const std::vector<msg::RotorCmd>& cmds) {
-    int64_t last_cmd = 0;
-    for (const auto& c : cmds) last_cmd = std::max(last_cmd, c.header.stamp_ns);
-    const int64_t now = runtime::wall_clock_ns();
-    const int64_t marks[] = {s.header.stamp_ns, r.header.stamp_ns, sp.header.stamp_ns, w.header.stamp_ns, last_cmd, now};
-    for (std::size_t h = 0; h + 1 < std::size(marks); ++h) hop_ns[h].push_back(marks[h + 1] - marks[h]);
   }
 
   /// True if every step was flown (false: stopped).
@@ -380,10 +318,10 @@ struct Plant {
         }
         held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
       }
-      record_step({s, r, sp, w, cmds, stage.human_force()});
+      record.record({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
       publish_sim_clock(k);
-      keep_states(k);
+      states.keep(k);
       apply_live_push();
       s = publish_step();
     }
@@ -392,9 +330,8 @@ struct Plant {
 
   runtime::ServiceContext& ctx;
   int n;
-  chain::PlantStage stage;
-  chain::FlightLog log;
-  std::unique_ptr<runtime::TrajectoryStream> trajectory;
+  chain::PlantStage stage;              // the world (plant.engine)
+  runtime::FlightRecord record;         // trajectory.csv and summary.json
   std::mutex mutex;
   std::condition_variable cv;
   runtime::StepInbox<msg::RotorCmd> rotors;
@@ -413,7 +350,6 @@ struct Plant {
     const auto it = last_heartbeat.find("agent-" + std::to_string(i + 1));
     return it != last_heartbeat.end() && std::chrono::steady_clock::now() - it->second < std::chrono::milliseconds(300);
   }
-  std::vector<msg::FailsafeStatus> failsafe_events;
   bool failsafe_seen = false;   // from then on late samples are expected, not rejected
   std::string clock_file = [] { const char* f = std::getenv("TANDEM_SIM_CLOCK_FILE"); return f ? std::string(f) : std::string(); }();
   runtime::Publisher<msg::PlantState> state_out;
@@ -421,15 +357,12 @@ struct Plant {
   std::vector<int64_t> publish_ns;
   std::vector<int> arrivals;
   std::vector<int64_t> latencies_ns;
-  std::array<std::vector<int64_t>, 5> hop_ns;
   uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
   std::vector<msg::RotorCmd> applied;   // the commands of the step before
   std::vector<bool> held = std::vector<bool>(static_cast<std::size_t>(n), false);   // per UAV: its command is lost (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
   std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
-  KeptState<msg::PositionCtrlState> kept_position;
-  KeptState<msg::AdmittanceState> kept_admittance;
-  KeptState<msg::BridgeState> kept_bridge;
+  runtime::RestartStateStore states;    // what a restarted service resumes from
   control::LivePush live_push;   // under the mutex, like the two below
   std::string live_last_rejection;
   std::set<std::string> live_sources;
@@ -473,10 +406,7 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->keep(p->refs, p->latest_ref, r, topics::reference); });
     ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
     ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
-    ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->on_status(st); });
-    ctx.subscribe<msg::PositionCtrlState>(topics::position_ctrl_state, 0, [p](const msg::PositionCtrlState& m, const bus::SampleInfo&) { p->kept_position.saw(m); });
-    ctx.subscribe<msg::AdmittanceState>(topics::admittance_state, 0, [p](const msg::AdmittanceState& m, const bus::SampleInfo&) { p->kept_admittance.saw(m); });
-    ctx.subscribe<msg::BridgeState>(topics::bridge_state, 0, [p](const msg::BridgeState& m, const bus::SampleInfo&) { p->kept_bridge.saw(m); });
+    ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->record.add_event(st); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
     // A person's live push: realtime only (a lockstep flight is reproducible, a hand is not).
     const bool live_push = ctx.mode() == runtime::Mode::realtime && ctx.params().plant.live_push.enabled;
@@ -487,8 +417,7 @@ int main(int argc, char** argv) {
     // with every step flown and why it ended; the failure is then passed on as the exit code.
     const long long steps = chain::scenario_steps(ctx.params(), ctx.scenario());
     const std::filesystem::path out(out_dir);
-    std::filesystem::create_directories(out);
-    p->trajectory = std::make_unique<runtime::TrajectoryStream>(out / "trajectory.csv", p->log.columns());
+    p->record.open(out);
     nlohmann::json end{{"reason", "completed"}, {"detail", ""}, {"exit_code", 0}};
     std::exception_ptr failure;
     bool completed = false;
@@ -516,7 +445,7 @@ int main(int argc, char** argv) {
         const std::string name = sig ? std::string("SIG") + sigabbrev_np(sig) : std::string();
         end = {{"reason", sig ? "signal" : "stopped"},
                {"detail", (sig ? "stopped by " + name : std::string("stop requested")) + " after " +
-                              std::to_string(p->log.summary().steps) + " of " + std::to_string(steps) + " steps"},
+                              std::to_string(p->record.log().summary().steps) + " of " + std::to_string(steps) + " steps"},
                {"exit_code", 0}};
         if (sig) end["signal"] = name;
       }
@@ -525,78 +454,43 @@ int main(int argc, char** argv) {
       end = {{"reason", code == 3 ? "peer-timeout" : "error"}, {"detail", e.what()}, {"exit_code", code}};
       failure = std::current_exception();
     }
-    end["steps_flown"] = p->log.summary().steps;
+    end["steps_flown"] = p->record.log().summary().steps;
     end["steps_planned"] = steps;
-    end["trajectory_rows"] = p->log.rows().size();   // one every log_every_steps steps, from step 0
-    end["log_every_steps"] = p->log.log_every_steps();
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-
-    nlohmann::json summary = runtime::summary_to_json(p->log.summary());
-    summary["scenario"] = ctx.scenario().name;
-    summary["mode"] = runtime::to_string(ctx.mode());
-    summary["world"] = world::describe(ctx.params());
-    summary["sim_wall_s"] = wall_s;
-    summary["end"] = end;
-    nlohmann::json timing{{"steps", p->log.summary().steps}, {"wall_s", wall_s},
-                          {"steps_per_s", wall_s > 0 ? double(p->log.summary().steps) / wall_s : 0.0}};
-    if (ctx.mode() == runtime::Mode::lockstep) {
-      // The step-indexed segments of record_hops() in chain order (index), and the DDS hops in
-      // each (the bench reads both from here): plant -> force bridge -> admittance, admittance -> position
-      // controller, -> attitude controller, -> allocator -> agents, agents -> plant.
-      static const std::pair<const char*, int> segments[] = {{"state_to_reference", 2}, {"reference_to_setpoint", 1},
-                                                             {"setpoint_to_wrench_cmd", 1}, {"wrench_cmd_to_rotor_cmd", 2},
-                                                             {"rotor_cmd_to_plant", 1}};
-      static_assert(std::size(segments) == std::tuple_size_v<decltype(p->hop_ns)>);
-      int chain_hops = 0;
-      for (std::size_t h = 0; h < p->hop_ns.size(); ++h) {
-        const auto hop = runtime::summarize_latencies(p->hop_ns[h]);
-        timing["hops_us"][segments[h].first] = {{"p50", hop.p50_us}, {"p99", hop.p99_us}, {"mean", hop.mean_us},
-                                                {"hops", segments[h].second}, {"index", h}};
-        chain_hops += segments[h].second;
-      }
-      timing["chain_hops"] = chain_hops;
-    } else {
-      std::lock_guard lock(p->mutex);
-      const auto lat = runtime::summarize_latencies(p->latencies_ns);
-      timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"p99_9", lat.p999_us}, {"max", lat.max_us},
-                                                 {"mean", lat.mean_us}, {"samples", lat.samples},
-                                                 {"percentiles", lat.percentiles_us}};
-      timing["deadline_misses"] = p->deadline_misses;
-      timing["late_commands"] = p->late_commands;
-      timing["missing_commands"] = p->missing_commands;
-      timing["overruns"] = p->overruns;   // times the loop was > 10 periods behind and resumed from now
-      timing["rate_hz"] = ctx.params().control.rate_hz;
-    }
-    summary["timing"] = timing;
+    // The clock's own figures, and the plant's tallies.
+    nlohmann::json timing = nlohmann::json::object();
+    nlohmann::json extra = nlohmann::json::object();
     {
       std::lock_guard lock(p->mutex);
-      nlohmann::json events = nlohmann::json::array();
-      auto sorted = p->failsafe_events;
-      std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.header.step < b.header.step; });
-      for (const auto& e : sorted) {
-        events.push_back(runtime::failsafe_event_json(e.service, e.header.step, ctx.params().control.dt_s(), e.input,
-                                                      e.from_mode, e.to_mode, e.reason));
+      if (ctx.mode() == runtime::Mode::realtime) {
+        const auto lat = runtime::summarize_latencies(p->latencies_ns);
+        timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"p99_9", lat.p999_us}, {"max", lat.max_us},
+                                                   {"mean", lat.mean_us}, {"samples", lat.samples},
+                                                   {"percentiles", lat.percentiles_us}};
+        timing["deadline_misses"] = p->deadline_misses;
+        timing["late_commands"] = p->late_commands;
+        timing["missing_commands"] = p->missing_commands;
+        timing["overruns"] = p->overruns;   // times the loop was > 10 periods behind and resumed from now
+        timing["rate_hz"] = ctx.params().control.rate_hz;
       }
-      summary["failsafe_events"] = events;
-      summary["missing_rotor_commands"] = p->missing_commands;
+      extra["missing_rotor_commands"] = p->missing_commands;
       // Rejected input samples per service (the last heartbeat of each, the plant's own now).
       nlohmann::json rejected(p->rejected_by_service);
       rejected[ctx.name()] = ctx.samples_rejected();
-      summary["samples_rejected"] = rejected;
+      extra["samples_rejected"] = rejected;
       if (live_push) {
         const auto& live = p->live_push.counts();
-        summary["live_push"] = {{"commands", live.commands}, {"limited", live.limited}, {"rejected", live.rejected},
-                                {"last_rejection", p->live_last_rejection}, {"sources", p->live_sources},
-                                {"impulse_ns", chain::to_array(live.impulse_ns)}};
+        extra["live_push"] = {{"commands", live.commands}, {"limited", live.limited}, {"rejected", live.rejected},
+                              {"last_rejection", p->live_last_rejection}, {"sources", p->live_sources},
+                              {"impulse_ns", chain::to_array(live.impulse_ns)}};
       }
     }
-    p->trajectory->close();
-    runtime::write_json(out / "summary.json", summary);
+    p->record.write(end, wall_s, timing, extra);
     if (failure) {
       ctx.log().error("flight ended early ({}): {} of {} steps recorded in {}", end["reason"].get<std::string>(),
-                      p->log.summary().steps, steps, out.string());
+                      p->record.log().summary().steps, steps, out.string());
       std::rethrow_exception(failure);
     }
-    ctx.log().info("flight {}: {} steps in {:.2f} s", end["reason"].get<std::string>(), p->log.summary().steps, wall_s);
+    ctx.log().info("flight {}: {} steps in {:.2f} s", end["reason"].get<std::string>(), p->record.log().summary().steps, wall_s);
   });
 }
