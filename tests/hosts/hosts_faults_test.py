@@ -48,7 +48,7 @@ class LinkFaults(h.HostsCase):
         # The plant notices uav 1's rotor commands missing while the link is down, holds its
         # last command, and takes the commands back after the link returns.
         uav1 = [e for e in all_events if e["service"] == "plant" and e["t_s"] >= t0
-                and e["reason"].startswith("tandem/rotor_cmd uav 1")]
+                and e["input"] == "tandem/rotor_cmd uav 1"]
         lost_at = next((i for i, e in enumerate(uav1) if e["to"] == "hold-command"), None)
         self.assertIsNotNone(lost_at, f"uav 1 never lost: {all_events}")
         lost = uav1[lost_at]
@@ -60,7 +60,7 @@ class LinkFaults(h.HostsCase):
         # machine), every service ends in its normal mode: handed back, nothing stuck.
         last = {}
         for e in all_events:
-            last[(e["service"], e["reason"].split(":")[0])] = e["to"]
+            last[(e["service"], e["input"])] = e["to"]
         self.assertEqual({k: v for k, v in last.items() if v != "normal"}, {}, all_events)
         agent = [(e["from"], e["to"]) for e in all_events if e["service"] == "agent-1" and e["t_s"] >= t0]
         quiet = "no transition (it steps on the plant state, which it did not receive either)"

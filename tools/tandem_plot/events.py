@@ -1,6 +1,6 @@
 """Run events (summary.json) and the decorations every time axis gets.
 
-Events: summary["failsafe_events"] = [{t_s, service, from, to, reason}] and
+Events: summary["failsafe_events"] = [{t_s, step, service, input, from, to, reason}] and
 summary["faults"] = [{kind, target, t_s}], both optional. Each becomes a vertical line.
 Human-force intervals become a light shaded band."""
 from __future__ import annotations
@@ -56,7 +56,8 @@ def events_from_summary(summary: dict, source: str = "summary.json") -> tuple[li
                 continue
             if kind == "failsafe":
                 label = f"{entry.get('service', '?')}: {entry.get('from', '?')}\u2192{entry.get('to', '?')}"
-                detail = str(entry.get("reason") or "")
+                reason, cause = str(entry.get("reason") or ""), str(entry.get("input") or "")
+                detail = f"{cause}: {reason}" if cause and reason else (reason or cause)
             else:
                 label = f"{entry.get('kind', 'fault')} \u2192 {entry.get('target', '?')}"
                 detail = ""

@@ -238,7 +238,7 @@ struct StandbyParams {
   /// DDS 2.9 reader keeps a killed EXCLUSIVE owner until the owner's participant lease runs
   /// out (20 s on Fast DDS, 10 s on Cyclone DDS by default), whatever the writer's liveliness
   /// lease; with this lease it gives it up in time. Below the consumers' stale threshold in
-  /// lockstep (3 x lockstep_input_timeout_ms); 0: the vendor profile's.
+  /// lockstep (the consumers' waits, 2 to 4 x lockstep_input_timeout_ms); 0: the vendor profile's.
   double participant_lease_ms = 150.0;
   /// Lockstep: while the chain stands still after its newest step, a backup publishes that
   /// step's output again this often, so that a consumer whose reader just switched to it gets
