@@ -17,6 +17,8 @@ from .errors import RunFailure
 POLL_S = 0.05
 # The stop sequence: signal, then how long to wait for the process group to be gone.
 STOP_SEQUENCE = ((signal.SIGINT, 3.0), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0))
+# After the groups are gone: how long to wait for each process's exit status (stop_all).
+EXIT_STATUS_WAIT_S = 2.0
 DDS_SAMPLE_TIMEOUT_S = 10.0
 DDS_SETTLE_S = 0.5  # keep sampling a little after the vendor's library appears
 BACKOFF_FIRST_S, BACKOFF_MAX_S, BACKOFF_RESET_AFTER_S = 0.1, 5.0, 10.0
@@ -327,6 +329,17 @@ class Supervisor:
                 by_pid[pgid].status = "stopping"
 
         killed = stop_process_groups(list(by_pid), reap=reap_all, on_signal=signalled)
+        # A group counts as gone once its leader is a zombie, while the leader's other threads
+        # may still be exiting (a many-threaded process with locked memory takes a moment): its
+        # exit status is collectable only after. Wait for that, briefly, so that processes.json
+        # has every exit code.
+        deadline = time.monotonic() + EXIT_STATUS_WAIT_S
+        for service in by_pid.values():
+            if service.popen is not None and service.status in ("running", "stopping"):
+                try:
+                    service.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
         reap_all()
         return [by_pid[pgid] for pgid in killed]
 
