@@ -29,7 +29,8 @@ class World {
   virtual Vec3 body_rates() const = 0;
 
   /// What an IMU at the centre of mass measures now (world-frame linear acceleration, body
-  /// angular acceleration), with `human_force_n` acting from this step on. Zero on the ground.
+  /// angular acceleration), with `human_force_n` acting from this step on (the built-in world:
+  /// zero while resting on the ground; DART: the engine's accelerations of its last step).
   virtual void accelerations(const Vec3& human_force_n, Vec3& accel_mps2, Vec3& angular_accel_radps2) const = 0;
 
   /// Every sensor's bias-free, noise-free wrench now, body frame: the force UAV i exerts on the
