@@ -1,5 +1,7 @@
 #include "tandem/control/plant_dynamics.hpp"
 
+#include "tandem/control/euler.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -178,14 +180,7 @@ void PlantDynamics::step(RigidBodyState& state, const PlantInput& input, double 
 
 Vec3 PlantDynamics::euler_rates(const RigidBodyState& state) const {
   if (model_ == PlantModel::paper) return state.angular_rate_radps;
-  // Z-Y-X Euler kinematics: (phi', theta', psi') = W(phi, theta) (p, q, r).
-  const double phi = state.attitude_rad.x();
-  const double theta = state.attitude_rad.y();
-  const Vec3& w = state.angular_rate_radps;
-  const double sphi = std::sin(phi), cphi = std::cos(phi);
-  const double tth = std::tan(theta), cth = std::cos(theta);
-  return {w.x() + sphi * tth * w.y() + cphi * tth * w.z(), cphi * w.y() - sphi * w.z(),
-          (sphi * w.y() + cphi * w.z()) / cth};
+  return euler_rates_zyx(state.attitude_rad, state.angular_rate_radps);
 }
 
 Vec3 PlantDynamics::body_rates(const RigidBodyState& state) const {

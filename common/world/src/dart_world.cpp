@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/control/euler.hpp"
 #include "tandem/world/world.hpp"
 
 namespace tandem::world {
@@ -286,12 +287,7 @@ class DartWorld final : public World {
     state_.angular_rate_radps =
         bend.transpose() * (beam_->getAngularVelocity(Frame::World(), beam_) + Vec3(half_bend_rate, 0.0, 0.0));
     state_.on_ground = world_->getLastCollisionResult().getNumContacts() > 0;
-    // Z-Y-X Euler kinematics: (phi', theta', psi') = W(phi, theta) (p, q, r).
-    const double sphi = std::sin(attitude.x()), cphi = std::cos(attitude.x());
-    const double tth = std::tan(attitude.y()), cth = std::cos(attitude.y());
-    const Vec3& w = state_.angular_rate_radps;
-    euler_rates_ = {w.x() + sphi * tth * w.y() + cphi * tth * w.z(), cphi * w.y() - sphi * w.z(),
-                    (sphi * w.y() + cphi * w.z()) / cth};
+    euler_rates_ = control::euler_rates_zyx(attitude, state_.angular_rate_radps);
   }
 
   control::VehicleParams vehicle_params_;
