@@ -285,6 +285,7 @@ struct Plant {
       if (behind_ns > 10 * period_ns) {
         next = now;
         ++overruns;
+        if (stalls.size() < kStallsKept) stalls.push_back({k, behind_ns});
       }
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
       std::vector<msg::RotorCmd> cmds(n);
@@ -358,6 +359,12 @@ struct Plant {
   std::vector<int> arrivals;
   std::vector<int64_t> latencies_ns;
   uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
+  // Each overrun: the step the loop resumed at and how far behind it was. A stall of every
+  // process at once (the kernel's real-time throttling stops the SCHED_FIFO threads for up to
+  // 50 ms of a second once they have used 95 % of it) looks like a lost input to every reader;
+  // the record tells the two apart.
+  static constexpr std::size_t kStallsKept = 100;
+  std::vector<std::pair<long long, int64_t>> stalls;
   std::vector<msg::RotorCmd> applied;   // the commands of the step before
   std::vector<bool> held = std::vector<bool>(static_cast<std::size_t>(n), false);   // per UAV: its command is lost (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
@@ -471,6 +478,12 @@ int main(int argc, char** argv) {
         timing["late_commands"] = p->late_commands;
         timing["missing_commands"] = p->missing_commands;
         timing["overruns"] = p->overruns;   // times the loop was > 10 periods behind and resumed from now
+        nlohmann::json stalls = nlohmann::json::array();
+        for (const auto& [step, behind_ns] : p->stalls) {
+          stalls.push_back({{"step", step}, {"t_s", static_cast<double>(step) / ctx.params().control.rate_hz},
+                            {"behind_ms", static_cast<double>(behind_ns) / 1e6}});
+        }
+        timing["stalls"] = stalls;   // the first kStallsKept overruns
         timing["rate_hz"] = ctx.params().control.rate_hz;
       }
       extra["missing_rotor_commands"] = p->missing_commands;

@@ -296,9 +296,18 @@ class PlantLoss(FailsafeCase):
     def test_agents_hold_then_ramp_down_and_resume(self):
         # SIGSTOP, not SIGKILL: the plant is the simulated world (its summary is the record).
         summary, traj, logs = self.fly("fastdds", f"stop:plant@{FAULT_T}+3.5", mode="realtime")
+        fired = self.fired(summary)
+        stalls = summary["timing"]["stalls"]
+        # The stop is the plant's first stall of its length: it resumes 3.5 s behind.
+        self.assertTrue([st for st in stalls if st["behind_ms"] > 3000 and st["t_s"] >= fired], stalls)
         for name in ("agent-1", "agent-2"):
-            lost = events_of(summary, name, "state-lost")
+            lost = [e for e in events_of(summary, name, "state-lost") if e["t_s"] >= fired - PERIOD_S]
             self.assertEqual(len(lost), 1, summary["failsafe_events"])
+            # Before the stop, a loss is allowed only where the plant's own record shows that the
+            # world itself stood still that long (the machine stopped the whole chain).
+            for e in events_of(summary, name, "state-lost"):
+                if e["t_s"] < fired - PERIOD_S:
+                    self.assertTrue(self.stall_explains(stalls, e), (e, stalls))
             ms = int(re.search(r"no plant state for (\d+) ms", lost[0]["reason"]).group(1))
             self.assertGreaterEqual(ms, 50)
             self.assertLess(ms, 200)
@@ -308,8 +317,15 @@ class PlantLoss(FailsafeCase):
         # plant was stopped queue in its socket buffer, which overflows in 3.5 s, and the agents
         # answer the first fresh states at once. The agents' side is in their logs above.
         self.assert_no_crash(summary)
-        noticed = [e["reason"] for e in events_of(summary, to="state-lost")]
-        print(f"{self.vendor} plant stopped 3.5 s: {noticed}")
+        noticed = [e["reason"] for e in events_of(summary, to="state-lost") if e["t_s"] >= fired - PERIOD_S]
+        print(f"{self.vendor} plant stopped 3.5 s: {noticed}; the plant's stalls: {stalls}")
+
+    @staticmethod
+    def stall_explains(stalls, event):
+        """A stall of at least the agent's state timeout that the plant resumed from within 5
+        steps of the agent's loss."""
+        ms = int(re.search(r"no plant state for (\d+) ms", event["reason"]).group(1))
+        return any(abs(st["step"] - event["step"]) <= 5 and st["behind_ms"] >= ms - 10 for st in stalls)
 
 
 class CorruptEveryTopic(FailsafeCase):
