@@ -8,9 +8,10 @@ file(GLOB TANDEM_IDLGEN_SCRIPTS CONFIGURE_DEPENDS ${TANDEM_IDLGEN_DIR}/*.py)
 set(TANDEM_IDLGEN_SCRIPTS ${TANDEM_IDLGEN_SCRIPTS} CACHE INTERNAL "")
 
 set(msg_header ${CMAKE_CURRENT_BINARY_DIR}/include/tandem/msg/messages.hpp)
+set(enums_header ${CMAKE_CURRENT_BINARY_DIR}/include/tandem/msg/enums.hpp)
 add_custom_command(
-  OUTPUT ${msg_header}
-  COMMAND ${Python3_EXECUTABLE} ${TANDEM_IDLGEN_DIR}/emit_app.py --out ${msg_header} ${TANDEM_IDL_FILES}
+  OUTPUT ${msg_header} ${enums_header}
+  COMMAND ${Python3_EXECUTABLE} ${TANDEM_IDLGEN_DIR}/emit_app.py --out ${msg_header} --enums-out ${enums_header} ${TANDEM_IDL_FILES}
   DEPENDS ${TANDEM_IDL_FILES} ${TANDEM_IDLGEN_SCRIPTS}
   COMMENT "Generating tandem/msg/messages.hpp from the IDL")
 # The IDL text itself, for what carries it on: a recording's schemas and metadata, so that a
@@ -21,7 +22,7 @@ add_custom_command(
   COMMAND ${Python3_EXECUTABLE} ${TANDEM_IDLGEN_DIR}/emit_idl_text.py --out ${idl_text_header} ${TANDEM_IDL_FILES}
   DEPENDS ${TANDEM_IDL_FILES} ${TANDEM_IDLGEN_DIR}/emit_idl_text.py
   COMMENT "Generating tandem/msg/idl_text.hpp from the IDL")
-add_custom_target(tandem_msgs_gen DEPENDS ${msg_header} ${idl_text_header})
+add_custom_target(tandem_msgs_gen DEPENDS ${msg_header} ${enums_header} ${idl_text_header})
 add_library(tandem_msgs INTERFACE)
 add_dependencies(tandem_msgs tandem_msgs_gen)
 target_include_directories(tandem_msgs INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/include)

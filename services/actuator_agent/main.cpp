@@ -144,7 +144,7 @@ struct Agent {
   }
 
   void report() {
-    for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+    for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t);
   }
   void publish(msg::RotorCmd c) { out.publish(c); }
 

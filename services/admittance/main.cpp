@@ -98,7 +98,7 @@ struct Admittance {
     state_out.publish(st);
   }
   void report() {
-    for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+    for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t);
   }
 
   void restore_tare(const msg::BridgeState& tare) {

@@ -216,8 +216,7 @@ struct Plant {
         }
         if (last[i]) rotor_live[i].saw(std::min<long long>(k, last[i]->header.step));
         if (const auto t = rotor_live[i].evaluate(k)) {
-          ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
-                                t->now_live ? "normal" : "hold-command", t->reason);
+          ctx.report_transition(chain::hold_command_transition(k, i + 1, *t));
         }
         held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
         // A missing rotor command holds that UAV's last command.
@@ -314,8 +313,7 @@ struct Plant {
       }
       for (int i = 0; i < n; ++i) {
         if (const auto t = rotor_live[i].evaluate(k)) {
-          ctx.report_transition(k, topics::rotor_cmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
-                                t->now_live ? "normal" : "hold-command", t->reason);
+          ctx.report_transition(chain::hold_command_transition(k, i + 1, *t));
         }
         held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
       }

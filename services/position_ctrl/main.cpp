@@ -94,11 +94,11 @@ struct Position {
     wrenches.drop_before(k + 1);
     const auto selected = reference_fs.select(k, of_step ? &*of_step : nullptr, latest_reference ? &*latest_reference : nullptr,
                                               wrench ? &*wrench : nullptr);
-    for (const chain::Transition& t : reference_fs.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+    for (const chain::Transition& t : reference_fs.transitions().take()) ctx.report_transition(t);
     if (!selected) return;   // nothing to track yet
     // A lost agent: the reference comes to rest, descends and lands (chain::LostUavLanding).
     const msg::Reference r = lost_uav.step(*selected, *latest_state);
-    for (const chain::Transition& t : lost_uav.transitions().take()) ctx.report_transition(t.step, t.input, t.from, t.to, t.reason);
+    for (const chain::Transition& t : lost_uav.transitions().take()) ctx.report_transition(t);
     // Hot standby: a backup continues from the primary's state after the previous step, and in
     // lockstep publishes only the steps whose state is the primary's (chain::StandbySync).
     bool in_step = true;

@@ -115,7 +115,7 @@ class LivePush(unittest.TestCase):
                     print(f"tandem down: {down.stdout}\n{down.stderr}")
         # The terminal showed the push while the key was held.
         self.assertTrue(pane, "the status line never showed the 4 N push")
-        self.assertRegex(pane, r"position \[ *-?\d+\.\d{3} +-?\d+\.\d{3} +1\.\d{3}\] m \| chain, interactive")
+        self.assertRegex(pane, r"position \[ *-?\d+\.\d{3} +-?\d+\.\d{3} +1\.\d{3}\] m \| normal, interactive")
         # The client: clientPublish offered, its pushes sent, each bad request answered.
         self.assertIn("clientPublish", fox["server_info"]["capabilities"])
         self.assertIn("json", fox["server_info"]["supportedEncodings"])

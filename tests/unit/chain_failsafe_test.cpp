@@ -59,7 +59,7 @@ TEST(AgentFailsafe, LosesAndHandsBackTheAllocation) {
   EXPECT_EQ(local->mode, static_cast<std::uint8_t>(chain::RotorMode::emergency));
   auto t = agent.transitions().take();
   ASSERT_EQ(t.size(), 1u);
-  EXPECT_EQ(t[0].to, "emergency");
+  EXPECT_EQ(tandem::msg::to_string(t[0].to), "emergency");
   EXPECT_EQ(t[0].step, 20 + stale - 1);
   // The allocation returns: after handback_fresh_inputs fresh steps, the blend.
   int fresh = 0;
@@ -128,9 +128,9 @@ TEST(AgentFailsafe, AgentsJoinOneLocalControllerAndHandBackTogether) {
   const int stale = p.control.failsafe.stale_after_periods;
   ASSERT_FALSE(events[0].empty());
   ASSERT_FALSE(events[1].empty());
-  EXPECT_EQ(events[0][0].to, "emergency");
+  EXPECT_EQ(tandem::msg::to_string(events[0][0].to), "emergency");
   EXPECT_EQ(events[0][0].step, lost_from + stale - 1);
-  EXPECT_EQ(events[1][0].to, "ready");
+  EXPECT_EQ(tandem::msg::to_string(events[1][0].to), "ready");
   EXPECT_EQ(events[1][0].step, lost_from + stale) << "joined at the next state";
   EXPECT_NE(events[1][0].reason.find("UAV 1 flies its local controller"), std::string::npos) << events[1][0].reason;
   ASSERT_TRUE(anchor.has_value());
@@ -140,7 +140,7 @@ TEST(AgentFailsafe, AgentsJoinOneLocalControllerAndHandBackTogether) {
   std::vector<long long> handback(2, -1);
   for (int i = 0; i < 2; ++i) {
     for (const auto& t : events[static_cast<std::size_t>(i)]) {
-      if (t.to == "handback") handback[static_cast<std::size_t>(i)] = t.step;
+      if (tandem::msg::to_string(t.to) == "handback") handback[static_cast<std::size_t>(i)] = t.step;
     }
     EXPECT_EQ(agents[static_cast<std::size_t>(i)].mode(), chain::AgentMode::normal);
     EXPECT_FALSE(agents[static_cast<std::size_t>(i)].local_slice().has_value()) << "disengaged once all were back";
@@ -191,7 +191,7 @@ TEST(ReferenceFailsafe, CoastsAndBlendsBack) {
   EXPECT_LT(last_v, 0.01);
   const auto t = fs.transitions().take();
   ASSERT_EQ(t.size(), 1u);
-  EXPECT_EQ(t[0].to, "follow-person");
+  EXPECT_EQ(tandem::msg::to_string(t[0].to), "follow-person");
 }
 
 // In process: a killed position controller is noticed by both agents within the stale
@@ -213,7 +213,7 @@ TEST(SimulateFaults, KilledPositionControllerLandsOnTheLocalController) {
   EXPECT_LE(*s.touchdown_speed_mps, 0.5);
   int engaged = 0;
   for (const auto& e : run.events) {
-    if (e.transition.to == "emergency") {
+    if (tandem::msg::to_string(e.transition.to) == "emergency") {
       ++engaged;
       EXPECT_EQ(e.transition.step, 27000 + p.control.failsafe.stale_after_periods - 1) << e.service;
     }

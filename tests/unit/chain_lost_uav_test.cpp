@@ -55,8 +55,8 @@ TEST(LostUavLanding, AHeldUavDescendsAtTheFailsafeSpeedAndLands) {
   const auto t = landing.transitions().take();
   ASSERT_EQ(t.size(), 1u);
   EXPECT_EQ(t[0].step, 0);
-  EXPECT_EQ(t[0].from, "normal");
-  EXPECT_EQ(t[0].to, "land-lost-uav");
+  EXPECT_EQ(tandem::msg::to_string(t[0].from), "normal");
+  EXPECT_EQ(tandem::msg::to_string(t[0].to), "land-lost-uav");
   EXPECT_NE(t[0].reason.find("uav 1"), std::string::npos) << t[0].reason;
   // After 3 s: at the descent speed (reached over 1 s), 2.5 s worth of it below 1.5 m.
   EXPECT_NEAR(r.velocity_mps[2], -v, 1e-9);
@@ -123,7 +123,7 @@ TEST(LostUavLanding, AHeldThrustFarFromItsHoverShareComesToRestInsteadOfFollowin
   }
   const auto t = landing.transitions().take();
   ASSERT_EQ(t.size(), 1u);
-  EXPECT_EQ(t[0].to, "land-lost-uav-at-rest");
+  EXPECT_EQ(tandem::msg::to_string(t[0].to), "land-lost-uav-at-rest");
   EXPECT_NE(t[0].reason.find("come to rest"), std::string::npos) << t[0].reason;
   // The reference came to rest near where it engaged (from 1 m/s, with the admittance's
   // M / C: about 0.6 m), not 3 m further with the push.
@@ -141,8 +141,8 @@ TEST(LostUavLanding, ItHandsBackWhenNoUavIsHeldAnyMore) {
   msg::Reference r = landing.step(hover_reference(k), hovering(k, false));
   const auto t = landing.transitions().take();
   ASSERT_EQ(t.size(), 1u);
-  EXPECT_EQ(t[0].from, "land-lost-uav");
-  EXPECT_EQ(t[0].to, "normal");
+  EXPECT_EQ(tandem::msg::to_string(t[0].from), "land-lost-uav");
+  EXPECT_EQ(tandem::msg::to_string(t[0].to), "normal");
   // The first blended reference is still (nearly) the landing's: no step.
   EXPECT_LT(r.position_m[2], 1.5 - 0.3);
   double previous = r.position_m[2];

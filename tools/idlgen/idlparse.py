@@ -1,5 +1,5 @@
 """A parser for the small IDL subset Tandem uses (modules, @final structs, @key members,
-primitive types, strings, nested structs, fixed-size arrays, #include).
+primitive types, strings, nested structs, fixed-size arrays, enums, #include).
 
 The parsed model is the one description every generator works from: the project's own
 message structs (emit_app.py) and each vendor's conversion code (emit_fastdds.py,
@@ -68,6 +68,44 @@ class Struct:
         return any(f.key for f in self.fields)
 
 
+@dataclasses.dataclass
+class Enum:
+    """An IDL enum. Its enumerators share a prefix (IDL puts them in the enclosing module's
+    scope, so two enums of a module cannot both have NORMAL): ROTOR_NORMAL, ROTOR_HOLD.
+    Without it, `names` are what the project writes: "normal", "ramp-down"."""
+    module: list[str]
+    name: str
+    enumerators: list[str]
+    source: str
+
+    @property
+    def scoped(self) -> str:
+        return "::".join(self.module + [self.name])
+
+    @property
+    def prefix(self) -> str:
+        if len(self.enumerators) < 2:
+            return ""
+        common = os.path.commonprefix(self.enumerators)
+        return common[:common.rfind("_") + 1]
+
+    @property
+    def identifiers(self) -> list[str]:
+        """The enumerators without their prefix, lower case: C++ and Python names."""
+        return [e[len(self.prefix):].lower() for e in self.enumerators]
+
+    @property
+    def names(self) -> list[str]:
+        """The text form, as reported in messages, records and logs ("state-lost")."""
+        return [i.replace("_", "-") for i in self.identifiers]
+
+    def value(self, name: str) -> int:
+        """The ordinal of a text name; KeyError if it is none of them."""
+        if name not in self.names:
+            raise KeyError(f"{name!r} is not a {self.scoped}: expected one of {', '.join(self.names)}")
+        return self.names.index(name)
+
+
 class IdlError(Exception):
     pass
 
@@ -82,8 +120,27 @@ def _strip_comments(text: str) -> str:
 
 def parse_files(paths: list[str]) -> list[Struct]:
     """Parse the given IDL files (and what they #include) into structs, in dependency order."""
+    return parse_model(paths)[0]
+
+
+def parse_enums(paths: list[str]) -> list[Enum]:
+    """The enums of the given IDL files (and what they #include), in declaration order."""
+    return parse_model(paths)[1]
+
+
+def enum_by_name(enums: list[Enum], name: str) -> Enum:
+    """The enum called `name` (unscoped, "RotorMode") or `scoped` ("tandem::RotorMode")."""
+    for e in enums:
+        if name in (e.name, e.scoped):
+            return e
+    raise KeyError(name)
+
+
+def parse_model(paths: list[str]) -> tuple[list[Struct], list[Enum]]:
+    """Structs (in dependency order) and enums of the given IDL files and their #includes."""
     seen: set[str] = set()
     structs: list[Struct] = []
+    enums: list[Enum] = []
 
     def parse_one(path: str) -> None:
         path = os.path.abspath(path)
@@ -95,14 +152,17 @@ def parse_files(paths: list[str]) -> list[Struct]:
         for inc in re.findall(r'^\s*#include\s+"([^"]+)"', text, flags=re.M):
             parse_one(os.path.join(os.path.dirname(path), inc))
         text = re.sub(r"^\s*#[^\n]*", "", text, flags=re.M)
-        structs.extend(_parse_text(_strip_comments(text), path, structs))
+        new_structs, new_enums = _parse_text(_strip_comments(text), path, structs, enums)
+        structs.extend(new_structs)
+        enums.extend(new_enums)
 
     for p in paths:
         parse_one(p)
-    return structs
+    return structs, enums
 
 
-def _parse_text(text: str, source: str, known: list[Struct]) -> list[Struct]:
+def _parse_text(text: str, source: str, known: list[Struct],
+                known_enums: list[Enum]) -> tuple[list[Struct], list[Enum]]:
     tokens = []
     pos = 0
     text = text.rstrip()
@@ -113,6 +173,8 @@ def _parse_text(text: str, source: str, known: list[Struct]) -> list[Struct]:
         tokens.append(next(g for g in m.groups() if g is not None))
         pos = m.end()
     out: list[Struct] = []
+    out_enums: list[Enum] = []
+    enumerators_seen = {(tuple(e.module), n) for e in known_enums for n in e.enumerators}
     module: list[str] = []
     i = 0
     annotations: list[str] = []
@@ -141,6 +203,27 @@ def _parse_text(text: str, source: str, known: list[Struct]) -> list[Struct]:
         elif t.startswith("@"):
             annotations.append(t)
             i += 1
+        elif t == "enum":
+            name = tokens[i + 1]
+            if tokens[i + 2] != "{":
+                raise IdlError(f"{source}: expected '{{' after enum {name}")
+            i += 3
+            enumerators: list[str] = []
+            while tokens[i] != "}":
+                if tokens[i] == ",":
+                    i += 1
+                    continue
+                if (tuple(module), tokens[i]) in enumerators_seen:
+                    raise IdlError(f"{source}: enumerator {tokens[i]} of enum {name} is declared twice "
+                                   f"in module {'::'.join(module)}")
+                enumerators_seen.add((tuple(module), tokens[i]))
+                enumerators.append(tokens[i])
+                i += 1
+            i += 2  # "};"
+            if not enumerators:
+                raise IdlError(f"{source}: enum {name} has no enumerators")
+            out_enums.append(Enum(list(module), name, enumerators, source))
+            annotations = []
         elif t == "struct":
             name = tokens[i + 1]
             if tokens[i + 2] != "{":
@@ -180,7 +263,7 @@ def _parse_text(text: str, source: str, known: list[Struct]) -> list[Struct]:
             annotations = []
         else:
             raise IdlError(f"{source}: unexpected token {t!r}")
-    return out
+    return out, out_enums
 
 
 def struct_by_name(structs: list[Struct], scoped: str) -> Struct:
@@ -191,5 +274,8 @@ def struct_by_name(structs: list[Struct], scoped: str) -> Struct:
 
 
 if __name__ == "__main__":
-    for s in parse_files(sys.argv[1:]):
+    model_structs, model_enums = parse_model(sys.argv[1:])
+    for s in model_structs:
         print(s.scoped, [(f.name, f.idl_type, f.array, f.key) for f in s.fields])
+    for e in model_enums:
+        print(e.scoped, e.names)

@@ -14,15 +14,9 @@ namespace tandem::monitor {
 
 namespace {
 
-const char* state_text(uint8_t state) {
-  switch (static_cast<runtime::ServiceState>(state)) {
-    case runtime::ServiceState::starting: return "starting";
-    case runtime::ServiceState::ready: return "ready";
-    case runtime::ServiceState::running: return "running";
-    case runtime::ServiceState::degraded: return "degraded";
-    case runtime::ServiceState::stopping: return "stopping";
-  }
-  return "unknown";
+std::string state_text(uint8_t state) {
+  const auto known = msg::enum_from_value<msg::ServiceState>(state);
+  return known ? std::string(msg::to_string(*known)) : "unknown (" + std::to_string(state) + ")";
 }
 
 struct Row {

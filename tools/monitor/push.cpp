@@ -41,14 +41,11 @@ class RawTerminal {
   bool active_ = false;
 };
 
-const char* phase_name(int phase) {
-  static const char* names[] = {"ground", "takeoff", "interactive", "landing", "landed"};
-  return phase >= 0 && phase < 5 ? names[phase] : "?";
-}
-
-const char* mode_name(int mode) {
-  static const char* names[] = {"chain", "emergency", "hold", "ramp-down", "hand-back", "ready"};
-  return mode >= 0 && mode < 6 ? names[mode] : "?";
+// The IDL's names of a uint8 field's enum value ("?" for a value that is none).
+template <class E>
+std::string name_of(std::uint8_t value) {
+  const auto known = msg::enum_from_value<E>(value);
+  return known ? std::string(msg::to_string(*known)) : "?";
 }
 
 }  // namespace
@@ -122,7 +119,8 @@ int run_push(Session& session, const Options&, const PushOptions& options) {
       if (state) {
         std::snprintf(line, sizeof line, "force [%5.1f %5.1f %5.1f] N (set %.1f N) | position [%6.3f %6.3f %6.3f] m | %s, %s | %s",
                       f[0], f[1], f[2], held.magnitude_n(), state->position_m[0], state->position_m[1], state->position_m[2],
-                      mode_name(state->control_mode), reference ? phase_name(reference->phase) : "no reference", taken);
+                      name_of<msg::RotorMode>(state->control_mode).c_str(),
+                      reference ? name_of<msg::MissionPhase>(reference->phase).c_str() : "no reference", taken);
       } else {
         std::snprintf(line, sizeof line, "force [%5.1f %5.1f %5.1f] N (set %.1f N) | waiting for tandem/state on domain %d",
                       f[0], f[1], f[2], held.magnitude_n(), session.domain());

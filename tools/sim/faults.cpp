@@ -92,7 +92,7 @@ nlohmann::json fault_records(const InProcessFaults& faults, const chain::Simulat
     r["detected_t_s"] = nullptr;
     r["detection_latency_s"] = nullptr;
     for (const chain::FailsafeEvent& e : run.events) {
-      if (e.transition.step >= from && e.transition.to != "normal") {
+      if (e.transition.step >= from && e.transition.to != chain::FailsafeMode::normal) {
         r["detected_t_s"] = e.transition.step * dt_s;
         r["detected_by"] = e.service;
         r["detection_latency_s"] = (e.transition.step - from) * dt_s;

@@ -93,7 +93,8 @@ int main(int argc, char** argv) {
     const double dt = params.control.dt_s();
     for (const auto& e : run.events) {
       summary["failsafe_events"].push_back(tandem::runtime::failsafe_event_json(
-          e.service, e.transition.step, dt, e.transition.input, e.transition.from, e.transition.to, e.transition.reason));
+          e.service, e.transition.step, dt, e.transition.input, std::string(tandem::msg::to_string(e.transition.from)),
+          std::string(tandem::msg::to_string(e.transition.to)), e.transition.reason));
     }
     summary["samples_rejected"] = run.rejected;
     summary["faults"] = tandem::sim::fault_records(faults, run, dt);

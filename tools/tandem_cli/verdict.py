@@ -25,25 +25,29 @@ Pure functions of plain data, so that tests can feed synthetic flights."""
 import csv
 import math
 
+from . import idl
+
 MAX_TILT_DEG = 30.0
 MAX_TOUCHDOWN_MPS = 0.5
 MAX_DEVIATION_M = 1.0
 MAX_ERROR_M = 1.0
 GROUND_Z_M = 0.005  # at or below: on the ground (the plant rests the payload at z = 0)
 AIRBORNE_Z_M = 0.05  # above: has taken off
-# Mission phases (common/control/include/tandem/control/reference_generator.hpp).
-PHASE_INTERACTIVE = 2
-PHASE_LANDING = 3
+# Mission phases (idl/tandem/common.idl, MissionPhase).
+PHASE_INTERACTIVE = idl.value("MissionPhase", "interactive")
+PHASE_LANDING = idl.value("MissionPhase", "landing")
 # The last trajectory row may be up to one 100 Hz row before the end.
 END_TOLERANCE_S = 0.02
 # Failsafe states that follow the person (docs/failsafe.md): the agents' local controller
 # (engaged, and handing back), the position controller's coast and its landing around a lost
 # UAV, and the admittance reading the sensors itself. The others hold.
-FOLLOWING = frozenset({"emergency", "ready", "handback", "follow-person", "read-sensors",
-                       "land-lost-uav"})
+# The names are the IDL's FailsafeMode, checked against it.
+FOLLOWING = idl.names("FailsafeMode", "emergency", "ready", "handback", "follow-person", "read-sensors",
+                      "land-lost-uav")
 # Failsafe states that fly no path of their own: the plant's hold-command keeps a lost agent's
 # rotors at their last command; the path is that of the stage that answers it (land-lost-uav).
-PATH_NEUTRAL = frozenset({"hold-command"})
+PATH_NEUTRAL = idl.names("FailsafeMode", "hold-command")
+NORMAL = idl.names("FailsafeMode", "normal")
 
 REQUIRED = ("t_s", "x_m", "y_m", "z_m", "vz_mps", "phi_rad", "theta_rad", "x_ref_m", "y_ref_m",
             "z_ref_m", "phase", "control_mode")
@@ -89,7 +93,7 @@ def failsafe_periods(summary):
         if service in current:
             start, previous = current.pop(service)
             periods.append((start, event["t_s"], previous))
-        if state != "normal":
+        if state not in NORMAL:
             current[service] = (event["t_s"], state)
     periods += [(start, math.inf, state) for start, state in current.values()]
     return periods
@@ -129,7 +133,7 @@ def failsafe_intervals(columns, summary):
     spans = []
     for event in events:
         service = str(event.get("service", "?"))
-        if str(event.get("to", "")) == "normal":
+        if str(event.get("to", "")) in NORMAL:
             if service in open_since:
                 spans.append((open_since.pop(service), event["t_s"]))
         else:

@@ -37,15 +37,10 @@ InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
   return InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1, latch);
 }
 
-const char* to_string(AgentMode mode) {
-  switch (mode) {
-    case AgentMode::normal: return "normal";
-    case AgentMode::emergency: return "emergency";
-    case AgentMode::ready: return "ready";
-    case AgentMode::handback: return "handback";
-    case AgentMode::state_lost: return "state-lost";
-  }
-  return "?";
+Transition hold_command_transition(long long step, int uav_id, const LivenessTransition& t) {
+  const auto [from, to] = t.now_live ? std::pair(FailsafeMode::hold_command, FailsafeMode::normal)
+                                     : std::pair(FailsafeMode::normal, FailsafeMode::hold_command);
+  return {step, kRotorCmd + " uav " + std::to_string(uav_id), from, to, t.reason};
 }
 
 // ---------------------------------------------------------------- agent
@@ -61,7 +56,7 @@ AgentFailsafe::AgentFailsafe(const control::Params& params, int uav_id, bool rea
 
 void AgentFailsafe::transition(long long step, AgentMode to, const std::string& input, const std::string& reason) {
   if (to == mode_) return;
-  transitions_.add({step, input, to_string(mode_), to_string(to), reason});
+  transitions_.add({step, input, mode_, to, reason});
   mode_ = to;
 }
 
@@ -189,8 +184,8 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
   wrench = wrench_.at(step, wrench);
   if (const auto t = live_.evaluate(step)) {
     if (!t->now_live) {
-      transitions_.add({step, kReference, mode_, "follow-person", t->reason});
-      mode_ = "follow-person";
+      transitions_.add({step, kReference, mode_, FailsafeMode::follow_person, t->reason});
+      mode_ = FailsafeMode::follow_person;
     }
     returned_reason_ = t->reason;
   }
@@ -239,15 +234,16 @@ std::optional<msg::Reference> ReferenceFailsafe::select(long long step, const ms
   if (from_admittance && coasting_) {
     coasting_ = false;
     coast_.hand_back();
-    transitions_.add({step, kReference, mode_, "handback", returned_reason_.empty() ? "the reference returned" : returned_reason_});
-    mode_ = "handback";
+    transitions_.add({step, kReference, mode_, FailsafeMode::handback,
+                      returned_reason_.empty() ? "the reference returned" : returned_reason_});
+    mode_ = FailsafeMode::handback;
   }
   if (from_admittance) {
     r = coast_.blend(r, step);
     landed_ = false;
-    if (mode_ == "handback" && !coast_.handing_back()) {
-      transitions_.add({step, kReference, mode_, "normal", "blend complete"});
-      mode_ = "normal";
+    if (mode_ == FailsafeMode::handback && !coast_.handing_back()) {
+      transitions_.add({step, kReference, mode_, FailsafeMode::normal, "blend complete"});
+      mode_ = FailsafeMode::normal;
     }
   }
   returned_reason_.clear();
@@ -266,8 +262,9 @@ void AdmittanceFailsafe::observe(const std::vector<msg::FtRaw>& readings, const 
 
 void AdmittanceFailsafe::evaluate(long long step) {
   if (const auto t = live_.evaluate(step)) {
-    if (!t->now_live) lost_as_ = sensors_.tared() ? "read-sensors" : "zero-force";
-    transitions_.add({step, kHumanWrench, t->now_live ? lost_as_ : "normal", t->now_live ? "normal" : lost_as_, t->reason});
+    if (!t->now_live) lost_as_ = sensors_.tared() ? FailsafeMode::read_sensors : FailsafeMode::zero_force;
+    const auto [from, to] = t->now_live ? std::pair(lost_as_, FailsafeMode::normal) : std::pair(FailsafeMode::normal, lost_as_);
+    transitions_.add({step, kHumanWrench, from, to, t->reason});
   }
 }
 
@@ -341,8 +338,7 @@ std::vector<msg::RotorCmd> CommandHold::apply(long long step, const std::vector<
     }
     if (last_[i]) live_[i].saw(std::min<long long>(step, last_[i]->header.step));
     if (const auto t = live_[i].evaluate(step)) {
-      transitions_.add({step, kRotorCmd + " uav " + std::to_string(i + 1), t->now_live ? "hold-command" : "normal",
-                        t->now_live ? "normal" : "hold-command", t->reason});
+      transitions_.add(hold_command_transition(step, static_cast<int>(i) + 1, *t));
     }
     // A missing rotor command holds that UAV's last command.
     cmds[i] = last_[i].value_or(msg::RotorCmd{});

@@ -90,7 +90,8 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
       offset_[2][a] = last_.accel_mps2[a] - reference.accel_mps2[a];
     }
     blend_step_ = 0;
-    transitions_.add({k, "tandem/state", state_name(), "normal", "no UAV flies a held command: the person's reference, blended in"});
+    transitions_.add({k, "tandem/state", landing_mode(), FailsafeMode::normal,
+                      "no UAV flies a held command: the person's reference, blended in"});
     return step(reference, state);
   }
   if (!engaged_step_) {
@@ -109,7 +110,7 @@ msg::Reference LostUavLanding::step(const msg::Reference& reference, const msg::
     std::snprintf(reason, sizeof reason, "%s flies a held command (agent lost): %s, descend at %.2f m/s and land",
                   held_uav_names(state).c_str(), follows_person_ ? "follow the person" : "come to rest (held thrust far from its hover share)",
                   descent_mps_);
-    transitions_.add({k, "tandem/state", "normal", state_name(), reason});
+    transitions_.add({k, "tandem/state", FailsafeMode::normal, landing_mode(), reason});
   }
   // Horizontally the person still guides the payload: the reference is the person's (the
   // admittance's, which goes on integrating the push). A compliant axis follows it as a

@@ -128,24 +128,23 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   heartbeat_thread_ = std::thread([this] { heartbeat_loop(); });
 }
 
-void ServiceContext::report_transition(long long step, const std::string& input, const std::string& from,
-                                       const std::string& to, const std::string& reason) {
+void ServiceContext::report_transition(const chain::Transition& t) {
   msg::FailsafeStatus st;
   st.service = name_;
-  st.header.step = step;
+  st.header.step = t.step;
   st.header.stamp_ns = wall_clock_ns();
-  st.t_s = static_cast<double>(step) * params_.control.dt_s();
-  st.input = input;
-  st.from_mode = from;
-  st.to_mode = to;
-  st.reason = reason;
+  st.t_s = static_cast<double>(t.step) * params_.control.dt_s();
+  st.input = t.input;
+  st.from_mode = msg::to_string(t.from);
+  st.to_mode = msg::to_string(t.to);
+  st.reason = t.reason;
   {
     std::lock_guard lock(status_mutex_);
     st.header.seq = ++status_seq_;
     status_writer_->write(st);
   }
-  set_mode_text(to);
-  logger_->warn("failsafe at t={:.3f} s: {} -> {} ({} {})", st.t_s, from, to, input, reason);
+  set_mode_text(st.to_mode);
+  logger_->warn("failsafe at t={:.3f} s: {} -> {} ({} {})", st.t_s, st.from_mode, st.to_mode, st.input, st.reason);
 }
 
 ServiceContext::~ServiceContext() {

@@ -13,31 +13,14 @@
 #include "tandem/chain/emergency.hpp"
 #include "tandem/chain/liveness.hpp"
 #include "tandem/chain/stages.hpp"
+#include "tandem/chain/transition.hpp"
 #include "tandem/control/watchdog.hpp"
 
 namespace tandem::chain {
 
-/// One failsafe transition, as the consumer that made it reports it (msg::FailsafeStatus).
-struct Transition {
-  long long step = 0;
-  std::string input;   // the topic whose loss or return caused it
-  std::string from, to, reason;
-};
-
-/// Collects a consumer's transitions until its caller reports them.
-class TransitionLog {
- public:
-  void add(Transition t) { pending_.push_back(std::move(t)); }
-  /// The transitions since the last call, oldest first.
-  std::vector<Transition> take() {
-    std::vector<Transition> out;
-    out.swap(pending_);
-    return out;
-  }
-
- private:
-  std::vector<Transition> pending_;
-};
+/// The plant's hold-command transition of UAV `uav_id`: its rotor commands lost (t.now_live
+/// false) or back.
+Transition hold_command_transition(long long step, int uav_id, const LivenessTransition& t);
 
 /// Freshness of one input as the failsafe rules count it: lost after `stale_after_periods`
 /// (realtime: at least `realtime_min_stale_ms`), handed back after `handback_fresh_inputs`
@@ -65,9 +48,9 @@ class FollowedWrench {
   InputLiveness live_;
 };
 
-/// Rotor command modes (RotorCmd.mode) of an agent and the plant's state's control_mode.
-enum class AgentMode { normal, emergency, ready, handback, state_lost };
-const char* to_string(AgentMode mode);
+/// An agent's failsafe states: normal, emergency, ready, handback, state_lost of the IDL's
+/// FailsafeMode.
+using AgentMode = FailsafeMode;
 
 /// An actuator agent's failsafe (docs/failsafe.md): its slice of the allocation through the
 /// mixer; a stale allocation (position controller, attitude controller or allocator lost) or a
@@ -170,7 +153,7 @@ class ReferenceFailsafe {
   GuidedDescent descent_;
   long long coast_start_ = 0;
   bool coasting_ = false, landed_ = false;
-  std::string mode_ = "normal";    // normal, follow-person or handback (as reported)
+  FailsafeMode mode_ = FailsafeMode::normal;    // normal, follow_person or handback
   std::string returned_reason_;    // why the reference counts as back, this step
   TransitionLog transitions_;
 };
@@ -212,7 +195,7 @@ class AdmittanceFailsafe {
   ForceBridgeStage sensors_;
   std::optional<msg::HumanWrench> sensed_;   // its own estimate, of the newest observed step
   InputLiveness live_;
-  std::string lost_as_ = "zero-force";        // the failsafe the loss engaged
+  FailsafeMode lost_as_ = FailsafeMode::zero_force;   // the failsafe the loss engaged
   long long stale_after_;                     // periods: a gap this long in its own clock re-anchors
   long long done_step_ = -1;
   bool resumed_ = false;

@@ -40,7 +40,7 @@ class LostUavLanding {
   bool engaged() const { return engaged_step_.has_value(); }
   /// The failsafe's state as reported: "land-lost-uav" (following the person) or
   /// "land-lost-uav-at-rest" (the reference comes to rest where it engaged).
-  const char* state_name() const { return follows_person_ ? "land-lost-uav" : "land-lost-uav-at-rest"; }
+  FailsafeMode landing_mode() const { return follows_person_ ? FailsafeMode::land_lost_uav : FailsafeMode::land_lost_uav_at_rest; }
   TransitionLog& transitions() { return transitions_; }
 
  private:

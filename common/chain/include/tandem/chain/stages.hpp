@@ -36,11 +36,11 @@ using control::Vec4;
 inline Vec3 to_vec3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
 inline std::array<double, 3> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-/// Rotor command modes (RotorCmd.mode).
+/// Rotor command modes (RotorCmd.mode): the IDL's tandem::RotorMode.
 // handback: blending from the local controller to the chain's allocation (the admittance
 // follows the vehicle until the chain flies alone again); ready: the local controller flies,
 // this agent's allocation is back and it waits for the other agents to hand back together.
-enum class RotorMode : std::uint8_t { normal = 0, emergency = 1, hold = 2, ramp_down = 3, handback = 4, ready = 5 };
+using RotorMode = msg::RotorMode;
 
 /// The state reports a UAV flying a held command (its agent is lost).
 bool any_held(const msg::PlantState& state);

@@ -7,10 +7,12 @@
 #include "tandem/control/admittance.hpp"
 #include "tandem/control/profiles.hpp"
 #include "tandem/control/scenario.hpp"
+#include "tandem/msg/enums.hpp"
 
 namespace tandem::control {
 
-enum class MissionPhase : std::uint8_t { ground = 0, takeoff = 1, interactive = 2, landing = 3, landed = 4 };
+/// The IDL's tandem::MissionPhase (Reference.phase).
+using MissionPhase = msg::MissionPhase;
 
 struct ReferenceState {
   MissionPhase phase = MissionPhase::ground;

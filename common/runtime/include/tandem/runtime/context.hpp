@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "tandem/bus/bus.hpp"
+#include "tandem/chain/transition.hpp"
 #include "tandem/control/params.hpp"
 #include "tandem/control/scenario.hpp"
 #include "tandem/msg/messages.hpp"
@@ -190,8 +191,7 @@ class ServiceContext {
   }
 
   /// Publish a failsafe transition on tandem/status and log it.
-  void report_transition(long long step, const std::string& input, const std::string& from,
-                         const std::string& to, const std::string& reason);
+  void report_transition(const chain::Transition& t);
 
   /// Count and log a rejected sample (also for service-specific checks).
   void reject(const std::string& topic, const std::string& reason);

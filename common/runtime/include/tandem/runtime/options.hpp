@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "tandem/msg/enums.hpp"
+
 namespace tandem::runtime {
 
 /// No peer appeared on an endpoint in time: exit code 3.
@@ -16,8 +18,8 @@ class PeerTimeout : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Heartbeat.state values.
-enum class ServiceState : std::uint8_t { starting = 0, ready = 1, running = 2, degraded = 3, stopping = 4 };
+/// Heartbeat.state values: the IDL's tandem::ServiceState.
+using ServiceState = msg::ServiceState;
 
 int64_t wall_clock_ns();
 
