@@ -12,7 +12,7 @@ base=(build-essential cmake g++ pkg-config git clang-14 libclang-rt-14-dev
       libdart-dev   # the DART world (plant.engine: dart, docs/worlds.md)
       cyclonedds-dev cyclonedds-tools
       python3 python3-yaml python3-numpy python3-matplotlib
-      openssl libssl-dev
+      openssl libssl-dev   # openssl: tandem keystore; libssl-dev: fastrtps-config.cmake asks for OpenSSL
       iproute2 iptables procps
       tmux)   # `tandem push` is tested in a terminal tmux drives
 net=(tshark iptables)

@@ -221,17 +221,17 @@ class Security(unittest.TestCase):
         self.assertTrue(report["readers"]["tandem/allocation/uav2"].startswith("refused:"), report)
 
     def check_refusals(self, vendor: str):
-        # Refused by the vendor's plugins themselves ("DDS Security refused"), explained by Tandem.
-        res = self.service("tandem-allocator", vendor, "expired-cert")
-        self.assertEqual(res.returncode, 2, res.stderr)
-        self.assertIn(f"DDS Security refused the {vendor} participant 'expired-cert'", res.stderr)
-        self.assertIn("identity certificate", res.stderr)
-        self.assertIn("expired on 2021-01-01", res.stderr)
-        res = self.service("tandem-allocator", vendor, "expired-grant")
-        self.assertEqual(res.returncode, 2, res.stderr)
-        self.assertIn(f"DDS Security refused the {vendor} participant 'expired-grant'", res.stderr)
-        self.assertIn("permissions grant", res.stderr)
-        self.assertIn("ended on 2021-01-01", res.stderr)
+        # Refused by the vendor's plugins themselves ("DDS Security refused"); the service names
+        # the keystore check, and the check says why.
+        for name, why in (("expired-cert", "expired on 2021-01-01"), ("expired-grant", "ended on 2021-01-01")):
+            res = self.service("tandem-allocator", vendor, name)
+            self.assertEqual(res.returncode, 2, res.stderr)
+            self.assertIn(f"DDS Security refused the {vendor} participant '{name}'", res.stderr)
+            enclave = str(Path(self.ks) / "enclaves" / name)
+            self.assertIn(f"'tandem keystore check {enclave}' says what is wrong", res.stderr)
+            check = t.run([str(t.SOURCE / "tools" / "tandem"), "keystore", "check", enclave], timeout=60)
+            self.assertEqual(check.returncode, 1, check.stdout + check.stderr)
+            self.assertIn(why, check.stdout)
         res = self.service("tandem-admittance", vendor, "narrow", "--scenario", str(self.scenario))
         self.assertEqual(res.returncode, 2, res.stderr)
         self.assertIn("tandem/reference", res.stderr)

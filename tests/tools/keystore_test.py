@@ -200,5 +200,103 @@ class Keystore(unittest.TestCase):
             self.assertFalse(os.path.exists(os.path.join(out, "logs")), "something was started")
 
 
+class KeystoreCheck(unittest.TestCase):
+    """`tandem keystore check`: what a vendor would refuse, said before a participant exists
+    (the services only name the command; `tandem run --secure` runs it up front)."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="tandem-keystore-check-")
+        cls.ks = os.path.join(cls.tmp.name, "ks")
+        cls.rogue = os.path.join(cls.tmp.name, "rogue")
+        for root in (cls.ks, cls.rogue):
+            res = tandem("keystore", "create", root)
+            assert res.returncode == 0, res.stderr
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def issue(self, name, *args):
+        res = tandem("keystore", "add-service", self.ks, name, "--publishes", "tandem/heartbeat", *args)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        return os.path.join(self.ks, "enclaves", name)
+
+    def test_a_fresh_keystore_is_ok(self):
+        res = tandem("keystore", "check", self.ks)
+        self.assertEqual(res.returncode, 0, res.stdout + res.stderr)
+        self.assertIn(os.path.join(self.ks, "enclaves", "plant") + ": ok", res.stdout)
+
+    def test_expired_certificate_and_grant_are_named_with_their_dates(self):
+        enclave = self.issue("old", "--cert-not-after", "2021-01-01", "--grant-not-after", "2021-06-01")
+        res = tandem("keystore", "check", enclave)
+        self.assertEqual(res.returncode, 1, res.stdout + res.stderr)
+        self.assertIn(f"identity certificate {enclave}/cert.pem expired on 2021-01-01", res.stdout)
+        self.assertIn(f"the permissions grant in {enclave}/permissions.p7s ended on 2021-06-01", res.stdout)
+        self.assertIn("2 problem(s)", res.stderr)
+
+    def test_a_grant_not_yet_valid_is_named(self):
+        enclave = self.issue("later")
+        with open(os.path.join(enclave, "permissions.xml"), encoding="utf-8") as handle:
+            text = handle.read()
+        start = ET.fromstring(text).findtext(".//not_before")
+        text = text.replace(f"<not_before>{start}</not_before>", "<not_before>2999-01-01T00:00:00Z</not_before>")
+        path = os.path.join(enclave, "permissions.xml")
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        signed = openssl("smime", "-sign", "-in", path, "-text", "-out", os.path.join(enclave, "permissions.p7s"),
+                         "-signer", os.path.join(self.ks, "ca.cert.pem"),
+                         "-inkey", os.path.join(self.ks, "private", "ca.key.pem"))
+        self.assertEqual(signed.returncode, 0, signed.stderr)
+        res = tandem("keystore", "check", enclave)
+        self.assertEqual(res.returncode, 1, res.stdout + res.stderr)
+        self.assertIn("is not valid before 2999-01-01T00:00:00Z (validity not_before)", res.stdout)
+
+    def test_another_keystores_identity_and_grant_are_named(self):
+        enclave = self.issue("swapped")
+        for name in ("cert.pem", "permissions.p7s"):
+            with open(os.path.join(self.rogue, "enclaves", "plant", name), "rb") as src:
+                data = src.read()
+            with open(os.path.join(enclave, name), "wb") as dst:
+                dst.write(data)
+        res = tandem("keystore", "check", enclave)
+        self.assertEqual(res.returncode, 1, res.stdout + res.stderr)
+        self.assertIn("cert.pem is not signed by the identity CA identity_ca.cert.pem", res.stdout)
+        self.assertIn("permissions.p7s is not signed by the permissions CA permissions_ca.cert.pem", res.stdout)
+
+    def test_every_file_of_the_layout_is_written_and_a_missing_one_is_named(self):
+        from tandem_cli import keystore
+        layout = keystore.enclave_files()
+        # common/bus/enclave_files.txt: the six files of the builtin plugins.
+        self.assertEqual(sorted(layout), sorted(["identity_ca", "identity_certificate", "private_key",
+                                                 "permissions_ca", "governance", "permissions"]))
+        enclave = self.issue("partial")
+        for name in layout.values():
+            self.assertTrue(os.path.isfile(os.path.join(enclave, name)), name)
+        os.remove(os.path.join(enclave, layout["private_key"]))
+        res = tandem("keystore", "check", enclave)
+        self.assertEqual(res.returncode, 1, res.stdout + res.stderr)
+        self.assertIn(f"{enclave}/key.pem is missing or not readable", res.stdout)
+
+    def test_a_path_that_is_neither_is_a_usage_error(self):
+        res = tandem("keystore", "check", self.tmp.name)
+        self.assertEqual(res.returncode, 2, res.stdout + res.stderr)
+        self.assertIn("expected an enclave directory", res.stderr)
+
+    def test_run_refuses_an_expired_enclave_before_starting_anything(self):
+        ks = os.path.join(self.tmp.name, "expired-plant")
+        res = tandem("keystore", "create", ks)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        res = tandem("keystore", "add-service", ks, "plant", "--cert-not-after", "2021-01-01")
+        self.assertEqual(res.returncode, 0, res.stderr)
+        out = os.path.join(self.tmp.name, "expired-out")
+        scenario = os.path.join(SOURCE_DIR, "scenarios", "hover.yaml")
+        res = tandem("run", "--scenario", scenario, "--out", out, "--secure", ks, "--dds", "cyclonedds")
+        self.assertEqual(res.returncode, 2, res.stdout + res.stderr)
+        self.assertIn("the enclave of 'plant' would be refused", res.stderr)
+        self.assertIn("expired on 2021-01-01", res.stderr)
+        self.assertFalse(os.path.exists(os.path.join(out, "logs")), "something was started")
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

@@ -1,4 +1,4 @@
-"""tandem keystore create DIR / add-service DIR NAME: the files DDS Security needs.
+"""tandem keystore create DIR / add-service DIR NAME / check PATH: the files DDS Security needs.
 
 A keystore holds one CA (ECDSA P-256, made with openssl) that is both the identity CA and the
 permissions CA, one signed governance document for every domain, and one enclave per service:
@@ -14,7 +14,13 @@ permissions CA, one signed governance document for every domain, and one enclave
 
 The grants are derived from the compose file's x-tandem blocks (publishes, subscribes, and the
 top-level x-tandem.every-service), the description the runner starts the services from; see
-docs/security.md."""
+docs/security.md. The names of the files a participant loads are common/bus/enclave_files.txt,
+which the bus reads too.
+
+`check` says why a vendor would refuse an enclave: an identity certificate out of its validity
+or not signed by the identity CA, a permissions grant out of its validity, a document not
+signed by the permissions CA. `tandem run --secure` runs it on every enclave before it starts
+anything, and a service that a vendor refused names it."""
 
 import datetime
 import json
@@ -43,7 +49,28 @@ create DIR: a new keystore (CA, governance, one enclave per service of the compo
 add-service DIR NAME: (re)issue the identity and permissions of one service, from its
 x-tandem block in the compose file, or from --publishes/--subscribes for a participant that
 is not a compose service. Re-running add-service on an existing service rotates its key and
-certificate. Everything is signed by the keystore's CA; see docs/security.md."""
+certificate. check PATH: what is wrong with the enclave PATH, or with every enclave of the
+keystore PATH (exit 1 if anything is). Everything is signed by the keystore's CA; see
+docs/security.md."""
+
+ENCLAVE_LAYOUT = os.path.join(paths.REPO_DIR, "common", "bus", "enclave_files.txt")
+
+
+def enclave_files():
+    """{role: file name} of what a participant loads from its enclave, from
+    common/bus/enclave_files.txt (identity_ca, identity_certificate, private_key,
+    permissions_ca, governance, permissions)."""
+    layout = {}
+    with open(ENCLAVE_LAYOUT, encoding="utf-8") as handle:
+        for number, line in enumerate(handle, 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = line.split()
+            if len(parts) != 2:
+                raise KeystoreError(f"{ENCLAVE_LAYOUT}:{number}: {line!r}: expected 'role file-name'")
+            layout[parts[0]] = parts[1]
+    return layout
 
 
 class KeystoreError(TandemError):
@@ -275,10 +302,11 @@ def create(root, days):
 def add_service(root, name, publishes, subscribes, cert_not_after, grant_not_after):
     """Issue (or re-issue: rotate) the enclave of one service."""
     _check_name(name)
+    files = enclave_files()
     enclave = os.path.join(root, "enclaves", name)
     os.makedirs(enclave, exist_ok=True)
-    key = os.path.join(enclave, "key.pem")
-    cert = os.path.join(enclave, "cert.pem")
+    key = os.path.join(enclave, files["private_key"])
+    cert = os.path.join(enclave, files["identity_certificate"])
     # Written beside and renamed over the old ones, so a running service keeps a consistent pair.
     _new_key(key + ".new")
     _sign_identity(root, f"/O={ORGANIZATION}/CN={name}", key + ".new", cert + ".new",
@@ -288,16 +316,19 @@ def add_service(root, name, publishes, subscribes, cert_not_after, grant_not_aft
     xml = os.path.join(enclave, "permissions.xml")
     with open(xml, "w", encoding="utf-8") as handle:
         handle.write(permissions_xml(name, subject, publishes, subscribes, not_before, not_after))
-    _smime_sign(root, xml, os.path.join(enclave, "permissions.p7s"))
+    _smime_sign(root, xml, os.path.join(enclave, files["permissions"]))
     os.replace(key + ".new", key)
     os.replace(cert + ".new", cert)
     with open(os.path.join(enclave, "grant.json"), "w", encoding="utf-8") as handle:
         json.dump({"name": name, "subject": subject, "publishes": publishes,
                    "subscribes": subscribes, "not_after": _iso(not_after)}, handle, indent=2)
         handle.write("\n")
-    _link("../../ca.cert.pem", os.path.join(enclave, "identity_ca.cert.pem"))
-    _link("../../ca.cert.pem", os.path.join(enclave, "permissions_ca.cert.pem"))
-    _link("../../governance.p7s", os.path.join(enclave, "governance.p7s"))
+    _link("../../ca.cert.pem", os.path.join(enclave, files["identity_ca"]))
+    _link("../../ca.cert.pem", os.path.join(enclave, files["permissions_ca"]))
+    _link("../../governance.p7s", os.path.join(enclave, files["governance"]))
+    missing = [n for n in files.values() if not os.path.isfile(os.path.join(enclave, n))]
+    if missing:
+        raise KeystoreError(f"enclave {enclave!r}: {', '.join(missing)} not written")
 
 
 def read_grant(root, name):
@@ -312,15 +343,101 @@ def read_grant(root, name):
         raise UsageError(f"keystore {root!r}: {path} is unreadable: {error}") from None
 
 
+# ------------------------------------------------------------------ diagnosis
+
+
+def _openssl_date(text):
+    """openssl x509's notBefore=/notAfter= date ("Jan  1 00:00:00 2021 GMT") as UTC."""
+    moment = datetime.datetime.strptime(text.strip(), "%b %d %H:%M:%S %Y %Z")
+    return moment.replace(tzinfo=datetime.timezone.utc)
+
+
+def _signed_by(ca, p7s):
+    """True if the clear-signed document p7s verifies against the CA certificate."""
+    result = subprocess.run(["openssl", "smime", "-verify", "-in", p7s, "-CAfile", ca, "-purpose", "any",
+                             "-out", os.devnull], capture_output=True, text=True)
+    return result.returncode == 0
+
+
+def diagnose_enclave(enclave, now=None):
+    """What a vendor would refuse in an enclave directory, one sentence each (empty: nothing
+    found): a missing file, an identity certificate out of its validity or not signed by the
+    identity CA, a permissions grant out of its validity, a document the permissions CA did
+    not sign."""
+    now = now or datetime.datetime.now(datetime.timezone.utc)
+    files = {role: os.path.join(enclave, name) for role, name in enclave_files().items()}
+    missing = [path for path in files.values() if not os.path.isfile(path)]
+    if missing:
+        return [f"{path} is missing or not readable" for path in missing]
+    problems = []
+    cert, ca = files["identity_certificate"], files["identity_ca"]
+    try:
+        dates = dict(line.split("=", 1) for line in
+                     _openssl("x509", "-in", cert, "-noout", "-startdate", "-enddate").splitlines() if "=" in line)
+        not_before, not_after = _openssl_date(dates["notBefore"]), _openssl_date(dates["notAfter"])
+    except (KeystoreError, KeyError, ValueError):
+        return [f"identity certificate {cert} is not a PEM X.509 certificate"]
+    if not_after < now:
+        problems.append(f"identity certificate {cert} expired on {_iso(not_after)}: issue a new one with "
+                        f"'tandem keystore add-service'")
+    if not_before > now:
+        problems.append(f"identity certificate {cert} is not valid before {_iso(not_before)}")
+    verify = subprocess.run(["openssl", "verify", "-no_check_time", "-CAfile", ca, cert],
+                            capture_output=True, text=True)
+    if verify.returncode != 0:
+        problems.append(f"identity certificate {cert} is not signed by the identity CA {os.path.basename(ca)} "
+                        f"(another keystore's certificate?)")
+    grant = files["permissions"]
+    with open(grant, encoding="utf-8", errors="replace") as handle:
+        text = handle.read()
+    for tag, wrong, words in (("not_after", lambda t: t < now, "ended on"),
+                              ("not_before", lambda t: t > now, "is not valid before")):
+        match = re.search(rf"<{tag}>\s*([^<\s]+)\s*</{tag}>", text)
+        if not match:
+            continue
+        try:
+            moment = parse_time(match.group(1), tag)
+        except UsageError:
+            problems.append(f"the permissions grant in {grant} has an unreadable {tag} {match.group(1)!r}")
+            continue
+        if wrong(moment):
+            problem = f"the permissions grant in {grant} {words} {match.group(1)} (validity {tag})"
+            if tag == "not_after":
+                problem += ": issue a new one with 'tandem keystore add-service'"
+            problems.append(problem)
+    for role in ("permissions", "governance"):
+        if not _signed_by(files["permissions_ca"], files[role]):
+            problems.append(f"{files[role]} is not signed by the permissions CA "
+                            f"{os.path.basename(files['permissions_ca'])}")
+    return problems
+
+
+def enclaves_of(path):
+    """The enclave directories `check` looks at: PATH itself if it is an enclave, else every
+    enclave of the keystore PATH."""
+    if os.path.isfile(os.path.join(path, enclave_files()["identity_certificate"])):
+        return [path]
+    root = os.path.join(path, "enclaves")
+    if not os.path.isdir(root):
+        raise UsageError(f"{path!r}: expected an enclave directory (with "
+                         f"{enclave_files()['identity_certificate']}) or a keystore (with enclaves/)")
+    return [os.path.join(root, n) for n in sorted(os.listdir(root)) if os.path.isdir(os.path.join(root, n))]
+
+
 def check_for_run(root, grants):
-    """Refuse up front a keystore that lacks a service or whose grant was made from another
-    description than the compose file (least privilege would otherwise fail mid-start)."""
+    """Refuse up front a keystore that lacks a service, whose grant was made from another
+    description than the compose file (least privilege would otherwise fail mid-start), or
+    that a vendor would refuse (diagnose_enclave)."""
     _check_keystore(root)
     for name, grant in grants.items():
         issued = read_grant(root, name)
         if issued is None:
             raise UsageError(f"--secure {root!r}: no identity for service '{name}': run "
                              f"'tandem keystore add-service {root} {name}'")
+        problems = diagnose_enclave(os.path.join(root, "enclaves", name))
+        if problems:
+            raise UsageError(f"--secure {root!r}: the enclave of '{name}' would be refused: "
+                             f"{'; '.join(problems)}")
         for kind in ("publishes", "subscribes"):
             if sorted(issued.get(kind, [])) != sorted(getattr(grant, kind)):
                 raise UsageError(
@@ -335,6 +452,10 @@ def check_for_run(root, grants):
 
 def configure(parser):
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    check = sub.add_parser("check", help="what a vendor would refuse in an enclave or a keystore",
+                           description="What a vendor would refuse in the enclave PATH, or in every "
+                                       "enclave of the keystore PATH; exit 1 if anything.")
+    check.add_argument("dir", metavar="PATH", help="an enclave directory or a keystore directory")
     for action, summary in (("create", "a new keystore with an enclave per compose service"),
                             ("add-service", "issue or rotate the enclave of one service")):
         p = sub.add_parser(action, help=summary, description=summary)
@@ -359,7 +480,25 @@ def configure(parser):
                        help=f"validity of identities and grants in days (default {DEFAULT_DAYS})")
 
 
+def run_check(path):
+    if shutil.which("openssl") is None:
+        raise KeystoreError("openssl is not installed (apt-get install openssl; "
+                            "tools/install-deps.sh does it)")
+    found = 0
+    for enclave in enclaves_of(os.path.abspath(path)):
+        problems = diagnose_enclave(enclave)
+        found += len(problems)
+        print(f"{enclave}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
+        for problem in problems:
+            print(f"  {problem}")
+    if found:
+        raise KeystoreError(f"{found} problem(s) in {path}")
+    return 0
+
+
 def run(args):
+    if args.action == "check":
+        return run_check(args.dir)
     if args.days < 1:
         raise UsageError(f"--days {args.days}: expected a positive number of days")
     root = os.path.abspath(args.dir)

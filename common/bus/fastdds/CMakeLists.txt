@@ -76,7 +76,7 @@ add_library(tandem_bus_fastdds MODULE
 set_target_properties(tandem_bus_fastdds PROPERTIES PREFIX "lib" CXX_VISIBILITY_PRESET hidden)
 target_include_directories(tandem_bus_fastdds PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/src
-  ${CMAKE_CURRENT_SOURCE_DIR}/../include
+  $<TARGET_PROPERTY:tandem_bus,INTERFACE_INCLUDE_DIRECTORIES>
   ${gen_dir})
 target_link_libraries(tandem_bus_fastdds PRIVATE tandem_msgs fastrtps fastcdr Threads::Threads)
 # fastddsgen's code is not ours to fix: keep its known warnings out of the build log.

@@ -85,12 +85,6 @@ std::shared_ptr<Backend> load_backend(Vendor vendor) {
 
 namespace {
 
-std::string joined(const std::vector<std::string>& items) {
-  std::string text;
-  for (const auto& item : items) text += (text.empty() ? "" : "; ") + item;
-  return text;
-}
-
 // Security asked for: the enclave must be complete, the vendor must accept it, and then
 // security must really be on in the participant it created. Never silently off.
 std::unique_ptr<RawParticipant> create_secure(Backend& backend, Vendor vendor, ParticipantConfig config) {
@@ -101,16 +95,12 @@ std::unique_ptr<RawParticipant> create_secure(Backend& backend, Vendor vendor, P
   try {
     raw = backend.create_participant(config);
   } catch (const BusError& e) {
-    const auto problems = diagnose_enclave(config.security_dir);
-    if (problems.empty()) throw;
-    throw BusError("DDS Security refused the " + who + ": " + joined(problems) + " [" + e.what() + "]");
+    // The vendor's reason is a log line at best; the keystore tool reads the certificates and
+    // the grant and says which one is out of date or from another keystore.
+    throw BusError("DDS Security refused the " + who + " [" + e.what() + "]: 'tandem keystore check " +
+                   config.security_dir + "' says what is wrong with the enclave");
   }
   if (!raw) throw BusError("the " + std::string(to_string(vendor)) + " backend returned no participant");
-  // A vendor that accepts what the keystore says is invalid is not trusted either.
-  if (const auto problems = diagnose_enclave(config.security_dir); !problems.empty()) {
-    throw BusError("refusing to run the " + who + " with DDS Security from " + config.security_dir +
-                   ": " + joined(problems) + " (the vendor accepted it; Tandem does not)");
-  }
   if (!raw->security_active()) {
     throw BusError("DDS Security was asked for (" + config.security_dir + ") but is not active on the " + who +
                    ": refusing to run without it");

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cyclone_backend.hpp"
+#include "tandem/bus/enclave_files.hpp"
 
 namespace tandem::bus::cyclonedds {
 
@@ -188,12 +189,12 @@ void add_security_properties(dds_qos_t* qos, const std::string& dir) {
       {"dds.sec.access.library.path", security_plugin("dds_security_ac")},
       {"dds.sec.access.library.init", "init_access_control"},
       {"dds.sec.access.library.finalize", "finalize_access_control"},
-      {"dds.sec.auth.identity_ca", file("identity_ca.cert.pem")},
-      {"dds.sec.auth.identity_certificate", file("cert.pem")},
-      {"dds.sec.auth.private_key", file("key.pem")},
-      {"dds.sec.access.permissions_ca", file("permissions_ca.cert.pem")},
-      {"dds.sec.access.governance", file("governance.p7s")},
-      {"dds.sec.access.permissions", file("permissions.p7s")},
+      {"dds.sec.auth.identity_ca", file(enclave::identity_ca)},
+      {"dds.sec.auth.identity_certificate", file(enclave::identity_certificate)},
+      {"dds.sec.auth.private_key", file(enclave::private_key)},
+      {"dds.sec.access.permissions_ca", file(enclave::permissions_ca)},
+      {"dds.sec.access.governance", file(enclave::governance)},
+      {"dds.sec.access.permissions", file(enclave::permissions)},
   };
   for (const auto& [name, value] : props) dds_qset_prop(qos, name.c_str(), value.c_str());
 }

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include "fast_backend.hpp"
+#include "tandem/bus/enclave_files.hpp"
 
 namespace tandem::bus::fastdds {
 
@@ -72,13 +73,13 @@ void add_security_properties(dds::DomainParticipantQos& qos, const std::string& 
   auto file = [&dir](const char* name) { return "file://" + dir + "/" + name; };
   auto& props = qos.properties().properties();
   props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
-  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file("identity_ca.cert.pem"));
-  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file("cert.pem"));
-  props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file("key.pem"));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file(enclave::identity_ca));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file(enclave::identity_certificate));
+  props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file(enclave::private_key));
   props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
-  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file("permissions_ca.cert.pem"));
-  props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file("governance.p7s"));
-  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file("permissions.p7s"));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file(enclave::permissions_ca));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file(enclave::governance));
+  props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file(enclave::permissions));
   props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
 #else
   (void)qos;

@@ -1,27 +1,15 @@
-// The vendor-neutral side of DDS Security: what an enclave directory must hold, and why the
-// vendor may have refused it. The vendors do the security; this only makes their refusals
-// say something a user can act on (their own messages are a log line on stderr at best).
+// The vendor-neutral side of DDS Security: what an enclave directory must hold. The vendors do
+// the security; why one refused an enclave (an expired certificate, a grant out of its
+// validity) is `tandem keystore check`'s to say, which reads the certificates.
 #pragma once
 
 #include <string>
-#include <vector>
+
+#include "tandem/bus/enclave_files.hpp"   // enclave::kAll: the files (common/bus/enclave_files.txt)
 
 namespace tandem::bus {
 
-/// The files a participant loads from its enclave directory (tandem keystore's layout).
-inline const std::vector<std::string>& enclave_files() {
-  static const std::vector<std::string> files = {"identity_ca.cert.pem", "cert.pem", "key.pem",
-                                                 "permissions_ca.cert.pem", "governance.p7s",
-                                                 "permissions.p7s"};
-  return files;
-}
-
-/// BusError naming the first file of enclave_files() that `dir` lacks or cannot be read.
+/// BusError naming the first file of enclave::kAll that `dir` lacks or cannot be read.
 void check_enclave(const std::string& dir);
-
-/// Problems found in the enclave's files, one sentence each: an identity certificate that
-/// expired, is not yet valid or is not signed by the identity CA; a permissions grant whose
-/// validity ended or has not begun. Empty if none is found.
-std::vector<std::string> diagnose_enclave(const std::string& dir);
 
 }  // namespace tandem::bus
