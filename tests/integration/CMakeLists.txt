@@ -12,7 +12,9 @@ foreach(src ${integration_tools})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 endforeach()
 
-# GoogleTest integration tests: one executable per bus_*_test.cpp, one CTest test per file.
+# GoogleTest integration tests: one executable per bus_*_test.cpp, one CTest test per file;
+# bus_contract_test (the contract, value-parametrised over the vendors) once per vendor, so that
+# each process maps only the vendor it tests: bus_contract_test_fastdds, _cyclonedds.
 file(GLOB bus_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bus_*_test.cpp)
 foreach(src ${bus_tests})
   get_filename_component(name ${src} NAME_WE)
@@ -24,6 +26,19 @@ foreach(src ${bus_tests})
     get_filename_component(tool_name ${tool} NAME_WE)
     add_dependencies(${name} ${tool_name})
   endforeach()
+  if(name STREQUAL "bus_contract_test")
+    foreach(vendor fastdds cyclonedds)
+      math(EXPR _domain "${_domain} + 1")
+      set(upper FastDds)
+      if(vendor STREQUAL "cyclonedds")
+        set(upper CycloneDds)
+      endif()
+      add_test(NAME ${name}_${vendor} COMMAND ${name} --gtest_filter=Vendors/BusContract.*/${vendor}:${upper}Backend.*)
+      set_tests_properties(${name}_${vendor} PROPERTIES LABELS integration TIMEOUT 180
+                           ENVIRONMENT "TANDEM_DOMAIN_ID=${_domain}")
+    endforeach()
+    continue()
+  endif()
   math(EXPR _domain "${_domain} + 1")
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS integration TIMEOUT 120

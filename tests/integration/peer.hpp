@@ -1,7 +1,7 @@
 // A bus_peer process (tests/integration/tools/bus_peer.cpp) for the bus tests: started with its
 // arguments, read line by line, written to, stopped cleanly (stdin EOF: the peer deletes its
 // entities) or killed. The peer exits when its stdin closes, so it cannot outlive a test that
-// crashes. One helper for every bus test (bus_cyclonedds_test, bus_fastdds_test,
+// crashes. One helper for every bus test (bus_contract_test,
 // bus_ownership_test).
 #pragma once
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <regex>
 
 #include "tandem/bus/security.hpp"
 
@@ -110,9 +111,39 @@ std::unique_ptr<RawParticipant> create_secure(Backend& backend, Vendor vendor, P
 
 }  // namespace
 
+void check_endpoint(const std::string& topic, const Qos& qos) {
+  static const std::regex valid_name("[A-Za-z_/][A-Za-z0-9_/]*");
+  if (!std::regex_match(topic, valid_name)) {
+    throw BusError("topic name '" + topic +
+                   "' is not valid on both vendors: expected letters, digits, '_' and '/' only, "
+                   "not starting with a digit (e.g. tandem/ft_raw)");
+  }
+  if (qos.history_depth < 1) {
+    throw BusError("topic '" + topic + "': history_depth is " + std::to_string(qos.history_depth) +
+                   ": expected at least 1 (the samples kept)");
+  }
+}
+
+void Participant::claim_topic(const std::string& topic, const char* type_name, const Qos& qos) {
+  check_endpoint(topic, qos);
+  const auto [it, inserted] = topic_types_.emplace(topic, type_name);
+  if (!inserted && it->second != type_name) {
+    throw BusError("topic '" + topic + "' carries " + it->second + " on this participant: a " + type_name +
+                   " endpoint on it is refused (a topic name carries one type)");
+  }
+}
+
 Participant Participant::create(Vendor vendor, const ParticipantConfig& config) {
   if (config.transport != "udp" && config.transport != "shm") {
     throw BusError("transport '" + config.transport + "': expected udp or shm");
+  }
+  // Discovery peers: addresses, which both vendors take (Cyclone DDS would also resolve a host
+  // name, Fast DDS would not; a name would also ask a DNS server off this machine).
+  static const std::regex ipv4("(25[0-5]|2[0-4][0-9]|1?[0-9]?[0-9])(\\.(25[0-5]|2[0-4][0-9]|1?[0-9]?[0-9])){3}");
+  for (const auto& peer : config.lan_peers) {
+    if (!std::regex_match(peer, ipv4)) {
+      throw BusError("lan_peers: '" + peer + "' is not an IPv4 address: expected addresses like 192.168.1.20");
+    }
   }
   if (config.participant_lease_ms < 0) {
     throw BusError("participant_lease_ms " + std::to_string(config.participant_lease_ms) +

@@ -8,7 +8,6 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <regex>
 #include <string>
 
 #include "cyclone_backend.hpp"
@@ -85,14 +84,8 @@ dds_entity_t ParticipantCore::topic(const std::string& name, const CycloneType& 
   std::lock_guard lock(mutex_);
   const auto key = std::make_pair(name, std::string(type.type_name));
   if (auto it = topics_.find(key); it != topics_.end()) return it->second;
-  // Cyclone's rule (the DDS specification's TOPICNAME plus '/'); checked here to say why,
-  // since Cyclone only answers "bad parameter". Fast DDS is laxer: a name valid here works on both.
-  static const std::regex valid_name("[A-Za-z_/][A-Za-z0-9_/]*");
-  if (!std::regex_match(name, valid_name)) {
-    throw BusError("topic name '" + name +
-                   "' is not valid for Cyclone DDS: expected letters, digits, '_' and '/' only, "
-                   "not starting with a digit (e.g. tandem/ft_raw)");
-  }
+  // The name was checked by the bus (check_endpoint: Cyclone's rule, which Fast DDS's is laxer
+  // than), since Cyclone only answers "bad parameter".
   const dds_entity_t t = dds_create_topic(participant_, type.desc, name.c_str(), nullptr, nullptr);
   if (t == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
     fail("cannot create topic '" + name + "' on participant '" + name_ + "'" + security_hint_, t);

@@ -132,6 +132,8 @@ class FastReader final : public RawReader {
   }
 
   void set_on_data(std::function<void()> callback) override {
+    if (has_callback_) throw BusError("topic '" + topic_name_ + "': set_on_data called twice: expected at most once");
+    has_callback_ = true;
     listener_.set_callback(std::move(callback));
   }
 
@@ -155,6 +157,7 @@ class FastReader final : public RawReader {
  private:
   std::shared_ptr<ParticipantState> state_;
   std::string topic_name_;
+  bool has_callback_ = false;
   const TypeEntry* type_ = nullptr;
   ReaderListener listener_;
   dds::DataReader* reader_ = nullptr;

@@ -4,6 +4,7 @@
 // application type.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -102,6 +103,11 @@ class Reader {
   std::unique_ptr<RawReader> raw_;
 };
 
+/// BusError unless `topic` is a name both vendors take (DDS's TOPICNAME plus '/': letters,
+/// digits, '_' and '/', not starting with a digit; Cyclone DDS refuses more than Fast DDS)
+/// and `qos` keeps at least one sample.
+void check_endpoint(const std::string& topic, const Qos& qos);
+
 class Participant {
  public:
   /// Loads the vendor's backend plugin (once per process) and creates a participant.
@@ -112,12 +118,18 @@ class Participant {
   std::string library_version() const;
   bool security_active() const { return raw_->security_active(); }
 
+  /// A writer or reader of T on `topic`. Throws BusError for a topic name or a QoS that one
+  /// of the vendors would refuse (check_endpoint), and for a topic this participant already
+  /// uses with another type (Fast DDS refuses it, Cyclone DDS would create a second topic), so
+  /// that what works on one vendor works on both.
   template <class T>
   Writer<T> writer(const std::string& topic, const Qos& qos) {
+    claim_topic(topic, T::kTypeName, qos);
     return Writer<T>(raw_->create_writer(topic, T::kTypeName, qos));
   }
   template <class T>
   Reader<T> reader(const std::string& topic, const Qos& qos) {
+    claim_topic(topic, T::kTypeName, qos);
     return Reader<T>(raw_->create_reader(topic, T::kTypeName, qos), topic);
   }
   /// The domain as DDS built-in discovery sees it (backend.hpp).
@@ -127,6 +139,8 @@ class Participant {
  private:
   Participant(Vendor vendor, std::shared_ptr<Backend> backend, std::unique_ptr<RawParticipant> raw)
       : vendor_(vendor), backend_(std::move(backend)), raw_(std::move(raw)) {}
+  void claim_topic(const std::string& topic, const char* type_name, const Qos& qos);
+  std::map<std::string, std::string> topic_types_;   // the type each topic of this participant carries
   Vendor vendor_;
   std::shared_ptr<Backend> backend_;
   std::unique_ptr<RawParticipant> raw_;
