@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
+#include "tandem/chain/state_watch.hpp"
 #include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/step_deadline.hpp"
@@ -27,7 +28,8 @@ struct Agent {
   Agent(runtime::ServiceContext& ctx, int uav)
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), uav, !lockstep),
         out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)), deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms, chain::LockstepWaiter::agent)),
-        state_stale(std::chrono::duration<double>(ctx.params().control.stale_after_periods(true) * ctx.params().control.dt_s())) {}
+        state_stale(std::chrono::duration<double>(ctx.params().control.stale_after_periods(true) * ctx.params().control.dt_s())),
+        state_watch(std::chrono::duration_cast<Clock::duration>(state_stale)) {}
 
   void on_allocation(const msg::Allocation& a) {
     // This agent reads only its own UAV's slice: another UAV's sample there is a fault.
@@ -63,7 +65,7 @@ struct Agent {
     have_state = true;
     state_step = s.header.step;
     latest_state = s;
-    last_state_at = Clock::now();
+    state_watch.saw(Clock::now());
     failsafe.state_returned(s.header.step);
     if (lockstep) {
       deadline.start();
@@ -119,8 +121,10 @@ struct Agent {
       if (ctx.wait_for_stop(std::chrono::duration_cast<std::chrono::nanoseconds>(period))) return;
       lock.lock();
       if (!have_state || !failsafe.last_command()) continue;
-      const auto since = Clock::now() - last_state_at;
-      if (failsafe.mode() != chain::AgentMode::state_lost && since > state_stale) {
+      const auto now = Clock::now();
+      const bool lost = state_watch.lost(now);
+      const auto since = state_watch.since(now);
+      if (failsafe.mode() != chain::AgentMode::state_lost && lost) {
         failsafe.state_lost(state_step, "no plant state for " +
                             std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(since).count()) + " ms");
       }
@@ -161,7 +165,7 @@ struct Agent {
   long long state_step = -1;
   runtime::StepDeadline deadline;
   const std::chrono::duration<double> state_stale;
-  Clock::time_point last_state_at{};
+  chain::StateWatch state_watch;   // realtime
   long long done_step = -1;
   std::atomic<uint64_t> own_allocations{0}, other_uav_allocations{0};
 };
