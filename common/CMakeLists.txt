@@ -1,5 +1,5 @@
 add_subdirectory(control)
-foreach(part config bus world chain runtime record scene)
+foreach(part cli config bus world chain runtime record scene)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -7,4 +7,4 @@ add_library(tandem_runtime STATIC src/service.cpp src/context.cpp src/options.cp
             src/state_store.cpp src/flight_record.cpp)
 target_include_directories(tandem_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tandem_runtime PUBLIC tandem_outputs tandem_chain tandem_config tandem_bus
-                      spdlog::spdlog CLI11::CLI11 Threads::Threads)
+                      spdlog::spdlog tandem_cli Threads::Threads)

@@ -25,7 +25,9 @@ from tandem_cli.progress import Progress, interactive  # noqa: E402
 # Advances TANDEM_SIM_CLOCK_FILE from 0 to 2 s of sim time over about 1.5 s, then exits 0.
 FAKE_PLANT = """\
 #!{python} -S
-import os, time
+import os, sys, time
+if "--check" in sys.argv:  # the runner's check before it starts anything
+    sys.exit(0)
 clock = os.environ["TANDEM_SIM_CLOCK_FILE"]
 for i in range(1, 31):
     with open(clock + ".tmp", "w") as f:

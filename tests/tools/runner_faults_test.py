@@ -31,6 +31,8 @@ def opt(name, default=None):
 
 
 name = opt("--name", "plant")
+if "--check" in args:  # the runner's check before it starts anything
+    sys.exit(0)
 record_dir = os.environ["FAKE_RECORD_DIR"]
 record = {{"name": name, "argv": sys.argv, "pid": os.getpid(), "started": time.monotonic(),
           "env": {{k: v for k, v in os.environ.items() if k.startswith(("TANDEM_", "FAKE_"))}}}}

@@ -48,6 +48,11 @@ def opt(name, default=None):
 
 
 name = opt("--name")
+if "--check" in args:  # the runner's check of every service before it starts any
+    if opt("--check-error"):
+        print(f"{{name}}: " + opt("--check-error"), file=sys.stderr)
+        sys.exit(2)
+    sys.exit(0)
 record_dir = os.environ["FAKE_RECORD_DIR"]
 if "--ignore-int" in args:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -434,6 +439,20 @@ class RunTest(RunnerCase):
         self.assertIsNone(end["steps_flown"])
         self.assertIsNone(end["trajectory_rows"])
         self.assert_all_gone()
+
+    def test_a_service_that_refuses_its_configuration_starts_nothing(self):
+        # Every service's own --check runs before any starts; the first refusal is the run's.
+        services = {
+            "allocator": fake("allocator", "--check-error", "--set: key 'control.rate_hz': value -1: expected > 0"),
+            "agent-1": fake("agent-1"),
+            "plant": fake("plant", depends_on=["allocator", "agent-1"]),
+        }
+        result = self.run_system(services)
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn("tandem run: service 'allocator' refuses its configuration: allocator: --set: key "
+                      "'control.rate_hz': value -1: expected > 0", result.stderr)
+        self.assertEqual(self.recorded(), {}, "a service was started")
+        self.assertFalse(os.path.exists(os.path.join(self.out, "processes.json")))
 
     def test_plant_record_is_kept_and_the_end_says_why(self):
         plant_end = {"reason": "signal", "detail": "stopped by SIGINT", "exit_code": 0,

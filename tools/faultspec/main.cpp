@@ -7,7 +7,7 @@
 // value, jitter_ms, loss_percent, canonical[, begin_step, end_step]}...]} on stdout; exit 2 on a
 // bad spec or option, with the parser's message on stderr ("tandem-faultspec: fault spec 'X':
 // what is wrong: expected FORM") and {"error": message, "index": i, "spec": X} on stdout.
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 #include <cmath>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -65,14 +65,7 @@ int main(int argc, char** argv) {
   app.add_option("--dt", dt_text, "control period in seconds: adds each spec's steps [begin_step, end_step)");
   app.add_flag("--allow-now", allow_now, "accept '@now' or no '@T' (immediately, as for 'tandem chaos')");
   app.add_option("SPEC", specs, "fault specs, one per argument")->required();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "tandem-faultspec: " << e.what() << " (see --help)\n";
-    return 2;
-  }
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
   if (!dt_text.empty()) {
     std::size_t used = 0;
     try {

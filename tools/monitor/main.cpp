@@ -1,6 +1,6 @@
 // tandem-monitor: watch a running Tandem system on either DDS vendor (or a mixed one), from
 // DDS built-in discovery and the project's message types. docs/monitoring.md.
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 
 #include <cstdio>
 
@@ -95,11 +95,7 @@ int main(int argc, char** argv) {
   push_cmd->add_option("--rate-hz", push.rate_hz, "commands per second while pushing")->capture_default_str()->check(CLI::Range(5.0, 1000.0));
   push_cmd->add_option("--duration-s", push.duration_s, "exit after this long (default: until q or Ctrl-C)")->check(CLI::Range(0.0, 86400.0));
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
   try {
     Session session(options);
     if (*list_cmd) return run_list(session, options, list);

@@ -17,7 +17,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 #include <cerrno>
 #include <chrono>
 #include <cstdint>
@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60000.0));
   app.add_option("--loss-pct", loss_pct, "packets dropped, percent")->check(CLI::Range(0.0, 100.0));
   app.add_option("--seed", seed, "random seed for jitter and loss")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
 
   struct sigaction sa{};
   sa.sa_handler = on_signal;

@@ -2,7 +2,7 @@
 // figures of summary.json -- by the plant's own code: the recorded samples, decoded, become the
 // plant's StepRecords (chain::FlightReplay) for chain::FlightLog, with the parameters and the
 // scenario the run flew (the recording's metadata). docs/recording.md, "The flight record".
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   std::string input, out_dir;
   app.add_option("recording", input, "the recording (tandem run --record)")->required();
   app.add_option("--out", out_dir, "directory for trajectory.csv and summary.json")->required();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
   try {
     auto reader = record::open_reader(input);
     const nlohmann::json& meta = reader->metadata();

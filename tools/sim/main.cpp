@@ -1,5 +1,5 @@
 // tandem-sim: the whole control chain and the plant in one process.
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -37,12 +37,7 @@ int main(int argc, char** argv) {
   app.add_option("--restart-gap-s", restart_gap_s, "sim time a restarted service is down (default 0.5)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--fault-seed", fault_seed, "seed of the drop decisions (as TANDEM_FAULTS_SEED)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // Usage errors exit 2 like every Tandem command (CLI11's own codes are 100+).
-    return e.get_exit_code() == 0 ? app.exit(e) : (app.exit(e), 2);
-  }
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
 
   tandem::control::Params params;
   tandem::control::Scenario scenario;

@@ -3,6 +3,7 @@ exact argv, the environment additions, the DDS vendor, the restart policy and th
 
 import json
 import os
+import subprocess
 from dataclasses import asdict, dataclass
 
 from . import options, paths
@@ -102,6 +103,37 @@ def build_plan(args, out_dir):
                                  log_path=os.path.join(out_dir, "logs", f"{name}.log")))
     return Plan(project=compose.project, domain=domain, compose_path=compose.path,
                 out_dir=out_dir, plant=compose.plant(), services=specs)
+
+
+def check_services(plan):
+    """Every service's own command with --check, all at once, before any starts: the service
+    resolves and validates its options, parameters and scenario as it would at start (the one
+    validator, in C++) and exits 2 naming the first problem. A bad --set or scenario then
+    refuses the run up front (exit 2) instead of failing it through the first service to start.
+    A program that cannot be executed is left to the start, which reports it as it does."""
+    checks = []
+    for spec in plan.services:
+        try:
+            checks.append((spec, subprocess.Popen(spec.argv + ["--check"], env={**os.environ, **spec.env},
+                                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                  stderr=subprocess.PIPE, text=True)))
+        except OSError:
+            continue
+    refused = []
+    for spec, proc in checks:
+        try:
+            _, err = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+            err = f"its --check did not finish within 60 s\n{err}"
+        if proc.returncode != 0:
+            lines = [line for line in err.splitlines() if line.strip()]
+            refused.append((spec.name, proc.returncode, lines[-1] if lines else f"exit code {proc.returncode}"))
+    if refused:
+        name, code, message = refused[0]
+        others = f" (and {len(refused) - 1} more service(s))" if len(refused) > 1 else ""
+        raise UsageError(f"service '{name}' refuses its configuration{others}: {message}")
 
 
 def _secure_dir(args, compose, vendors, default_vendor, domain):

@@ -7,7 +7,7 @@ import time
 from . import fault, fault_table, hosts, netns, options, paths, progress, report, run_end
 from .command import Subcommand
 from .errors import RunFailure
-from .plan import build_plan, prepare_out_dir
+from .plan import build_plan, check_services, prepare_out_dir
 from .signals import StopSignals
 from .supervisor import POLL_S, Supervisor, outrank_the_chain
 
@@ -55,6 +55,7 @@ def run(args):
     names = [spec.name for spec in plan.services]
     layout = hosts.load(args.hosts, names) if args.hosts else None
     faults = fault.parse_all(args.faults, names, hosts=layout.names() if layout else None)
+    check_services(plan)
     if layout:
         netns.check_available()
     prepare_out_dir(out_dir)

@@ -15,7 +15,7 @@ from . import chaos, fault, fault_table, options, paths, procinfo, report, run_e
 from .command import Subcommand
 from .compose import project_name
 from .errors import RunFailure, UsageError
-from .plan import Plan, build_plan, compose_path, prepare_out_dir
+from .plan import Plan, build_plan, check_services, compose_path, prepare_out_dir
 from .signals import StopSignals
 from .supervisor import POLL_S, Supervisor, outrank_the_chain, stop_process_groups
 
@@ -46,6 +46,7 @@ def run_up(args):
     domain = options.domain_id(args.domain)
     out_dir = os.path.abspath(args.out or _default_out_dir(project, domain))
     plan = build_plan(args, out_dir)
+    check_services(plan)
     state_dir = paths.state_dir(plan.project, plan.domain)
     _claim(state_dir)
     supervisor = None

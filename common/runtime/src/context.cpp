@@ -19,6 +19,83 @@ namespace tandem::runtime {
 
 // ------------------------------------------------------------------ context
 
+ServiceSetup resolve_setup(const std::string& kind, const std::string& name, const ServiceOptions& o) {
+  ServiceSetup setup;
+  setup.mode = parse_mode(o.mode);
+  const bool backup = o.role == "backup";
+  const int strength = o.ownership_strength.value_or(backup ? 50 : 100);
+  setup.params = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
+                                     o.sets);
+  if (!o.scenario_file.empty()) setup.scenario = config::load_scenario(o.scenario_file);
+  const auto& standby = setup.params.control.standby;
+  if (backup && !standby.enabled) {
+    throw std::invalid_argument("--role backup needs control.standby.enabled=true in every process of the system "
+                                "(deploy/compose.standby.yaml sets it)");
+  }
+  if (standby.enabled && strength >= standby.takeover_strength) {
+    throw std::invalid_argument("--ownership-strength " + std::to_string(strength) +
+                                ": expected less than control.standby.takeover_strength (" +
+                                std::to_string(standby.takeover_strength) +
+                                "), the strength a backup raises its writers to when it takes over");
+  }
+  const config::SchedulingConfig plan = config::load_scheduling(
+      o.sched_config_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.sched_config_file));
+  // A kind may have a lockstep entry of its own ("<kind>-lockstep"): the recorder, outside the
+  // loop in realtime, keeps up with a lockstep chain only at the chain's priority.
+  const std::string lockstep_kind = kind + "-lockstep";
+  const bool own_lockstep_entry =
+      setup.mode == Mode::lockstep && std::any_of(plan.services.begin(), plan.services.end(),
+                                                  [&](const auto& entry) { return entry.first == lockstep_kind; });
+  setup.scheduling = scheduling_request(plan, own_lockstep_entry ? lockstep_kind : kind, o.sched_policy,
+                                        o.sched_priority, o.cpus);
+
+  setup.vendor = bus::resolve_vendor(o.dds);
+  bus::ParticipantConfig& pc = setup.participant;
+  pc.domain_id = bus::resolve_domain_id(0);
+  pc.name = name;
+  setup.network = resolve_network(o);
+  pc.network_profile = setup.network.profile;
+  pc.lan_interface = setup.network.lan_interface;
+  pc.lan_peers = setup.network.lan_peers;
+  pc.profile_file = o.dds_profile_file;
+  pc.transport = o.transport;
+  if (pc.transport.empty()) {
+    const char* env = std::getenv("TANDEM_TRANSPORT");
+    pc.transport = env && *env ? env : "udp";
+  }
+  if (pc.transport != "udp" && pc.transport != "shm") {
+    throw std::invalid_argument("transport '" + pc.transport + "' (--transport or $TANDEM_TRANSPORT): expected udp or shm");
+  }
+  if (pc.transport == "shm" && setup.vendor == bus::Vendor::cyclonedds) {
+    // A mixed system asks every process for shm; Cyclone's (iceoryx) is not integrated yet.
+    setup.warnings.push_back("transport shm: Cyclone DDS's shared memory (iceoryx) is not integrated yet: this process "
+                             "uses UDP loopback; its Fast DDS peers reach it over UDP");
+    pc.transport = "udp";
+  }
+  // Hot standby: a Fast DDS reader gives up a dead EXCLUSIVE owner only with its participant,
+  // so a writer of the standby topics announces a short participant lease. Only those: the
+  // announcements cost CPU in every participant, and the loss of any other participant is a
+  // failsafe anyway.
+  if (standby.enabled && o.standby_writer) {
+    pc.participant_lease_ms = static_cast<int>(std::lround(standby.participant_lease_ms));
+  }
+  if (!o.secure_dir.empty()) {
+    const std::filesystem::path enclave = std::filesystem::path(o.secure_dir) / "enclaves" / name;
+    if (!std::filesystem::is_directory(enclave)) {
+      throw bus::BusError("--secure " + o.secure_dir + ": no identity for '" + name + "' (" + enclave.string() +
+                          "): create it with 'tandem keystore add-service " + o.secure_dir + " " + name + "'");
+    }
+    pc.security_dir = enclave.string();
+  }
+  // With --secure, create() refuses unless security is active on the participant it made.
+  pc.fast_statistics = o.fast_statistics;
+  if (o.fast_statistics && setup.vendor != bus::Vendor::fastdds) {
+    setup.warnings.push_back("--fast-statistics has no effect on " + std::string(bus::to_string(setup.vendor)) +
+                             ": only Fast DDS has statistics topics");
+  }
+  return setup;
+}
+
 ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o)
     : kind_(std::move(service_kind)),
       name_(o.name.empty() ? kind_ : o.name),
@@ -31,33 +108,14 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
   logger_->set_level(spdlog::level::from_str(o.log_level));
   logger_->flush_on(spdlog::level::warn);
 
-  params_ = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
-                                o.sets);
-  if (!o.scenario_file.empty()) scenario_ = config::load_scenario(o.scenario_file);
+  ServiceSetup setup = resolve_setup(kind_, name_, o);
+  params_ = std::move(setup.params);
+  scenario_ = std::move(setup.scenario);
   use_standby_ownership(params_.control.standby.enabled);
-  if (backup_ && !params_.control.standby.enabled) {
-    throw std::invalid_argument("--role backup needs control.standby.enabled=true in every process of the system "
-                                "(deploy/compose.standby.yaml sets it)");
-  }
-  if (params_.control.standby.enabled && strength_ >= params_.control.standby.takeover_strength) {
-    throw std::invalid_argument("--ownership-strength " + std::to_string(strength_) +
-                                ": expected less than control.standby.takeover_strength (" +
-                                std::to_string(params_.control.standby.takeover_strength) +
-                                "), the strength a backup raises its writers to when it takes over");
-  }
 
   // Before the participant: the middleware's threads inherit the policy, the priority, the
   // stack size and the CPUs (docs/realtime.md).
-  const config::SchedulingConfig plan = config::load_scheduling(
-      o.sched_config_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.sched_config_file));
-  // A kind may have a lockstep entry of its own ("<kind>-lockstep"): the recorder, outside the
-  // loop in realtime, keeps up with a lockstep chain only at the chain's priority.
-  const std::string lockstep_kind = kind_ + "-lockstep";
-  const bool own_lockstep_entry =
-      mode_ == Mode::lockstep && std::any_of(plan.services.begin(), plan.services.end(),
-                                             [&](const auto& entry) { return entry.first == lockstep_kind; });
-  scheduling_ = apply_scheduling(
-      scheduling_request(plan, own_lockstep_entry ? lockstep_kind : kind_, o.sched_policy, o.sched_priority, o.cpus));
+  scheduling_ = apply_scheduling(setup.scheduling);
   for (const std::string& warning : scheduling_.warnings) logger_->warn("{}", warning);
   logger_->info("scheduling: {}", scheduling_.describe());
 
@@ -74,50 +132,10 @@ ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o
     logger_->info("fault injection active: {}", faults.describe());
   }
 
-  const bus::Vendor vendor = bus::resolve_vendor(o.dds);
-  bus::ParticipantConfig pc;
-  pc.domain_id = bus::resolve_domain_id(0);
-  pc.name = name_;
-  const NetworkSettings network = resolve_network(o);
-  pc.network_profile = network.profile;
-  pc.lan_interface = network.lan_interface;
-  pc.lan_peers = network.lan_peers;
-  pc.profile_file = o.dds_profile_file;
-  pc.transport = o.transport;
-  if (pc.transport.empty()) {
-    const char* env = std::getenv("TANDEM_TRANSPORT");
-    pc.transport = env && *env ? env : "udp";
-  }
-  if (pc.transport != "udp" && pc.transport != "shm") {
-    throw std::invalid_argument("transport '" + pc.transport + "' (--transport or $TANDEM_TRANSPORT): expected udp or shm");
-  }
-  if (pc.transport == "shm" && vendor == bus::Vendor::cyclonedds) {
-    // A mixed system asks every process for shm; Cyclone's (iceoryx) is not integrated yet.
-    logger_->warn("transport shm: Cyclone DDS's shared memory (iceoryx) is not integrated yet: this process uses UDP "
-                  "loopback; its Fast DDS peers reach it over UDP");
-    pc.transport = "udp";
-  }
-  // Hot standby: a Fast DDS reader gives up a dead EXCLUSIVE owner only with its participant,
-  // so a writer of the standby topics announces a short participant lease. Only those: the
-  // announcements cost CPU in every participant, and the loss of any other participant is a
-  // failsafe anyway.
-  if (params_.control.standby.enabled && o.standby_writer) {
-    pc.participant_lease_ms = static_cast<int>(std::lround(params_.control.standby.participant_lease_ms));
-  }
-  if (!o.secure_dir.empty()) {
-    const std::filesystem::path enclave = std::filesystem::path(o.secure_dir) / "enclaves" / name_;
-    if (!std::filesystem::is_directory(enclave)) {
-      throw bus::BusError("--secure " + o.secure_dir + ": no identity for '" + name_ + "' (" + enclave.string() +
-                          "): create it with 'tandem keystore add-service " + o.secure_dir + " " + name_ + "'");
-    }
-    pc.security_dir = enclave.string();
-  }
-  // With --secure, create() refuses unless security is active on the participant it made.
-  pc.fast_statistics = o.fast_statistics;
-  if (o.fast_statistics && vendor != bus::Vendor::fastdds) {
-    logger_->warn("--fast-statistics has no effect on {}: only Fast DDS has statistics topics",
-                  bus::to_string(vendor));
-  }
+  for (const std::string& warning : setup.warnings) logger_->warn("{}", warning);
+  const bus::Vendor vendor = setup.vendor;
+  const bus::ParticipantConfig& pc = setup.participant;
+  const NetworkSettings& network = setup.network;
   participant_.emplace(bus::Participant::create(vendor, pc));
   logger_->info("{} on {} (domain {}, {} mode, network {}, transport {}{}, {} with ownership strength {})", name_,
                 participant_->library_version(), pc.domain_id, to_string(mode_), network.describe(), pc.transport,

@@ -77,6 +77,9 @@ ServiceMain::ServiceMain(std::string kind, std::string description) : kind_(std:
   app_.add_flag("--fast-statistics", options_.fast_statistics,
                 "Fast DDS: publish the _fastdds_statistics_* topics (also $TANDEM_FAST_STATISTICS=1)")
       ->envname("TANDEM_FAST_STATISTICS");
+  app_.add_flag("--check", options_.check,
+                "check the options, the parameters (and the scenario) as at start, then exit: 0 if the service would "
+                "start with them, 2 with the first problem (nothing joins the bus)");
 }
 
 void ServiceMain::enable_standby() {
@@ -94,11 +97,7 @@ void ServiceMain::require_scenario() {
 }
 
 int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceContext&)>& body) {
-  try {
-    app_.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app_.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = tandem::cli::parse(app_, argc, argv)) return *code;
   if (options_.name.empty()) options_.name = default_name_;
   // Containers started one by one by a compose tool may take longer than the default to all be
   // up: their image sets the peer timeout in the environment (the option still wins).
@@ -131,6 +130,11 @@ int ServiceMain::run(int argc, char** argv, const std::function<void(ServiceCont
   signal_thread.detach();
 
   try {
+    if (options_.check) {
+      resolve_setup(kind_, options_.name.empty() ? kind_ : options_.name, options_);
+      bus::FaultPlan::from_env();   // the runner's TANDEM_FAULTS
+      return 0;
+    }
     spdlog::level::from_str(options_.log_level);
     ServiceContext ctx(kind_, options_);
     g_context.store(&ctx);

@@ -56,6 +56,23 @@ class Publisher {
   uint64_t seq_ = 0;
 };
 
+/// What a service's options and files resolve to, checked, before anything starts: the
+/// parameters, the scenario, the mode, the scheduling request, the vendor and the participant's
+/// configuration. resolve_setup throws on the first problem (ConfigError, invalid_argument,
+/// BusError: exit code 2); `--check` stops there (tandem run checks every service so, before
+/// it starts any).
+struct ServiceSetup {
+  control::Params params;
+  control::Scenario scenario;
+  Mode mode = Mode::lockstep;
+  SchedulingRequest scheduling;
+  bus::Vendor vendor = bus::Vendor::cyclonedds;
+  NetworkSettings network;
+  bus::ParticipantConfig participant;
+  std::vector<std::string> warnings;   // for the service's log
+};
+ServiceSetup resolve_setup(const std::string& kind, const std::string& name, const ServiceOptions& o);
+
 class ServiceContext {
  public:
   ServiceContext(std::string service_kind, const ServiceOptions& options);

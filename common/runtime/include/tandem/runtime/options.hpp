@@ -31,6 +31,7 @@ struct ServiceOptions {
   std::string log_level = "warn";
   std::string name;                     // defaults to the service's name
   double peer_timeout_s = 30.0;
+  bool check = false;                   // --check: resolve and validate the setup, then exit
   /// Empty: $TANDEM_NETWORK_PROFILE, else "localhost". The lan settings come from
   /// --lan-config FILE and --lan-interface / --lan-peers (which override the file's), else
   /// from $TANDEM_LAN_CONFIG, $TANDEM_LAN_INTERFACE, $TANDEM_LAN_PEERS (comma-separated).

@@ -5,7 +5,7 @@
 // body works with); this header, the entry point (ServiceMain).
 #pragma once
 
-#include <CLI/CLI.hpp>
+#include "tandem/cli/parse.hpp"
 
 #include <exception>
 #include <functional>
