@@ -271,8 +271,11 @@ class Monitor(unittest.TestCase):
             self.assertRegex(report["monitor_scheduling"], r"^SCHED_FIFO priority 50,", res.stderr)
             hops = {h["name"]: h for h in report["hops"]}
             self.assertEqual(len(hops), 7)
+            joined = {name: hop["samples"] for name, hop in hops.items()}
+            delivered = {d["name"]: d["samples"] for d in report["delivery"]}
             for name, hop in hops.items():
-                self.assertGreater(hop["samples"], 100, name)
+                self.assertGreater(hop["samples"], 100, f"{name}: steps joined per hop {joined}, samples received "
+                                                        f"per topic {delivered}")
                 self.assertGreater(hop["p50_us"], 0.0, name)
             end_to_end = hops["end to end (state -> rotor_cmd)"]
             print(f"lockstep latency state -> rotor_cmd: {end_to_end['samples']} steps, p50 "

@@ -35,6 +35,7 @@ const Json& select(const Json& sample, const std::string& path) {
 }  // namespace
 
 int run_echo(Session& session, const Options& options, const EchoOptions& echo) {
+  session.wait_while_a_system_starts(std::chrono::seconds(30));
   using namespace std::chrono;
   if (echo.format != "line" && echo.format != "yaml" && echo.format != "json") {
     throw MonitorError("--format '" + echo.format + "': expected line, yaml or json");

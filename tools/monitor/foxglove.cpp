@@ -574,6 +574,7 @@ bool loopback(const net::ip::address& a) { return a.is_loopback(); }
 }  // namespace
 
 int run_foxglove(Session& session, const Options&, const FoxgloveOptions& fox) {
+  session.wait_while_a_system_starts(std::chrono::seconds(30));
   // The vehicle the scene draws: the plant's geometry of the run's parameters.
   scene::Geometry geometry;
   try {

@@ -75,6 +75,7 @@ void print_line(const std::string& topic, const Json& s) {
 }  // namespace
 
 int run_hz(Session& session, const Options& options, const HzOptions& hz) {
+  session.wait_while_a_system_starts(std::chrono::seconds(30));
   using namespace std::chrono;
   const auto timeout = duration_cast<nanoseconds>(duration<double>(hz.timeout_s));
   // A name with topics under it (tandem/allocation) counts them all.

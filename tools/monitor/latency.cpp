@@ -15,6 +15,8 @@ namespace {
 
 namespace topics = runtime::topics;
 
+constexpr double kFirstStateWait_s = 30.0;
+
 struct Hop {
   const char* name;
   const std::string* from;
@@ -43,6 +45,12 @@ class Stamps {
     // Bounded: a step older than 10000 steps will not be joined any more.
     while (by_step.size() > 10000) by_step.erase(by_step.begin());
     delivery_[topic].push_back(reception_ns - stamp_ns);
+  }
+
+  bool any(const std::string& topic) {
+    std::lock_guard lock(mutex_);
+    const auto it = last_.find(topic);
+    return it != last_.end() && !it->second.empty();
   }
 
   Json summary(bool reset_delivery) {
@@ -108,6 +116,7 @@ void print(const Json& s) {
 }  // namespace
 
 int run_latency(Session& session, const Options& options, const LatencyOptions& latency) {
+  session.wait_while_a_system_starts(std::chrono::seconds(30));
   using namespace std::chrono;
   Stamps stamps;
   std::vector<std::shared_ptr<void>> readers;
@@ -123,6 +132,17 @@ int run_latency(Session& session, const Options& options, const LatencyOptions& 
   }
   readers.push_back(listen<msg::RotorCmd>(session, topics::rotor_cmd, stamps));
 
+  // The window opens with the first plant state: a system just brought up (tandem up returns
+  // once its services run) may take seconds to discover the monitor or to begin its lockstep,
+  // and a 2 s window from the readers' creation then held one step of it.
+  const auto waiting_since = steady_clock::now();
+  while (!stamps.any(topics::state)) {
+    if (steady_clock::now() - waiting_since > duration<double>(kFirstStateWait_s)) {
+      throw MonitorError("no " + topics::state + " sample within " + std::to_string(static_cast<int>(kFirstStateWait_s)) +
+                         " s on domain " + std::to_string(session.domain()) + ": is a system running there?");
+    }
+    if (!session.sleep_for(milliseconds(10))) return 0;
+  }
   const auto start = steady_clock::now();
   const bool rolling = latency.duration_s <= 0;
   for (;;) {

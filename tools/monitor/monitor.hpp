@@ -68,6 +68,13 @@ class Session {
     std::string type;
   };
   Stream stream(const std::string& name, std::chrono::nanoseconds timeout);
+  /// Before the monitor reads the chain's topics: while a Tandem system on the domain is still
+  /// starting (heartbeats seen, the plant not yet running), waits until the plant runs, up to
+  /// `timeout`. A stage that waits for its consumers counts matched readers, and a monitor's
+  /// reader matched first made the force bridge publish step 0 before the admittance had
+  /// matched it: the lockstep chain then waited for that step forever (0 steps flown). Returns
+  /// at once on a running system, and after half a second on a domain without heartbeats.
+  void wait_while_a_system_starts(std::chrono::nanoseconds timeout);
 
  private:
   int domain_;

@@ -161,6 +161,25 @@ bool Session::sleep_for(std::chrono::nanoseconds d) const {
   return false;
 }
 
+void Session::wait_while_a_system_starts(std::chrono::nanoseconds timeout) {
+  using Clock = std::chrono::steady_clock;
+  // Five heartbeat periods (every service publishes its heartbeat at 10 Hz).
+  constexpr auto kNoHeartbeat = std::chrono::milliseconds(500);
+  auto reader = participant().reader<msg::Heartbeat>(runtime::topics::heartbeat, reader_qos(64));
+  std::map<std::string, std::uint8_t> states;
+  const auto begin = Clock::now();
+  while (Clock::now() - begin < timeout) {
+    msg::Heartbeat hb;
+    while (reader.take(hb)) states[hb.service] = hb.state;
+    const auto plant = states.find("plant");
+    if (plant != states.end() && plant->second >= msg::to_value(msg::ServiceState::running)) return;
+    if (states.empty() && Clock::now() - begin > kNoHeartbeat) return;
+    if (!sleep_for(std::chrono::milliseconds(20))) return;
+  }
+  std::fprintf(stderr, "tandem monitor: the system on domain %d has not begun to fly after %.0f s; reading it anyway\n",
+               domain_, std::chrono::duration<double>(timeout).count());
+}
+
 std::string Session::topic_type(const std::string& topic, std::chrono::nanoseconds timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;
   for (;;) {
