@@ -80,13 +80,17 @@ class KeystoreError(TandemError):
 # ------------------------------------------------------------------ openssl
 
 
-def _openssl(*args, cwd=None, stdin=None):
+def _run_openssl(*args, cwd=None, stdin=None):
     try:
-        result = subprocess.run(["openssl", *args], capture_output=True, text=True, cwd=cwd,
-                                input=stdin)
+        return subprocess.run(["openssl", *args], capture_output=True, text=True, cwd=cwd,
+                              input=stdin)
     except FileNotFoundError:
         raise KeystoreError("openssl is not installed (apt-get install openssl; "
                             "tools/install-deps.sh does it)") from None
+
+
+def _openssl(*args, cwd=None, stdin=None):
+    result = _run_openssl(*args, cwd=cwd, stdin=stdin)
     if result.returncode != 0:
         raise KeystoreError(f"openssl {args[0]} failed: {result.stderr.strip()}")
     return result.stdout
@@ -352,11 +356,14 @@ def _openssl_date(text):
     return moment.replace(tzinfo=datetime.timezone.utc)
 
 
+def _openssl_accepts(*args):
+    """True if openssl succeeds with these arguments (a verification), False if it refuses."""
+    return _run_openssl(*args).returncode == 0
+
+
 def _signed_by(ca, p7s):
     """True if the clear-signed document p7s verifies against the CA certificate."""
-    result = subprocess.run(["openssl", "smime", "-verify", "-in", p7s, "-CAfile", ca, "-purpose", "any",
-                             "-out", os.devnull], capture_output=True, text=True)
-    return result.returncode == 0
+    return _openssl_accepts("smime", "-verify", "-in", p7s, "-CAfile", ca, "-purpose", "any", "-out", os.devnull)
 
 
 def diagnose_enclave(enclave, now=None):
@@ -382,9 +389,7 @@ def diagnose_enclave(enclave, now=None):
                         f"'tandem keystore add-service'")
     if not_before > now:
         problems.append(f"identity certificate {cert} is not valid before {_iso(not_before)}")
-    verify = subprocess.run(["openssl", "verify", "-no_check_time", "-CAfile", ca, cert],
-                            capture_output=True, text=True)
-    if verify.returncode != 0:
+    if not _openssl_accepts("verify", "-no_check_time", "-CAfile", ca, cert):
         problems.append(f"identity certificate {cert} is not signed by the identity CA {os.path.basename(ca)} "
                         f"(another keystore's certificate?)")
     grant = files["permissions"]

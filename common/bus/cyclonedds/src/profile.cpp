@@ -41,8 +41,8 @@ std::string lan_xml(const ParticipantConfig& config) {
                 config.lan_interface + "\"";
   }
   std::string peers;
+  // Each peer is an IPv4 address: the bus checked it (Participant::create), for both vendors.
   for (const auto& peer : config.lan_peers) {
-    check_token("lan_peers", peer);
     peers += "\n        <Peer address=\"" + peer + "\"/>";
   }
   replace_all(xml, "{{INTERFACE}}", interface);

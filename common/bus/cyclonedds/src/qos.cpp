@@ -18,11 +18,8 @@ dds_duration_t to_dds(Duration d, const std::string& what, const std::string& to
 
 }  // namespace
 
+// The history depth is the bus's to check (check_endpoint), for both vendors.
 dds_qos_t* make_qos(const Qos& qos, bool for_writer, const std::string& topic) {
-  if (qos.history_depth < 1) {
-    throw BusError("topic '" + topic + "': history_depth is " + std::to_string(qos.history_depth) +
-                   ": expected at least 1 (KEEP_LAST depth)");
-  }
   const dds_duration_t deadline = to_dds(qos.deadline, "deadline", topic);
   const dds_duration_t lease = to_dds(qos.liveliness_lease, "liveliness_lease", topic);
 

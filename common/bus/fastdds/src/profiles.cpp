@@ -154,11 +154,8 @@ dds::DomainParticipantQos lan_qos(const ParticipantConfig& config) {
   std::string discovery;
   if (!config.lan_peers.empty()) {
     discovery = "<initialPeersList>";
+    // Each peer is an IPv4 address: the bus checked it (Participant::create), for both vendors.
     for (const auto& peer : config.lan_peers) {
-      if (!is_ipv4(peer)) {
-        throw BusError("lan profile: peer '" + peer + "' is not an IPv4 address: expected "
-                       "addresses like 192.168.1.20");
-      }
       discovery += "<locator><udpv4><address>" + peer + "</address></udpv4></locator>";
     }
     // A unicast metatraffic locator keeps Fast DDS from adding its multicast one.

@@ -25,11 +25,8 @@ int64_t realtime_ns() {
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+// The history depth is the bus's to check (check_endpoint), for both vendors.
 void check_qos(const Qos& qos, const std::string& topic) {
-  if (qos.history_depth < 1) {
-    throw BusError("topic '" + topic + "': history depth " + std::to_string(qos.history_depth) +
-                   " is not valid: expected at least 1 (KEEP_LAST)");
-  }
   if (qos.deadline < Duration::zero() || qos.liveliness_lease < Duration::zero()) {
     throw BusError("topic '" + topic + "': negative deadline or liveliness lease: expected zero "
                    "(off) or a positive duration");
