@@ -57,7 +57,7 @@ services:
               "--scenario", "${TANDEM_SCENARIO:?set TANDEM_SCENARIO to a scenario file}"]
     x-tandem:
       role: controller
-      publishes: [tandem/reference, tandem/admittance_state]
+      publishes: [tandem/reference]
       subscribes: [tandem/human_wrench, tandem/state, tandem/admittance_state, tandem/ft_raw, tandem/bridge_state]
 
   position-ctrl:

@@ -3,9 +3,9 @@
 // reads the force-torque sensors itself (tandem/ft_raw, with the bridge's tare) and follows the
 // person on its own estimate, or carries on with zero force (holding where the admittance comes
 // to rest) if it has none; while the agents fly
-// on their local controllers it follows the measured motion, so that hand-back is bumpless; it
-// publishes its own state (TRANSIENT_LOCAL) and a restarted instance resumes from it
-// (docs/failsafe.md). Wiring only: the rules are chain::AdmittanceFailsafe.
+// on their local controllers it follows the measured motion, so that hand-back is bumpless; each
+// reference carries the generator's state, and a restarted instance resumes from the last one
+// (the plant keeps it on tandem/admittance_state, docs/failsafe.md). Wiring only: the rules are chain::AdmittanceFailsafe.
 #include <mutex>
 
 #include "tandem/chain/failsafe.hpp"
@@ -23,7 +23,6 @@ struct Admittance {
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), ctx.scenario(), !lockstep),
         readings(ctx.params().controller_model.uav_count()),
         out(ctx.publisher<msg::Reference>(topics::reference, 2)),
-        state_out(ctx.publisher<msg::AdmittanceState>(topics::admittance_state, 0)),
         deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms,
                                          chain::LockstepWaiter::admittance)) {}
 
@@ -94,8 +93,6 @@ struct Admittance {
   void produce(const msg::HumanWrench* w, const msg::PlantState& s) {
     msg::Reference r = failsafe.produce(w, s, !lockstep);
     out.publish(r);
-    msg::AdmittanceState st = failsafe.stage().state_message(r.header.step);
-    state_out.publish(st);
   }
   void report() {
     for (const chain::Transition& t : failsafe.transitions().take()) ctx.report_transition(t);
@@ -106,13 +103,13 @@ struct Admittance {
     failsafe.restore_tare(tare);
   }
 
-  /// Restart with state: resume the generator where the previous instance left it, at rest
-  /// (the position controller held the last reference at rest meanwhile).
-  void restore(const msg::AdmittanceState& st) {
+  /// Restart with state: resume the generator where the previous instance's last reference left
+  /// it, at rest (the position controller held the last reference at rest meanwhile).
+  void restore(const msg::Reference& last) {
     std::lock_guard lock(mutex);
-    failsafe.resume(st);
-    ctx.log().warn("resuming from the published state of step {}: position [{}, {}, {}]", st.header.step,
-                   st.position_m[0], st.position_m[1], st.position_m[2]);
+    failsafe.resume(last);
+    ctx.log().warn("resuming from the reference of step {}: position [{}, {}, {}]", last.header.step,
+                   last.admittance_position_m[0], last.admittance_position_m[1], last.admittance_position_m[2]);
   }
 
   /// The service's main thread: decides a pending lockstep step without its force once the
@@ -134,7 +131,6 @@ struct Admittance {
   bool readings_seen = false;   // a complete step of readings arrived once
   std::optional<msg::PlantState> latest_state;
   runtime::Publisher<msg::Reference> out;
-  runtime::Publisher<msg::AdmittanceState> state_out;
   runtime::StepDeadline deadline;
 };
 }  // namespace
@@ -144,7 +140,7 @@ int main(int argc, char** argv) {
   svc.require_scenario();
   return svc.run(argc, argv, [](runtime::ServiceContext& ctx) {
     auto a = std::make_shared<Admittance>(ctx);
-    if (auto previous = runtime::read_last<msg::AdmittanceState>(ctx, topics::admittance_state)) a->restore(*previous);
+    if (auto previous = runtime::read_last<msg::Reference>(ctx, topics::admittance_state)) a->restore(*previous);
     if (auto tare = runtime::read_last<msg::BridgeState>(ctx, topics::bridge_state)) a->restore_tare(*tare);
     ctx.subscribe<msg::HumanWrench>(topics::human_wrench, 1, [a](const msg::HumanWrench& w, const bus::SampleInfo&) { a->on_wrench(w); });
     ctx.subscribe<msg::PlantState>(topics::state, 1, [a](const msg::PlantState& s, const bus::SampleInfo&) { a->on_state(s); });

@@ -408,7 +408,10 @@ int main(int argc, char** argv) {
     auto p = std::make_shared<Plant>(ctx, n);
     p->pace = pace;
     ctx.subscribe<msg::RotorCmd>(topics::rotor_cmd, n, [p](const msg::RotorCmd& c, const bus::SampleInfo&) { p->on_rotor(c); });
-    ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) { p->keep(p->refs, p->latest_ref, r, topics::reference); });
+    ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) {
+      p->states.saw_reference(r);
+      p->keep(p->refs, p->latest_ref, r, topics::reference);
+    });
     ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
     ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
     ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->record.add_event(st); });

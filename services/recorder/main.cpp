@@ -169,6 +169,7 @@ int main(int argc, char** argv) {
     for (int uav = 1; uav <= n; ++uav) record_topic<msg::Allocation>(ctx, rec, topics::allocation_slice(uav), w(1));
     record_topic<msg::RotorCmd>(ctx, rec, topics::rotor_cmd, w(n));
     record_topic<msg::PositionCtrlState>(ctx, rec, topics::position_ctrl_state, 0);
+    record_topic<msg::Reference>(ctx, rec, topics::admittance_state, 0);   // the plant's kept copy (after a loss)
     record_topic<msg::FailsafeStatus>(ctx, rec, topics::status, 0);
     record_topic<msg::Heartbeat>(ctx, rec, topics::heartbeat, 0);
     record_topic<msg::HumanForceCmd>(ctx, rec, topics::human_force_cmd, 0);   // live pushes, if any

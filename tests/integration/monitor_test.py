@@ -55,7 +55,8 @@ WRITERS = {
     # The plant keeps the newest state of each service and republishes it, so that a restarted
     # service finds it after its predecessor's writer is gone (docs/failsafe.md).
     "tandem/position_ctrl_state": {"position-ctrl", "plant"},
-    "tandem/admittance_state": {"admittance", "plant"},
+    # The admittance's state is its last reference: only the plant writes the kept copy.
+    "tandem/admittance_state": {"plant"},
     "tandem/bridge_state": {"force-bridge", "plant"},
 }
 VENDOR_ID = {"fastdds": "0x010f", "cyclonedds": "0x0110"}

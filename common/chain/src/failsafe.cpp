@@ -309,12 +309,12 @@ msg::Reference AdmittanceFailsafe::produce(const msg::HumanWrench* wrench, const
   return stage_.step(w);
 }
 
-void AdmittanceFailsafe::resume(msg::AdmittanceState state) {
+void AdmittanceFailsafe::resume(msg::Reference last) {
   // The predecessor's filtered force is kept: the position controller followed the person
   // meanwhile with the same model, and a push going on is closer to it than to none. The
   // position and velocity re-anchor to the vehicle at the first step.
-  state.velocity_mps = {0.0, 0.0, 0.0};
-  stage_.restore(state);
+  last.admittance_velocity_mps = {0.0, 0.0, 0.0};
+  stage_.restore(last);
   resumed_ = true;
 }
 

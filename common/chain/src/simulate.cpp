@@ -155,7 +155,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
   std::vector<Inbox<msg::Allocation>> agent_in(static_cast<std::size_t>(n));
   std::vector<Inbox<msg::RotorCmd>> plant_rotor(static_cast<std::size_t>(n));
   // What the plant keeps for a restarted service (docs/failsafe.md, "Restart with state").
-  std::optional<msg::AdmittanceState> kept_admittance;
+  std::optional<msg::Reference> kept_reference;   // the newest the plant received: the admittance's state
   std::optional<control::Vec3> kept_kv;
   std::optional<msg::BridgeState> kept_tare;
 
@@ -226,7 +226,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     // Admittance.
     if (admittance_out.restarts_at(k)) {
       admittance = std::make_unique<AdmittanceFailsafe>(params, scenario, rt);
-      if (kept_admittance) admittance->resume(*kept_admittance);
+      if (kept_reference) admittance->resume(*kept_reference);
       if (kept_tare) admittance->restore_tare(*kept_tare);
     }
     admittance_in.next_step();
@@ -255,7 +255,6 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
       admittance->evaluate(k);
       const auto publish_reference = [&](const msg::Reference& r) {
         reference_link.publish(r, k);
-        kept_admittance = admittance->stage().state_message(r.header.step);
         admittance_answered = r.header.step;
       };
       if (!rt) {
@@ -274,6 +273,7 @@ SimulationRun simulate(const control::Params& params, const control::Scenario& s
     plant_reference.next_step();
     reference_link.deliver(k, [&](const msg::Reference& r) {
       plant_reference.take(r, k);
+      if (!kept_reference || r.header.step > kept_reference->header.step) kept_reference = r;
       if (!position_out.up(k)) return;
       position_in.take(r, k);
       reference_fs->saw_reference(r.header.step);

@@ -85,10 +85,16 @@ msg::Reference AdmittanceStage::step(const msg::HumanWrench& wrench) {
   out.velocity_mps = to_array(r.velocity_mps);
   out.accel_mps2 = to_array(r.accel_mps2);
   out.gated_force_n = to_array(r.gated_force_n);
-  // The state after this step's update: enough to resume the generator without a jump.
+  // The generator's whole state after this step's update: a restarted generator resumes from
+  // the last reference without a jump (restore()).
+  out.generator_phase = static_cast<std::uint8_t>(state_.phase);
+  out.admittance_position_m = to_array(state_.admittance.position_m);
+  out.admittance_velocity_mps = to_array(state_.admittance.velocity_mps);
   out.hold_point_m = to_array(state_.admittance.hold_point_m);
   out.filtered_force_n = to_array(state_.admittance.filtered_force_n);
   out.gated_impulse_ns = to_array(state_.admittance.gated_impulse_ns);
+  out.landing_start_m = to_array(state_.landing_start_m);
+  out.landing_replanned_step = state_.landing_replanned_step;
   return out;
 }
 
@@ -96,24 +102,10 @@ void AdmittanceStage::reanchor(const msg::PlantState& state) {
   generator_.reanchor(state_, state.header.step, vec(state.position_m), vec(state.velocity_mps));
 }
 
-msg::AdmittanceState AdmittanceStage::state_message(long long step) const {
-  msg::AdmittanceState m;
-  m.header.step = step;
-  m.phase = static_cast<std::uint8_t>(state_.phase);
-  m.position_m = to_array(state_.admittance.position_m);
-  m.velocity_mps = to_array(state_.admittance.velocity_mps);
-  m.filtered_force_n = to_array(state_.admittance.filtered_force_n);
-  m.hold_point_m = to_array(state_.admittance.hold_point_m);
-  m.gated_impulse_ns = to_array(state_.admittance.gated_impulse_ns);
-  m.landing_start_m = to_array(state_.landing_start_m);
-  m.landing_replanned_step = state_.landing_replanned_step;
-  return m;
-}
-
-void AdmittanceStage::restore(const msg::AdmittanceState& m) {
-  state_.phase = static_cast<control::MissionPhase>(std::min<int>(m.phase, static_cast<int>(control::MissionPhase::landed)));
-  state_.admittance.position_m = vec(m.position_m);
-  state_.admittance.velocity_mps = vec(m.velocity_mps);
+void AdmittanceStage::restore(const msg::Reference& m) {
+  state_.phase = static_cast<control::MissionPhase>(std::min<int>(m.generator_phase, static_cast<int>(control::MissionPhase::landed)));
+  state_.admittance.position_m = vec(m.admittance_position_m);
+  state_.admittance.velocity_mps = vec(m.admittance_velocity_mps);
   state_.admittance.filtered_force_n = vec(m.filtered_force_n);
   state_.admittance.hold_point_m = vec(m.hold_point_m);
   state_.admittance.gated_impulse_ns = vec(m.gated_impulse_ns);

@@ -184,8 +184,9 @@ class AdmittanceFailsafe {
   /// Realtime: steps the generator over a gap since the last produced step with the same force
   /// (a lost sample would lose its period of the push's integral), at most 100 steps.
   msg::Reference produce(const msg::HumanWrench* wrench, const msg::PlantState& state, bool realtime_catch_up);
-  /// Restart with state: resume where the predecessor left, at rest, re-anchoring at once.
-  void resume(msg::AdmittanceState state);
+  /// Restart with state: resume where the predecessor's last reference left the generator, at
+  /// rest, re-anchoring at once.
+  void resume(msg::Reference last);
   AdmittanceStage& stage() { return stage_; }
   long long done_step() const { return done_step_; }
   TransitionLog& transitions() { return transitions_; }

@@ -124,9 +124,9 @@ class AdmittanceStage {
   void restore(const control::ReferenceState& state) { state_ = state; }
   /// Follow the measured motion while the chain is not in control (ReferenceGenerator::reanchor).
   void reanchor(const msg::PlantState& state);
-  /// The generator's state after the last step (for tandem/admittance_state) and back.
-  msg::AdmittanceState state_message(long long step) const;
-  void restore(const msg::AdmittanceState& state);
+  /// Resume from a reference this stage (or its predecessor) produced: it carries the
+  /// generator's whole state after its step (tandem/admittance_state keeps the last one).
+  void restore(const msg::Reference& last);
 
  private:
   control::ReferenceGenerator generator_;

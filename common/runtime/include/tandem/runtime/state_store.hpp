@@ -21,6 +21,7 @@ template <class T>
 class KeptState {
  public:
   static constexpr long long kQuietSteps = 3;
+  /// Republishes on `topic` (TRANSIENT_LOCAL) the newest sample saw() was given.
   KeptState(ServiceContext& ctx, const std::string& topic) : out_(ctx.publisher<T>(topic, 0)) {}
   /// From the topic's reader. Its own lock, not the plant's: Cyclone delivers the plant's own
   /// republished sample to this reader synchronously, inside republish_if_quiet()'s write.
@@ -47,11 +48,16 @@ class KeptState {
   long long republished_ = -1;
 };
 
-/// The three state topics of the chain: the position controller's (K_v hat and the filter),
-/// the admittance's and the bridge's tare. Subscribes to them on construction.
+/// The three states of the chain: the position controller's (K_v hat and the filter), the
+/// admittance's and the bridge's tare. Subscribes to the first and the last on construction.
+/// The admittance's state is its last reference (tandem/reference carries the generator's
+/// state), which the plant reads anyway: it hands each one to saw_reference(), and the store
+/// republishes the last on tandem/admittance_state, so the admittance writes one sample per step.
 class RestartStateStore {
  public:
   explicit RestartStateStore(ServiceContext& ctx);
+  /// Every reference the plant receives (from its reader, outside the plant's lock).
+  void saw_reference(const msg::Reference& reference) { admittance_->saw(reference); }
   /// At step k, from the plant's loop: republishes what went quiet.
   void keep(long long k);
 
@@ -59,7 +65,7 @@ class RestartStateStore {
   ServiceContext& ctx_;
   // Shared with the readers' callbacks, which may outlive the store by a sample.
   std::shared_ptr<KeptState<msg::PositionCtrlState>> position_;
-  std::shared_ptr<KeptState<msg::AdmittanceState>> admittance_;
+  std::shared_ptr<KeptState<msg::Reference>> admittance_;
   std::shared_ptr<KeptState<msg::BridgeState>> bridge_;
 };
 
