@@ -123,6 +123,8 @@ control:
     # outgrows what the local controller recovers from (at 4 rad/s it no longer did).
     watchdog_max_tilt_deg: 25      # tilt above this lands [deg]
     watchdog_max_body_rate_radps: 2.0  # ... or a roll/pitch rate above this [rad/s]
+  # Deployment settings, not control parameters: the services' runtime reads them
+  # (tandem::config::Deployment); the control library and tandem-sim do not.
   standby:                         # hot standby: backup controllers, EXCLUSIVE ownership (docs/failsafe.md)
     enabled: false                 # EXCLUSIVE ownership on the standby topics; the same in every process
     liveliness_lease_ms: 20        # lease of the standby topics' writers: failover time [ms]

@@ -122,7 +122,7 @@ nlohmann::json metadata(runtime::ServiceContext& ctx) {
           {"trajectory_columns", log.columns()},
           // What the run flew, overrides applied: tandem-record-derive rebuilds the flight
           // record from it with the plant's own code.
-          {"effective_parameters", config::params_to_yaml(p)},
+          {"effective_parameters", config::settings_to_yaml({p, ctx.deployment()})},
           {"idl", idl}};
   // The run (tandem run/up set it): vendors, parameter overrides, commit; and the texts of the
   // scenario and the parameters it flew.

@@ -186,7 +186,7 @@ TEST(ConfigParams, DefaultYamlWritesOutEveryKey) {
   std::set<std::string> in_default;
   collect_keys(YAML::LoadFile(kDefaultYaml.string()), "", in_default);
   std::set<std::string> in_schema;
-  collect_keys(YAML::Load(params_to_yaml(c::Params{})), "", in_schema);
+  collect_keys(YAML::Load(tandem::config::settings_to_yaml(tandem::config::Settings{})), "", in_schema);
   // default.yaml writes controller_model as same_as_plant; the dump writes its keys out.
   std::erase_if(in_schema, [](const std::string& k) { return k.rfind("controller_model.", 0) == 0; });
   EXPECT_EQ(in_default, in_schema);
@@ -319,6 +319,7 @@ TEST(ConfigParams, UnknownKeyAtEveryLevelOfAFileIsRejected) {
       {"control: {admittance: {mass: 1}}\n", "control.admittance.mass"},
       {"control: {allocation: {cap: 1}}\n", "control.allocation.cap"},
       {"control: {bridge: {tare: 1}}\n", "control.bridge.tare"},
+      {"control: {standby: {lease: 1}}\n", "control.standby.lease"},
   };
   for (const auto& [yaml, key] : cases) {
     const ConfigError e = expect_file_error(yaml, {"cfg.yaml: unknown key '" + key + "'",
@@ -604,6 +605,37 @@ TEST(ConfigParams, FileErrorsNameThePath) {
 }
 
 // ---- round trip ------------------------------------------------------------------------------
+
+// ---- the deployment's settings: same file and keys, not in control::Params ---------------
+
+TEST(ConfigSettings, StandbyKeysLoadIntoTheDeploymentNotTheControlParameters) {
+  const tandem::config::Settings s = tandem::config::settings_from_yaml(
+      "control:\n  rate_hz: 500\n  standby: {enabled: true, liveliness_lease_ms: 33}\n", "cfg.yaml",
+      {"control.standby.takeover_strength=777"});
+  EXPECT_TRUE(s.deployment.standby.enabled);
+  EXPECT_EQ(s.deployment.standby.liveliness_lease_ms, 33.0);
+  EXPECT_EQ(s.deployment.standby.takeover_strength, 777);
+  EXPECT_EQ(s.deployment.standby.republish_ms, tandem::config::StandbyParams{}.republish_ms);   // a sibling keeps its default
+  EXPECT_EQ(s.params.control.rate_hz, 500.0);   // the same mapping's control keys still reach the parameters
+  // load_params validates the deployment keys as well, and leaves them out.
+  expect_set_error({"control.standby.liveliness_lease_ms=0"}, {"--set: key 'control.standby.liveliness_lease_ms': value 0"});
+  expect_file_error("control: {standby: {enabled: maybe}}\n", {"cfg.yaml: key 'control.standby.enabled'"});
+}
+
+TEST(ConfigSettings, NonDefaultSettingsRoundTrip) {
+  const tandem::config::Settings s = tandem::config::load_settings(
+      kDefaultYaml, {"control.standby.enabled=true", "control.standby.participant_lease_ms=123.5",
+                     "control.standby.takeover_after_ms=40", "control.failsafe.handback_blend_steps=77"});
+  const tandem::config::Settings back =
+      tandem::config::settings_from_yaml(tandem::config::settings_to_yaml(s), "dump.yaml");
+  expect_params_eq(back.params, s.params);
+  EXPECT_TRUE(back.deployment.standby.enabled);
+  EXPECT_EQ(back.deployment.standby.participant_lease_ms, 123.5);
+  EXPECT_EQ(back.deployment.standby.takeover_after_ms, 40.0);
+  EXPECT_EQ(back.params.control.failsafe.handback_blend_steps, 77);
+  // The control parameters' own dump has no deployment keys.
+  EXPECT_FALSE(YAML::Load(params_to_yaml(s.params))["control"]["standby"].IsDefined());
+}
 
 TEST(ConfigParams, DefaultsRoundTrip) {
   const c::Params defaults{};

@@ -204,8 +204,8 @@ const Table<c::FailsafeParams>& failsafe_table() {
   return table;
 }
 
-const Table<c::StandbyParams>& standby_table() {
-  using S = c::StandbyParams;
+const Table<StandbyParams>& standby_table() {
+  using S = StandbyParams;
   static const Table<S> table{
       field("enabled", &S::enabled, boolean()),
       field("liveliness_lease_ms", &S::liveliness_lease_ms, number(closed(1, 60000), "ms")),
@@ -228,7 +228,6 @@ const Table<c::ControlParams>& control_table() {
       field("allocation", &C::allocation, section(allocation_table())),
       field("bridge", &C::bridge, section(bridge_table())),
       field("failsafe", &C::failsafe, section(failsafe_table())),
-      field("standby", &C::standby, section(standby_table())),
   };
   return table;
 }
@@ -275,6 +274,30 @@ const Table<c::Params>& params_table() {
       controller_model_field(),
       field("control", &c::Params::control, section(control_table())),
   };
+  return table;
+}
+
+// The whole file: the control parameters and, in the same mappings, the deployment's settings
+// (control.standby: config/deployment.hpp).
+const Table<Settings>& control_settings_table() {
+  static const Table<Settings> table = [] {
+    Table<Settings> t = lift_by<Settings>(control_table(), [](auto& s) -> auto& { return s.params.control; });
+    const Table<Deployment> deployment{field("standby", &Deployment::standby, section(standby_table()))};
+    for (Field<Settings>& f : lift_by<Settings>(deployment, [](auto& s) -> auto& { return s.deployment; })) t.push_back(std::move(f));
+    return t;
+  }();
+  return table;
+}
+
+const Table<Settings>& settings_table() {
+  static const Table<Settings> table = [] {
+    Table<Settings> t;
+    for (Field<Settings>& f : lift_by<Settings>(params_table(), [](auto& s) -> auto& { return s.params; })) {
+      if (f.key != "control") t.push_back(std::move(f));
+    }
+    t.push_back(nested("control", control_settings_table()));
+    return t;
+  }();
   return table;
 }
 
@@ -356,7 +379,7 @@ YAML::Node nest(const std::vector<std::string>& segments, std::size_t i, const Y
   return map;
 }
 
-void apply_set(const std::string& item, Provenance& provenance, c::Params& p) {
+void apply_set(const std::string& item, Provenance& provenance, Settings& p) {
   const std::string source = "--set";
   const std::string form = "expected dotted.key=value, e.g. plant.payload_mass_kg=0.9";
   const auto eq = item.find('=');
@@ -386,42 +409,57 @@ void apply_set(const std::string& item, Provenance& provenance, c::Params& p) {
              "): expected a YAML value");
   }
   const Context ctx{source, &provenance, false};
-  overlay(ctx, "", nest(segments, 0, value), params_table(), p);
+  overlay(ctx, "", nest(segments, 0, value), settings_table(), p);
 }
 
-c::Params load(const YAML::Node* root, const std::string& source,
-               const std::vector<std::string>& sets) {
+Settings load(const YAML::Node* root, const std::string& source,
+              const std::vector<std::string>& sets) {
   Provenance provenance;
-  c::Params p;
-  p.controller_model = p.plant.vehicle;
+  Settings s;
+  s.params.controller_model = s.params.plant.vehicle;
   if (root != nullptr) {
     const Context ctx{source, &provenance, true};
-    overlay(ctx, "", *root, params_table(), p);
+    overlay(ctx, "", *root, settings_table(), s);
   }
-  for (const std::string& item : sets) apply_set(item, provenance, p);
-  check_cross_fields(p, provenance);
-  return p;
+  for (const std::string& item : sets) apply_set(item, provenance, s);
+  check_cross_fields(s.params, provenance);
+  return s;
 }
 
 }  // namespace
 
-c::Params load_params(const std::optional<std::filesystem::path>& file,
-                      const std::vector<std::string>& sets) {
+Settings load_settings(const std::optional<std::filesystem::path>& file,
+                       const std::vector<std::string>& sets) {
   if (!file) return load(nullptr, "", sets);
   const YAML::Node root = load_yaml_file(*file);
   return load(&root, file->string(), sets);
 }
 
-c::Params params_from_yaml(std::string_view yaml_text, std::string_view source,
-                           const std::vector<std::string>& sets) {
+Settings settings_from_yaml(std::string_view yaml_text, std::string_view source,
+                            const std::vector<std::string>& sets) {
   const std::string name(source);
   const YAML::Node root = parse_yaml(yaml_text, name);
   return load(&root, name, sets);
 }
 
+c::Params load_params(const std::optional<std::filesystem::path>& file,
+                      const std::vector<std::string>& sets) {
+  return load_settings(file, sets).params;
+}
+
+c::Params params_from_yaml(std::string_view yaml_text, std::string_view source,
+                           const std::vector<std::string>& sets) {
+  return settings_from_yaml(yaml_text, source, sets).params;
+}
+
 std::string params_to_yaml(const c::Params& params) {
   return "# Tandem parameters, every key written out (layout: config/default.yaml)\n" +
          emit(dump(params_table(), params));
+}
+
+std::string settings_to_yaml(const Settings& settings) {
+  return "# Tandem parameters and deployment settings, every key written out (layout: config/default.yaml)\n" +
+         emit(dump(settings_table(), settings));
 }
 
 }  // namespace tandem::config

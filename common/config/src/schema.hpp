@@ -307,6 +307,39 @@ YAML::Node dump(const Table<S>& table, const S& obj) {
   return map;
 }
 
+/// The fields of `inner` as fields of Outer, reaching Inner through `get` (a generic lambda
+/// `[](auto& outer) -> auto& { ... }`, for const and non-const): keys that sit in one mapping
+/// of the YAML but in different structs (control.standby beside control.failsafe).
+template <class Outer, class Inner, class Get>
+Table<Outer> lift_by(const Table<Inner>& inner, Get get) {
+  Table<Outer> out;
+  for (const Field<Inner>& f : inner) {
+    Field<Outer> g;
+    g.key = f.key;
+    g.required = f.required;
+    g.expected = f.expected;
+    g.read = [f, get](const Context& ctx, const std::string& path, const YAML::Node& node,
+                      Outer& obj) { f.read(ctx, path, node, get(obj)); };
+    g.write = [f, get](const Outer& obj) { return f.write(get(obj)); };
+    out.push_back(std::move(g));
+  }
+  return out;
+}
+
+/// `key` as a mapping whose keys `table` reads into the same object (which must outlive the
+/// field: tables are statics).
+template <class S>
+Field<S> nested(std::string key, const Table<S>& table) {
+  Field<S> f;
+  f.key = std::move(key);
+  f.expected = "a mapping with keys " + join_words(keys_of(table), ", ");
+  f.read = [&table](const Context& ctx, const std::string& path, const YAML::Node& node, S& obj) {
+    overlay(ctx, path, node, table, obj);
+  };
+  f.write = [&table](const S& obj) { return dump(table, obj); };
+  return f;
+}
+
 /// A nested mapping described by `table` (which must outlive the codec: tables are statics).
 template <class S>
 Codec<S> section(const Table<S>& table, bool flow = false) {

@@ -22,12 +22,15 @@ namespace tandem::runtime {
 ServiceSetup resolve_setup(const std::string& kind, const std::string& name, const ServiceOptions& o) {
   ServiceSetup setup;
   setup.mode = parse_mode(o.mode);
-  const bool backup = o.role == "backup";
-  const int strength = o.ownership_strength.value_or(backup ? 50 : 100);
-  setup.params = config::load_params(o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file),
-                                     o.sets);
+  setup.backup = o.role == "backup";
+  const bool backup = setup.backup;
+  const int strength = setup.ownership_strength = o.ownership_strength.value_or(backup ? 50 : 100);
+  config::Settings settings = config::load_settings(
+      o.params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.params_file), o.sets);
+  setup.params = std::move(settings.params);
+  setup.deployment = settings.deployment;
   if (!o.scenario_file.empty()) setup.scenario = config::load_scenario(o.scenario_file);
-  const auto& standby = setup.params.control.standby;
+  const config::StandbyParams& standby = setup.deployment.standby;
   if (backup && !standby.enabled) {
     throw std::invalid_argument("--role backup needs control.standby.enabled=true in every process of the system "
                                 "(deploy/compose.standby.yaml sets it)");
@@ -97,21 +100,25 @@ ServiceSetup resolve_setup(const std::string& kind, const std::string& name, con
 }
 
 ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o)
+    : ServiceContext(service_kind, o, resolve_setup(service_kind, o.name.empty() ? service_kind : o.name, o)) {}
+
+// Every option is resolved once, by resolve_setup (the same code as --check).
+ServiceContext::ServiceContext(std::string service_kind, const ServiceOptions& o, ServiceSetup setup)
     : kind_(std::move(service_kind)),
       name_(o.name.empty() ? kind_ : o.name),
-      mode_(parse_mode(o.mode)),
-      backup_(o.role == "backup"),
-      strength_(o.ownership_strength.value_or(backup_ ? 50 : 100)),
+      mode_(setup.mode),
+      backup_(setup.backup),
+      strength_(setup.ownership_strength),
       peer_timeout_s_(o.peer_timeout_s) {
   logger_ = spdlog::stderr_color_mt(name_);
   logger_->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
   logger_->set_level(spdlog::level::from_str(o.log_level));
   logger_->flush_on(spdlog::level::warn);
 
-  ServiceSetup setup = resolve_setup(kind_, name_, o);
   params_ = std::move(setup.params);
+  deployment_ = setup.deployment;
   scenario_ = std::move(setup.scenario);
-  use_standby_ownership(params_.control.standby.enabled);
+  use_standby_ownership(deployment_.standby.enabled);
 
   // Before the participant: the middleware's threads inherit the policy, the priority, the
   // stack size and the CPUs (docs/realtime.md).
@@ -283,7 +290,7 @@ void ServiceContext::heartbeat_loop() {
 }
 
 bool ServiceContext::take_over_standby() {
-  const int32_t strength = params_.control.standby.takeover_strength;
+  const int32_t strength = deployment_.standby.takeover_strength;
   if (strength_ >= strength) return false;
   for (const auto& endpoint : endpoints_) {
     if (endpoint.writer && is_standby_topic(endpoint.topic)) endpoint.writer->set_ownership_strength(strength);

@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "tandem/config/deployment.hpp"
 #include "tandem/control/params.hpp"
 #include "tandem/control/scenario.hpp"
 
@@ -41,8 +42,24 @@ class ConfigError : public std::runtime_error {
   std::string key_;
 };
 
+/// What a parameter file holds: the control parameters, and the deployment's settings that sit
+/// under the same keys (control.standby; config/deployment.hpp) but are not the control
+/// library's business.
+struct Settings {
+  control::Params params{};
+  Deployment deployment{};
+};
+
 /// The struct defaults, overlaid by `file` (if given), then by each `dotted.key=value` of
 /// `sets` (the value is parsed as YAML, so lists and mappings work).
+Settings load_settings(const std::optional<std::filesystem::path>& file,
+                       const std::vector<std::string>& sets);
+/// As load_settings, from YAML text; `source` names it in error messages.
+Settings settings_from_yaml(std::string_view yaml_text, std::string_view source,
+                            const std::vector<std::string>& sets = {});
+
+/// load_settings(...).params: for the in-process tools, which have no deployment (the file's
+/// deployment keys are validated all the same).
 control::Params load_params(const std::optional<std::filesystem::path>& file,
                             const std::vector<std::string>& sets);
 
@@ -93,6 +110,8 @@ SchedulingConfig scheduling_from_yaml(std::string_view yaml_text, std::string_vi
 /// params_from_yaml(params_to_yaml(p)) reproduces p exactly for any p that passes validation
 /// (angles in radians are written as the degree value that loads back to the same double).
 std::string params_to_yaml(const control::Params& params);
+/// The same with the deployment's settings: settings_from_yaml(settings_to_yaml(s)) reproduces s.
+std::string settings_to_yaml(const Settings& settings);
 
 /// The scenario, fully written out; scenario_from_yaml(scenario_to_yaml(s)) reproduces s.
 std::string scenario_to_yaml(const control::Scenario& scenario);

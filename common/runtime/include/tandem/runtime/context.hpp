@@ -20,6 +20,7 @@
 
 #include "tandem/bus/bus.hpp"
 #include "tandem/chain/transition.hpp"
+#include "tandem/config/deployment.hpp"
 #include "tandem/control/params.hpp"
 #include "tandem/control/scenario.hpp"
 #include "tandem/msg/messages.hpp"
@@ -63,8 +64,11 @@ class Publisher {
 /// it starts any).
 struct ServiceSetup {
   control::Params params;
+  config::Deployment deployment;   // control.standby (hot standby)
   control::Scenario scenario;
   Mode mode = Mode::lockstep;
+  bool backup = false;             // --role backup
+  int32_t ownership_strength = 100;   // --ownership-strength, or 50 for a backup
   SchedulingRequest scheduling;
   bus::Vendor vendor = bus::Vendor::cyclonedds;
   NetworkSettings network;
@@ -82,6 +86,8 @@ class ServiceContext {
 
   const std::string& name() const { return name_; }
   const control::Params& params() const { return params_; }
+  /// The deployment's settings of the same file (hot standby): the runtime's, not the control's.
+  const config::Deployment& deployment() const { return deployment_; }
   /// The scenario given with --scenario; throws if the service takes none.
   const control::Scenario& scenario() const;
   Mode mode() const { return mode_; }
@@ -115,7 +121,7 @@ class ServiceContext {
     if (extra_readers_ > 0 && qos.reliability == bus::Reliability::reliable && qos.durability == bus::Durability::volatile_) {
       qos.history_depth = std::max(qos.history_depth, kRecordedHistoryDepth);
     }
-    if (standby_ownership() && is_standby_topic(topic)) qos = standby_writer_qos(qos, params_.control.standby.liveliness_lease_ms, strength_);
+    if (standby_ownership() && is_standby_topic(topic)) qos = standby_writer_qos(qos, deployment_.standby.liveliness_lease_ms, strength_);
     auto writer = std::make_shared<bus::Writer<T>>(participant_->writer<T>(topic, qos));
     endpoints_.push_back({topic, expected_readers + extra_readers_, writer->raw(), nullptr, writer});
     return Publisher<T>(writer.get(), &samples_out_, watch_standby_topic<T>(topic));
@@ -230,6 +236,7 @@ class ServiceContext {
   uint64_t standby_repeats() const { return standby_repeats_.load(); }
 
  private:
+  ServiceContext(std::string service_kind, const ServiceOptions& options, ServiceSetup setup);
   struct Endpoint {
     std::string topic;
     int expected_peers;
@@ -256,6 +263,7 @@ class ServiceContext {
   int32_t strength_;
   double peer_timeout_s_;
   control::Params params_;
+  config::Deployment deployment_;
   SchedulingOutcome scheduling_;
   std::optional<control::Scenario> scenario_;
   std::shared_ptr<spdlog::logger> logger_;
@@ -274,7 +282,7 @@ class ServiceContext {
   template <class T>
   StandbyWatch* watch_standby_topic(const std::string& topic) {
     if (!backup_ || !standby_ownership() || !is_standby_topic(topic) || standby_watch_ ||
-        params_.control.standby.takeover_after_ms <= 0) {
+        deployment_.standby.takeover_after_ms <= 0) {
       return nullptr;
     }
     standby_watch_ = std::make_unique<StandbyWatch>();

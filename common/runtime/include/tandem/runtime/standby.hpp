@@ -40,12 +40,12 @@ class StandbyRepublisher {
         mutex_(mutex),
         active_(ctx.backup() && ctx.mode() == Mode::lockstep && standby_ownership()),
         period_(std::chrono::duration_cast<Clock::duration>(
-            std::chrono::duration<double, std::milli>(ctx.params().control.standby.republish_ms))),
+            std::chrono::duration<double, std::milli>(ctx.deployment().standby.republish_ms))),
         // Beyond the last consumer's wait every consumer has decided the step without it.
         give_up_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
             chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms, chain::LockstepWaiter::plant)))),
         take_over_after_(std::chrono::duration_cast<Clock::duration>(
-            std::chrono::duration<double, std::milli>(ctx.params().control.standby.takeover_after_ms))) {
+            std::chrono::duration<double, std::milli>(ctx.deployment().standby.takeover_after_ms))) {
     if (active_) thread_ = std::thread([this] { loop(); });
   }
   ~StandbyRepublisher() {
