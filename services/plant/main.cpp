@@ -42,7 +42,8 @@ struct Plant {
         latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 4 + n)),
         // The readings' readers: the bridge and the admittance (its own estimate).
         ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), publish_ns(kRing, 0), arrivals(kRing, 0),
-        states(ctx), live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
+        hold(ctx.params(), n, ctx.mode() == runtime::Mode::realtime), states(ctx),
+        live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
 
   template <class T>
   void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
@@ -114,7 +115,7 @@ struct Plant {
     // A UAV whose agent is lost flies its held command: the state says so, with its wrench
     // (the same chain::PlantStage::mark_held as tandem-sim).
     for (int i = 0; i < n; ++i) {
-      if (held[static_cast<std::size_t>(i)]) stage.mark_held(s, i);
+      if (hold.established(i) && !hold.live(i)) stage.mark_held(s, i);
     }
     for (msg::FtRaw f : stage.sensor_messages(s)) ft_out.publish(f);   // a copy: publish stamps it
     const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
@@ -154,9 +155,8 @@ struct Plant {
     auto last_command_seen = std::chrono::steady_clock::now();
     // Tolerance 1: after a failsafe a returning service may answer one step late.
     const runtime::InputLiveness fresh_input(fs.stale_after_periods, fs.handback_fresh_inputs, 1);
-    std::vector<runtime::InputLiveness> rotor_live(n, fresh_input);
     runtime::InputLiveness ref_live = fresh_input, sp_live = fresh_input, w_live = fresh_input;
-    std::vector<std::optional<msg::RotorCmd>> last(n);
+    std::vector<const msg::RotorCmd*> this_step(n), newest(n);
     msg::Reference r;
     msg::AttitudeSetpoint sp;
     msg::WrenchCmd w;
@@ -174,14 +174,15 @@ struct Plant {
       // back (after a few bad state samples, say). A dead agent costs nothing per step.
       const auto in_or_lost = [&] {
         for (int i = 0; i < n; ++i) {
-          if ((rotor_live[i].live() || !rotor_live[i].established() || agent_alive(i)) && !rotors.has(k, i + 1)) return false;
+          if ((hold.live(i) || !hold.established(i) || agent_alive(i)) && !rotors.has(k, i + 1)) return false;
         }
         return (refs.complete(k) || !ref_live.live()) && (setpoints.complete(k) || !sp_live.live()) &&
                (wrenches.complete(k) || !w_live.live());
       };
       // Until every input was fresh once, wait as long as for peers (start-up may be slow).
-      const bool established = std::all_of(rotor_live.begin(), rotor_live.end(), [](const auto& l) { return l.established(); }) &&
-                               ref_live.established() && sp_live.established() && w_live.established();
+      bool established = true;
+      for (int i = 0; i < n; ++i) established = established && hold.established(i);
+      established = established && ref_live.established() && sp_live.established() && w_live.established();
       const auto deadline = std::chrono::steady_clock::now() +
                             (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(input_timeout)
                                          : std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s)));
@@ -203,26 +204,17 @@ struct Plant {
       telemetry(wrenches, latest_wrench, w, w_live);
       if (!ref_live.live() || !sp_live.live() || !w_live.live()) failsafe_seen = true;
       lock.unlock();
-      std::vector<msg::RotorCmd> cmds(n);
+      // A missing rotor command holds that UAV's last command (chain::CommandHold, as tandem-sim).
       bool any = false;
       for (int i = 0; i < n; ++i) {
-        if (got[i]) {
-          last[i] = got[i];
-          any = true;
-        } else {
-          ++missing_commands;
-          failsafe_seen = true;
-          if (latest_cmd[i]) last[i] = latest_cmd[i];   // a late command is better than an older one
-        }
-        if (last[i]) rotor_live[i].saw(std::min<long long>(k, last[i]->header.step));
-        if (const auto t = rotor_live[i].evaluate(k)) {
-          ctx.report_transition(chain::hold_command_transition(k, i + 1, *t));
-        }
-        held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
-        // A missing rotor command holds that UAV's last command.
-        cmds[i] = last[i].value_or(msg::RotorCmd{});
-        cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
+        this_step[i] = got[i] ? &*got[i] : nullptr;
+        newest[i] = latest_cmd[i] ? &*latest_cmd[i] : nullptr;
+        any = any || got[i];
       }
+      if (!all_in_once(got)) failsafe_seen = true;
+      const std::vector<msg::RotorCmd> cmds = hold.apply(k, this_step, newest);
+      missing_commands = static_cast<uint64_t>(hold.missing_commands());
+      report_hold_transitions();
       if (any) {
         last_command_seen = std::chrono::steady_clock::now();
       } else if (std::chrono::steady_clock::now() - last_command_seen > std::chrono::duration<double>(timeout_s)) {
@@ -260,14 +252,16 @@ struct Plant {
     }
   }
 
+  void report_hold_transitions() {
+    for (const chain::Transition& t : hold.transitions().take()) ctx.report_transition(t);
+  }
+
   /// True if every step was flown (false: stopped).
   bool run_realtime(long long steps) {
     const int64_t period_ns = static_cast<int64_t>(1e9 / ctx.params().control.rate_hz);
     // An agent that stops answering (killed, or its host cut off) is lost after the realtime
     // stale periods and handed back once its commands return (docs/failsafe.md).
-    const auto& fs = ctx.params().control.failsafe;
-    std::vector<runtime::InputLiveness> rotor_live(
-        n, runtime::InputLiveness(ctx.params().control.stale_after_periods(true), fs.handback_fresh_inputs, 1));
+    std::vector<const msg::RotorCmd*> this_step(n), newest(n);
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     apply_live_push();
@@ -287,36 +281,29 @@ struct Plant {
         if (stalls.size() < kStallsKept) stalls.push_back({k, behind_ns});
       }
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-      std::vector<msg::RotorCmd> cmds(n);
+      std::vector<msg::RotorCmd> cmds;
       msg::Reference r; msg::AttitudeSetpoint sp; msg::WrenchCmd w;
       {
         std::lock_guard lock(mutex);
+        // This step's commands answer the state of step k - 1; a late one is applied as it is
+        // (the newest), a missing one holds the UAV's last command (idle before the first).
         bool all_on_time = true;
         for (int i = 0; i < n; ++i) {
-          if (latest_cmd[i] && latest_cmd[i]->header.step == k - 1) {
-            cmds[i] = *latest_cmd[i];
-          } else {
+          const bool on_time = latest_cmd[i] && latest_cmd[i]->header.step == k - 1;
+          this_step[i] = on_time ? &*latest_cmd[i] : nullptr;
+          newest[i] = latest_cmd[i] ? &*latest_cmd[i] : nullptr;
+          if (!on_time) {
             all_on_time = false;
             if (latest_cmd[i]) ++late_commands; else ++missing_commands;
-            // A missing command idles that UAV's rotors; a late one is applied as it is.
-            cmds[i] = latest_cmd[i].value_or(msg::RotorCmd{});
-            cmds[i].uav_id = static_cast<std::uint8_t>(i + 1);
           }
         }
         if (!all_on_time) ++deadline_misses;
-        for (int i = 0; i < n; ++i) {
-          if (latest_cmd[i]) rotor_live[i].saw(latest_cmd[i]->header.step);
-        }
+        cmds = hold.apply(k, this_step, newest);
         if (latest_ref) r = *latest_ref;
         if (latest_setpoint) sp = *latest_setpoint;
         if (latest_wrench) w = *latest_wrench;
       }
-      for (int i = 0; i < n; ++i) {
-        if (const auto t = rotor_live[i].evaluate(k)) {
-          ctx.report_transition(chain::hold_command_transition(k, i + 1, *t));
-        }
-        held[static_cast<std::size_t>(i)] = rotor_live[i].established() && !rotor_live[i].live();
-      }
+      report_hold_transitions();
       record.record({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
       publish_sim_clock(k);
@@ -364,7 +351,7 @@ struct Plant {
   static constexpr std::size_t kStallsKept = 100;
   std::vector<std::pair<long long, int64_t>> stalls;
   std::vector<msg::RotorCmd> applied;   // the commands of the step before
-  std::vector<bool> held = std::vector<bool>(static_cast<std::size_t>(n), false);   // per UAV: its command is lost (hold-command)
+  chain::CommandHold hold;   // a lost agent's UAV keeps its last command (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
   std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
   runtime::RestartStateStore states;    // what a restarted service resumes from
