@@ -320,8 +320,11 @@ void AdmittanceFailsafe::resume(msg::Reference last) {
 
 // ---------------------------------------------------------------- plant's hold-command
 
+// Never latched (flap_latch_s): a UAV flying its frozen last command is no place to stay, and
+// the agent that answers again flies it (docs/failsafe.md: "when the agent's commands return").
 CommandHold::CommandHold(const control::Params& params, int uav_count, bool realtime)
-    : live_(static_cast<std::size_t>(uav_count), failsafe_liveness(params, realtime)),
+    : live_(static_cast<std::size_t>(uav_count),
+            InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1)),
       last_(static_cast<std::size_t>(uav_count)) {}
 
 std::vector<msg::RotorCmd> CommandHold::apply(long long step, const std::vector<const msg::RotorCmd*>& this_step,

@@ -205,7 +205,8 @@ class AdmittanceFailsafe {
 
 /// The plant's hold-command: a UAV whose rotor command is missing keeps its last one (the ESC
 /// keeps its setpoint); the applied mode is the highest of the commands (the state's
-/// control_mode of the next step).
+/// control_mode of the next step). Handed back after handback_fresh_inputs fresh commands,
+/// every time: unlike the agents' failsafes it never latches.
 class CommandHold {
  public:
   CommandHold(const control::Params& params, int uav_count, bool realtime);
