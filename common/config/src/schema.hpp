@@ -245,22 +245,30 @@ Field<S> field(std::string key, T S::*member, Codec<T> codec, bool required = fa
   return f;
 }
 
-/// The fields of `inner` as fields of Outer, reaching Inner through `member`: keys of a nested
-/// struct that the YAML lays out flat (the vehicle keys directly under `plant`).
-template <class Outer, class Inner>
-Table<Outer> lift(const Table<Inner>& inner, Inner Outer::*member) {
+/// The fields of `inner` as fields of Outer, reaching Inner through `get` (a generic lambda
+/// `[](auto& outer) -> auto& { ... }`, for const and non-const): keys that sit in one mapping
+/// of the YAML but in different structs (control.standby beside control.failsafe).
+template <class Outer, class Inner, class Get>
+Table<Outer> lift_by(const Table<Inner>& inner, Get get) {
   Table<Outer> out;
   for (const Field<Inner>& f : inner) {
     Field<Outer> g;
     g.key = f.key;
     g.required = f.required;
     g.expected = f.expected;
-    g.read = [f, member](const Context& ctx, const std::string& path, const YAML::Node& node,
-                         Outer& obj) { f.read(ctx, path, node, obj.*member); };
-    g.write = [f, member](const Outer& obj) { return f.write(obj.*member); };
+    g.read = [f, get](const Context& ctx, const std::string& path, const YAML::Node& node,
+                      Outer& obj) { f.read(ctx, path, node, get(obj)); };
+    g.write = [f, get](const Outer& obj) { return f.write(get(obj)); };
     out.push_back(std::move(g));
   }
   return out;
+}
+
+/// The fields of `inner` as fields of Outer, reaching Inner through `member`: keys of a nested
+/// struct that the YAML lays out flat (the vehicle keys directly under `plant`).
+template <class Outer, class Inner>
+Table<Outer> lift(const Table<Inner>& inner, Inner Outer::*member) {
+  return lift_by<Outer>(inner, [member](auto& outer) -> auto& { return outer.*member; });
 }
 
 template <class S>
@@ -307,24 +315,6 @@ YAML::Node dump(const Table<S>& table, const S& obj) {
   return map;
 }
 
-/// The fields of `inner` as fields of Outer, reaching Inner through `get` (a generic lambda
-/// `[](auto& outer) -> auto& { ... }`, for const and non-const): keys that sit in one mapping
-/// of the YAML but in different structs (control.standby beside control.failsafe).
-template <class Outer, class Inner, class Get>
-Table<Outer> lift_by(const Table<Inner>& inner, Get get) {
-  Table<Outer> out;
-  for (const Field<Inner>& f : inner) {
-    Field<Outer> g;
-    g.key = f.key;
-    g.required = f.required;
-    g.expected = f.expected;
-    g.read = [f, get](const Context& ctx, const std::string& path, const YAML::Node& node,
-                      Outer& obj) { f.read(ctx, path, node, get(obj)); };
-    g.write = [f, get](const Outer& obj) { return f.write(get(obj)); };
-    out.push_back(std::move(g));
-  }
-  return out;
-}
 
 /// `key` as a mapping whose keys `table` reads into the same object (which must outlive the
 /// field: tables are statics).
