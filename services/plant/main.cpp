@@ -15,7 +15,6 @@
 #include <cstring>
 #include <mutex>
 #include <thread>
-#include <time.h>
 
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/lockstep_wait.hpp"
@@ -24,6 +23,7 @@
 #include "tandem/control/live_push.hpp"
 #include "tandem/runtime/liveness.hpp"
 #include "tandem/runtime/outputs.hpp"
+#include "tandem/runtime/periodic_clock.hpp"
 #include "tandem/runtime/flight_record.hpp"
 #include "tandem/runtime/service.hpp"
 #include "tandem/runtime/state_store.hpp"
@@ -262,25 +262,12 @@ struct Plant {
     // An agent that stops answering (killed, or its host cut off) is lost after the realtime
     // stale periods and handed back once its commands return (docs/failsafe.md).
     std::vector<const msg::RotorCmd*> this_step(n), newest(n);
-    timespec next{};
-    clock_gettime(CLOCK_MONOTONIC, &next);
+    clock.emplace(period_ns);
     apply_live_push();
     msg::PlantState s = publish_step();
     long long k = 1;
     for (; k < steps && !ctx.stop_requested(); ++k) {
-      next.tv_nsec += period_ns;
-      while (next.tv_nsec >= 1'000'000'000) { next.tv_nsec -= 1'000'000'000; ++next.tv_sec; }
-      // Far behind (the process was stopped or starved): the world does not catch up in a burst
-      // of steps nobody could answer; it resumes from now.
-      timespec now{};
-      clock_gettime(CLOCK_MONOTONIC, &now);
-      const int64_t behind_ns = (now.tv_sec - next.tv_sec) * 1'000'000'000LL + (now.tv_nsec - next.tv_nsec);
-      if (behind_ns > 10 * period_ns) {
-        next = now;
-        ++overruns;
-        if (stalls.size() < kStallsKept) stalls.push_back({k, behind_ns});
-      }
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+      clock->wait_for_step(k);
       std::vector<msg::RotorCmd> cmds;
       msg::Reference r; msg::AttitudeSetpoint sp; msg::WrenchCmd w;
       {
@@ -343,13 +330,8 @@ struct Plant {
   std::vector<int64_t> publish_ns;
   std::vector<int> arrivals;
   std::vector<int64_t> latencies_ns;
-  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0, overruns = 0;
-  // Each overrun: the step the loop resumed at and how far behind it was. A stall of every
-  // process at once (the kernel's real-time throttling stops the SCHED_FIFO threads for up to
-  // 50 ms of a second once they have used 95 % of it) looks like a lost input to every reader;
-  // the record tells the two apart.
-  static constexpr std::size_t kStallsKept = 100;
-  std::vector<std::pair<long long, int64_t>> stalls;
+  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0;
+  std::optional<runtime::PeriodicClock> clock;   // realtime
   std::vector<msg::RotorCmd> applied;   // the commands of the step before
   chain::CommandHold hold;   // a lost agent's UAV keeps its last command (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
@@ -465,13 +447,13 @@ int main(int argc, char** argv) {
         timing["deadline_misses"] = p->deadline_misses;
         timing["late_commands"] = p->late_commands;
         timing["missing_commands"] = p->missing_commands;
-        timing["overruns"] = p->overruns;   // times the loop was > 10 periods behind and resumed from now
+        timing["overruns"] = p->clock ? p->clock->overruns() : 0;   // times the clock resumed from now
         nlohmann::json stalls = nlohmann::json::array();
-        for (const auto& [step, behind_ns] : p->stalls) {
+        for (const auto& [step, behind_ns] : p->clock ? p->clock->stalls() : std::vector<runtime::PeriodicClock::Stall>{}) {
           stalls.push_back({{"step", step}, {"t_s", static_cast<double>(step) / ctx.params().control.rate_hz},
                             {"behind_ms", static_cast<double>(behind_ns) / 1e6}});
         }
-        timing["stalls"] = stalls;   // the first kStallsKept overruns
+        timing["stalls"] = stalls;   // the first PeriodicClock::kStallsKept overruns
         timing["rate_hz"] = ctx.params().control.rate_hz;
       }
       extra["missing_rotor_commands"] = p->missing_commands;
