@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/chain/field_map.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/config/config.hpp"
 
@@ -37,6 +38,20 @@ std::vector<unsigned char> bytes_of(const Msg& m) {
   append_bytes(m, out);
   return out;
 }
+
+// The compile-time coverage check of a field map can fail: two of three fields are not all.
+struct ThreeFields {
+  static constexpr std::size_t kFieldCount = 3;
+  double a = 0.0, b = 0.0, c = 0.0;
+};
+struct TwoValues {
+  double a = 0.0, b = 0.0;
+};
+using TwoOfThree = decltype(chain::fields::map<ThreeFields>(
+    chain::fields::bind(&ThreeFields::a, [](auto& v) -> auto& { return v.a; }),
+    chain::fields::bind(&ThreeFields::b, [](auto& v) -> auto& { return v.b; })));
+static_assert(!chain::fields::covers_all<ThreeFields, TwoOfThree>(0));
+static_assert(chain::fields::covers_all<ThreeFields, TwoOfThree>(1));
 
 constexpr long long kTwinSteps = 300;   // how long each twin runs beside the original
 
@@ -106,6 +121,20 @@ TEST(StateMessages, TwinsRestoredFromTheMessagesContinueBitForBitThroughThePaper
                                         msg::MissionPhase::landing, msg::MissionPhase::landed}) {
     EXPECT_TRUE(phases_checked.count(static_cast<int>(phase))) << msg::to_string(phase);
   }
+}
+
+TEST(FieldMap, OneListServesBothDirections) {
+  const auto map = chain::fields::map<ThreeFields>(chain::fields::bind(&ThreeFields::a, [](auto& v) -> auto& { return v.a; }),
+                                                   chain::fields::bind(&ThreeFields::c, [](auto& v) -> auto& { return v.b; }));
+  ThreeFields m;
+  map.to_message(TwoValues{1.5, -2.25}, m);
+  EXPECT_EQ(m.a, 1.5);
+  EXPECT_EQ(m.b, 0.0);   // not in the map
+  EXPECT_EQ(m.c, -2.25);
+  TwoValues back;
+  map.from_message(m, back);
+  EXPECT_EQ(back.a, 1.5);
+  EXPECT_EQ(back.b, -2.25);
 }
 
 TEST(StateMessages, AReferenceThatLosesAStateFieldMakesTheTwinDiverge) {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "by_id.hpp"
+#include "tandem/chain/field_map.hpp"
 
 namespace tandem::chain {
 
@@ -71,6 +72,36 @@ void ForceBridgeStage::restore(const msg::BridgeState& m) {
 
 // ---------------------------------------------------------------- admittance
 
+namespace {
+// tandem/reference: the generator's output of step k (control::ReferenceOutput) ...
+const auto& reference_output_fields() {
+  static const auto fields = fields::map<msg::Reference>(
+      fields::bind(&msg::Reference::phase, [](auto& r) -> auto& { return r.phase; }),
+      fields::bind(&msg::Reference::position_m, [](auto& r) -> auto& { return r.position_m; }),
+      fields::bind(&msg::Reference::velocity_mps, [](auto& r) -> auto& { return r.velocity_mps; }),
+      fields::bind(&msg::Reference::accel_mps2, [](auto& r) -> auto& { return r.accel_mps2; }),
+      fields::bind(&msg::Reference::gated_force_n, [](auto& r) -> auto& { return r.gated_force_n; }));
+  return fields;
+}
+// ... and the generator's whole state after it (control::ReferenceState): published with every
+// reference, restored from the last one.
+const auto& reference_state_fields() {
+  static const auto fields = fields::map<msg::Reference>(
+      fields::bind(&msg::Reference::generator_phase, [](auto& s) -> auto& { return s.phase; }),
+      fields::bind(&msg::Reference::admittance_position_m, [](auto& s) -> auto& { return s.admittance.position_m; }),
+      fields::bind(&msg::Reference::admittance_velocity_mps, [](auto& s) -> auto& { return s.admittance.velocity_mps; }),
+      fields::bind(&msg::Reference::hold_point_m, [](auto& s) -> auto& { return s.admittance.hold_point_m; }),
+      fields::bind(&msg::Reference::filtered_force_n, [](auto& s) -> auto& { return s.admittance.filtered_force_n; }),
+      fields::bind(&msg::Reference::gated_impulse_ns, [](auto& s) -> auto& { return s.admittance.gated_impulse_ns; }),
+      fields::bind(&msg::Reference::landing_start_m, [](auto& s) -> auto& { return s.landing_start_m; }),
+      fields::bind(&msg::Reference::landing_replanned_step, [](auto& s) -> auto& { return s.landing_replanned_step; }));
+  return fields;
+}
+static_assert(fields::covers_all<msg::Reference, std::remove_cvref_t<decltype(reference_output_fields())>,
+                                 std::remove_cvref_t<decltype(reference_state_fields())>>(1),   // + the header
+              "a field of tandem::Reference is neither output nor state: add its line above");
+}  // namespace
+
 AdmittanceStage::AdmittanceStage(const control::Params& params, const control::Scenario& scenario)
     : generator_(scenario, params.control.admittance, params.control.dt_s()),
       state_(generator_.initial_state()) {}
@@ -80,21 +111,10 @@ msg::Reference AdmittanceStage::step(const msg::HumanWrench& wrench) {
   const control::ReferenceOutput r = generator_.step(state_, k, vec(wrench.force_n));
   msg::Reference out;
   out.header.step = k;
-  out.phase = static_cast<std::uint8_t>(r.phase);
-  out.position_m = to_array(r.position_m);
-  out.velocity_mps = to_array(r.velocity_mps);
-  out.accel_mps2 = to_array(r.accel_mps2);
-  out.gated_force_n = to_array(r.gated_force_n);
+  reference_output_fields().to_message(r, out);
   // The generator's whole state after this step's update: a restarted generator resumes from
   // the last reference without a jump (restore()).
-  out.generator_phase = static_cast<std::uint8_t>(state_.phase);
-  out.admittance_position_m = to_array(state_.admittance.position_m);
-  out.admittance_velocity_mps = to_array(state_.admittance.velocity_mps);
-  out.hold_point_m = to_array(state_.admittance.hold_point_m);
-  out.filtered_force_n = to_array(state_.admittance.filtered_force_n);
-  out.gated_impulse_ns = to_array(state_.admittance.gated_impulse_ns);
-  out.landing_start_m = to_array(state_.landing_start_m);
-  out.landing_replanned_step = state_.landing_replanned_step;
+  reference_state_fields().to_message(state_, out);
   return out;
 }
 
@@ -102,16 +122,7 @@ void AdmittanceStage::reanchor(const msg::PlantState& state) {
   generator_.reanchor(state_, state.header.step, vec(state.position_m), vec(state.velocity_mps));
 }
 
-void AdmittanceStage::restore(const msg::Reference& m) {
-  state_.phase = static_cast<control::MissionPhase>(std::min<int>(m.generator_phase, static_cast<int>(control::MissionPhase::landed)));
-  state_.admittance.position_m = vec(m.admittance_position_m);
-  state_.admittance.velocity_mps = vec(m.admittance_velocity_mps);
-  state_.admittance.filtered_force_n = vec(m.filtered_force_n);
-  state_.admittance.hold_point_m = vec(m.hold_point_m);
-  state_.admittance.gated_impulse_ns = vec(m.gated_impulse_ns);
-  state_.landing_start_m = vec(m.landing_start_m);
-  state_.landing_replanned_step = m.landing_replanned_step;
-}
+void AdmittanceStage::restore(const msg::Reference& m) { reference_state_fields().from_message(m, state_); }
 
 // ---------------------------------------------------------------- position
 
@@ -254,30 +265,64 @@ PositionStage::PositionStage(const control::Params& params)
       freeze_when_not_in_control_(params.control.position.adaptation_law == control::AdaptationLaw::robust),
       controller_state_(controller_.initial_state()) {}
 
-void PositionStage::restore(const msg::PositionCtrlState& published) {
-  controller_state_.kv_hat = vec(published.kv_hat);
-  filter_state_.value = vec(published.filter_value_rad);
-  filter_state_.rate = vec(published.filter_rate_radps);
-  controller_state_.compensation_position_m = vec(published.compensation_position_m);
-  controller_state_.compensation_velocity_mps = vec(published.compensation_velocity_mps);
+// tandem/position_ctrl_state: the stage's whole state, published and restored.
+const auto& PositionStage::state_fields() {
+  static const auto fields = fields::map<msg::PositionCtrlState>(
+      fields::bind(&msg::PositionCtrlState::kv_hat, [](auto& p) -> auto& { return p.controller_state_.kv_hat; }),
+      fields::bind(&msg::PositionCtrlState::filter_value_rad, [](auto& p) -> auto& { return p.filter_state_.value; }),
+      fields::bind(&msg::PositionCtrlState::filter_rate_radps, [](auto& p) -> auto& { return p.filter_state_.rate; }),
+      fields::bind(&msg::PositionCtrlState::compensation_position_m,
+                   [](auto& p) -> auto& { return p.controller_state_.compensation_position_m; }),
+      fields::bind(&msg::PositionCtrlState::compensation_velocity_mps,
+                   [](auto& p) -> auto& { return p.controller_state_.compensation_velocity_mps; }));
+  static_assert(fields::covers_all<msg::PositionCtrlState, std::remove_cvref_t<decltype(fields)>>(1),   // + the header
+                "a field of tandem::PositionCtrlState is not mapped: add its line above");
+  return fields;
 }
+
+void PositionStage::restore(const msg::PositionCtrlState& published) { state_fields().from_message(published, *this); }
 
 msg::PositionCtrlState PositionStage::published_state(long long step) const {
   msg::PositionCtrlState st;
   st.header.step = step;
-  st.kv_hat = to_array(controller_state_.kv_hat);
-  st.filter_value_rad = to_array(filter_state_.value);
-  st.filter_rate_radps = to_array(filter_state_.rate);
-  st.compensation_position_m = to_array(controller_state_.compensation_position_m);
-  st.compensation_velocity_mps = to_array(controller_state_.compensation_velocity_mps);
+  state_fields().to_message(*this, st);
   return st;
 }
 
+namespace {
+// tandem/setpoint: the command filter's output (control::FilteredCommand), written by the
+// position stage and read back by the attitude stage ...
+const auto& filtered_command_fields() {
+  static const auto fields = fields::map<msg::AttitudeSetpoint>(
+      fields::bind(&msg::AttitudeSetpoint::attitude_cmd_rad, [](auto& c) -> auto& { return c.value; }),
+      fields::bind(&msg::AttitudeSetpoint::attitude_rate_cmd_radps, [](auto& c) -> auto& { return c.rate; }),
+      fields::bind(&msg::AttitudeSetpoint::attitude_accel_cmd_radps2, [](auto& c) -> auto& { return c.accel; }));
+  return fields;
+}
+// ... and the position law's output (control::PositionControlOutput).
+const auto& position_output_fields() {
+  static const auto fields = fields::map<msg::AttitudeSetpoint>(
+      fields::bind(&msg::AttitudeSetpoint::thrust_n, [](auto& pc) -> auto& { return pc.thrust_n; }),
+      fields::bind(&msg::AttitudeSetpoint::attitude_des_rad, [](auto& pc) -> auto& { return pc.attitude_des_rad; }),
+      fields::bind(&msg::AttitudeSetpoint::position_error_m, [](auto& pc) -> auto& { return pc.position_error_m; }));
+  return fields;
+}
+static_assert(fields::covers_all<msg::AttitudeSetpoint, std::remove_cvref_t<decltype(filtered_command_fields())>,
+                                 std::remove_cvref_t<decltype(position_output_fields())>>(2),   // + the header and K_v hat
+              "a field of tandem::AttitudeSetpoint is not mapped: add its line above");
+// The reference the position law follows (control::PositionReference), read from tandem/reference.
+const auto& position_reference_fields() {
+  static const auto fields = fields::map<msg::Reference>(
+      fields::bind(&msg::Reference::position_m, [](auto& r) -> auto& { return r.position_m; }),
+      fields::bind(&msg::Reference::velocity_mps, [](auto& r) -> auto& { return r.velocity_mps; }),
+      fields::bind(&msg::Reference::accel_mps2, [](auto& r) -> auto& { return r.accel_mps2; }));
+  return fields;
+}
+}  // namespace
+
 msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const msg::PlantState& state) {
   control::PositionReference ref;
-  ref.position_m = vec(reference.position_m);
-  ref.velocity_mps = vec(reference.velocity_mps);
-  ref.accel_mps2 = vec(reference.accel_mps2);
+  position_reference_fields().from_message(reference, ref);
   const auto phase = static_cast<control::MissionPhase>(reference.phase);
   msg::AttitudeSetpoint out;
   out.header.step = state.header.step;
@@ -313,13 +358,9 @@ msg::AttitudeSetpoint PositionStage::step(const msg::Reference& reference, const
   }
   filter.advance(filter_state_, pc.attitude_des_rad);
 
-  out.thrust_n = pc.thrust_n;
-  out.attitude_cmd_rad = to_array(cmd.value);
-  out.attitude_rate_cmd_radps = to_array(cmd.rate);
-  out.attitude_accel_cmd_radps2 = to_array(cmd.accel);
-  out.attitude_des_rad = to_array(pc.attitude_des_rad);
+  position_output_fields().to_message(pc, out);
+  filtered_command_fields().to_message(cmd, out);
   out.kv_hat = to_array(controller_state_.kv_hat);
-  out.position_error_m = to_array(pc.position_error_m);
   return out;
 }
 
@@ -331,9 +372,7 @@ AttitudeStage::AttitudeStage(const control::Params& params)
 
 msg::WrenchCmd AttitudeStage::step(const msg::AttitudeSetpoint& setpoint, const msg::PlantState& state) const {
   control::FilteredCommand cmd;
-  cmd.value = vec(setpoint.attitude_cmd_rad);
-  cmd.rate = vec(setpoint.attitude_rate_cmd_radps);
-  cmd.accel = vec(setpoint.attitude_accel_cmd_radps2);
+  filtered_command_fields().from_message(setpoint, cmd);
   // Around held UAVs (a lost agent) the allocator's achievable set is the one left.
   const control::FixedUavs held = held_uavs(state, allocation_.uav_count());
   const Vec3 limit = !controller_.params().saturation_aware ? Vec3::Constant(std::numeric_limits<double>::infinity())

@@ -200,6 +200,7 @@ class PositionStage {
   msg::PositionCtrlState published_state(long long step) const;
 
  private:
+  static const auto& state_fields();   // restore() and published_state(): one list
   control::PositionController controller_;
   control::CommandFilter filter_;
   control::CommandFilter held_filter_;   // while a UAV flies a held command
