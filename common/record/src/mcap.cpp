@@ -110,7 +110,7 @@ McapWriter::McapWriter(const std::filesystem::path& path) : path_(path) {
     write(std::vector<std::uint8_t>(std::begin(kMagic), std::end(kMagic)));
     write(Record(kHeader).str("").str("tandem").framed());
   }
-  thread_ = std::thread([this] { writer_loop(); });
+  batches_.start([this](const std::vector<PendingSample>& batch) { append(batch); });
 }
 
 McapWriter::~McapWriter() {
@@ -161,10 +161,8 @@ void McapWriter::add_sample(int topic_id, std::int64_t receive_ns, std::int64_t 
     std::lock_guard lock(mutex_);
     if (closed_ || topic_id < 1 || topic_id > static_cast<int>(channels_.size())) return;
     ++channels_[topic_id - 1].count;
-    queue_.push_back({static_cast<std::uint16_t>(topic_id), receive_ns, source_ns, std::move(data)});
+    batches_.push({topic_id, receive_ns, source_ns, std::move(data)});
   }
-  // No wake-up per sample: the writer takes the queue every 50 ms (a wake-up per sample cost
-  // the recorder a context switch each, 24 000 a second in lockstep).
   total_.fetch_add(1, std::memory_order_relaxed);
   last_receive_ns_.store(receive_ns, std::memory_order_relaxed);
 }
@@ -176,39 +174,20 @@ std::vector<TopicCount> McapWriter::counts() const {
   return out;
 }
 
-void McapWriter::writer_loop() {
-  std::vector<Pending> batch;
-  std::unique_lock lock(mutex_);
-  while (!stopping_) {
-    wake_.wait_for(lock, std::chrono::milliseconds(50), [this] { return stopping_; });
-    batch.swap(queue_);
-    lock.unlock();
-    try {
-      append(batch);
-    } catch (const std::exception& e) {
-      lock.lock();
-      if (error_.empty()) error_ = e.what();
-      batch.clear();
-      continue;
-    }
-    batch.clear();
-    lock.lock();
-  }
-}
-
-void McapWriter::append(const std::vector<Pending>& batch) {
-  for (const Pending& p : batch) {
+void McapWriter::append(const std::vector<PendingSample>& batch) {
+  for (const PendingSample& p : batch) {
+    const auto channel = static_cast<std::uint16_t>(p.topic_id);
     const auto log_ns = static_cast<std::uint64_t>(p.receive_ns);
     if (chunk_.empty()) chunk_start_ns_ = chunk_end_ns_ = log_ns;
     std::uint32_t sequence;
     {
       std::lock_guard lock(mutex_);
-      Channel& c = channels_[p.channel - 1];
+      Channel& c = channels_[channel - 1];
       sequence = ++c.sequence;
       ++c.written;
     }
-    chunk_index_[p.channel].emplace_back(log_ns, chunk_.size());
-    const auto rec = Record(kMessage).u16(p.channel).u32(sequence).u64(log_ns).u64(static_cast<std::uint64_t>(p.source_ns))
+    chunk_index_[channel].emplace_back(log_ns, chunk_.size());
+    const auto rec = Record(kMessage).u16(channel).u32(sequence).u64(log_ns).u64(static_cast<std::uint64_t>(p.source_ns))
                          .raw(p.data.data(), p.data.size()).framed();
     chunk_.insert(chunk_.end(), rec.begin(), rec.end());
     chunk_start_ns_ = std::min(chunk_start_ns_, log_ns);
@@ -260,17 +239,10 @@ void McapWriter::close(const std::string& metadata_json) {
     std::lock_guard lock(mutex_);
     if (closed_) return;
     closed_ = true;
-    stopping_ = true;
   }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
-  std::vector<Pending> rest;
-  {
-    std::lock_guard lock(mutex_);
-    rest.swap(queue_);
-  }
+  batches_.stop_and_drain();
+  error_ = batches_.error();
   try {
-    append(rest);
     flush_chunk();
   } catch (const std::exception& e) {
     if (error_.empty()) error_ = e.what();

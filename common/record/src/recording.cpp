@@ -37,7 +37,7 @@ RecordingWriter::RecordingWriter(const std::filesystem::path& path) : path_(path
                          &insert_, nullptr) != SQLITE_OK) {
     throw RecordingError("recording '" + path.string() + "': " + sqlite3_errmsg(db_));
   }
-  thread_ = std::thread([this] { writer_loop(); });
+  batches_.start([this](const std::vector<PendingSample>& batch) { flush(batch); });
 }
 
 RecordingWriter::~RecordingWriter() {
@@ -87,7 +87,7 @@ void RecordingWriter::add_sample(int topic_id, std::int64_t receive_ns, std::int
     ++topics_[topic_id - 1].count;
     if (first_ns_ == 0 || receive_ns < first_ns_) first_ns_ = receive_ns;
     if (receive_ns > last_ns_) last_ns_ = receive_ns;
-    queue_.push_back({topic_id, receive_ns, source_ns, std::move(data)});
+    batches_.push({topic_id, receive_ns, source_ns, std::move(data)});
   }
   total_.fetch_add(1, std::memory_order_relaxed);
   last_receive_ns_.store(receive_ns, std::memory_order_relaxed);
@@ -98,27 +98,7 @@ std::vector<TopicCount> RecordingWriter::counts() const {
   return topics_;
 }
 
-void RecordingWriter::writer_loop() {
-  std::vector<Pending> batch;
-  std::unique_lock lock(mutex_);
-  while (!stopping_) {
-    // Batches of ~50 ms: one transaction each, so the disk sees few large writes.
-    wake_.wait_for(lock, std::chrono::milliseconds(50), [this] { return stopping_; });
-    batch.swap(queue_);
-    lock.unlock();
-    try {
-      flush(batch);
-    } catch (const std::exception& e) {
-      lock.lock();
-      if (error_.empty()) error_ = e.what();
-      continue;
-    }
-    batch.clear();
-    lock.lock();
-  }
-}
-
-void RecordingWriter::flush(std::vector<Pending>& batch) {
+void RecordingWriter::flush(const std::vector<PendingSample>& batch) {
   if (batch.empty()) return;
   exec("BEGIN");
   for (const auto& p : batch) {
@@ -141,16 +121,10 @@ void RecordingWriter::close(const std::string& extra_metadata_json) {
     std::lock_guard lock(mutex_);
     if (closed_) return;
     closed_ = true;
-    stopping_ = true;
   }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
-  std::vector<Pending> rest;
-  {
-    std::lock_guard lock(mutex_);
-    rest.swap(queue_);
-  }
-  flush(rest);
+  // A failed write goes into the metadata (write_error) and is thrown once the file is closed.
+  batches_.stop_and_drain();
+  error_ = batches_.error();
 
   nlohmann::json topics = nlohmann::json::array();
   std::uint64_t total = 0;

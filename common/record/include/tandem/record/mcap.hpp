@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "tandem/record/sample_batches.hpp"
 #include "tandem/record/writer.hpp"
 
 namespace tandem::record {
@@ -49,11 +50,6 @@ class McapWriter : public Writer {
   std::vector<TopicCount> counts() const override;
 
  private:
-  struct Pending {
-    std::uint16_t channel;
-    std::int64_t receive_ns, source_ns;
-    std::vector<std::uint8_t> data;
-  };
   struct Channel {
     TopicInfo topic;
     std::uint16_t schema_id;
@@ -66,8 +62,7 @@ class McapWriter : public Writer {
     std::map<std::uint16_t, std::uint64_t> index_offsets;
   };
 
-  void writer_loop();
-  void append(const std::vector<Pending>& batch);   // into the open chunk; may flush it
+  void append(const std::vector<PendingSample>& batch);   // into the open chunk; may flush it
   void flush_chunk();
   void write(const std::vector<std::uint8_t>& bytes);
   std::vector<std::uint8_t> schema_record(std::uint16_t id) const;
@@ -78,15 +73,13 @@ class McapWriter : public Writer {
   std::uint64_t offset_ = 0;   // bytes written so far
   mutable std::mutex mutex_;   // the queue and the channels
   std::mutex file_mutex_;      // the file and offset_ (taken after mutex_ where both are)
-  std::condition_variable wake_;
-  std::vector<Pending> queue_;
   std::vector<Channel> channels_;                        // index = channel id - 1
   std::map<std::string, std::uint16_t> schema_ids_;      // by type name
   std::vector<std::string> schema_types_;                // index = schema id - 1
   std::vector<std::string> schema_idl_;
   std::vector<std::string> schema_encodings_;
-  bool stopping_ = false, closed_ = false;
-  std::string error_;
+  bool closed_ = false;
+  std::string error_;   // the first failure (batches_' or the close's own)
   std::atomic<std::uint64_t> total_{0};
   std::atomic<std::int64_t> last_receive_ns_{0};
 
@@ -96,7 +89,7 @@ class McapWriter : public Writer {
   std::uint64_t chunk_start_ns_ = 0, chunk_end_ns_ = 0;
   std::vector<ChunkIndex> chunk_indexes_;
   std::uint64_t message_start_ns_ = 0, message_end_ns_ = 0, messages_written_ = 0;
-  std::thread thread_;
+  SampleBatches batches_{mutex_};   // last: its thread stops before the rest goes
 };
 
 }  // namespace tandem::record

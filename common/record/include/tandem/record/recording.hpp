@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "tandem/record/sample_batches.hpp"
 #include "tandem/record/writer.hpp"
 
 struct sqlite3;
@@ -49,28 +50,20 @@ class RecordingWriter : public Writer {
   std::vector<TopicCount> counts() const override;
 
  private:
-  struct Pending {
-    int topic_id;
-    std::int64_t receive_ns, source_ns;
-    std::vector<std::uint8_t> data;
-  };
   void exec(const char* sql);
-  void writer_loop();
-  void flush(std::vector<Pending>& batch);
+  void flush(const std::vector<PendingSample>& batch);
 
   std::filesystem::path path_;
   sqlite3* db_ = nullptr;
   sqlite3_stmt* insert_ = nullptr;
   mutable std::mutex mutex_;
-  std::condition_variable wake_;
-  std::vector<Pending> queue_;
   std::vector<TopicCount> topics_;   // index = id - 1
   std::int64_t first_ns_ = 0, last_ns_ = 0;
-  bool stopping_ = false, closed_ = false;
-  std::string error_;                // the writer thread's first failure
+  bool closed_ = false;
+  std::string error_;                // the first failure of the writes
   std::atomic<std::uint64_t> total_{0};
   std::atomic<std::int64_t> last_receive_ns_{0};
-  std::thread thread_;
+  SampleBatches batches_{mutex_};   // last: its thread stops before the rest goes
 };
 
 }  // namespace tandem::record
