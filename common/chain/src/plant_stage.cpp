@@ -8,6 +8,7 @@
 #include <string>
 
 #include "by_id.hpp"
+#include "message_fields.hpp"
 #include "tandem/chain/stages.hpp"
 
 namespace tandem::chain {
@@ -77,8 +78,7 @@ const std::vector<msg::FtRaw>& PlantStage::sensor_messages(const msg::PlantState
   for (int i = 0; i < n; ++i) {
     out[i].sensor_id = static_cast<std::uint8_t>(i + 1);
     out[i].header.step = step_;
-    out[i].force_n = to_array(readings[i].force_n);
-    out[i].torque_nm = to_array(readings[i].torque_nm);
+    detail::ft_reading_fields().to_message(readings[i], out[i]);
   }
   return out;
 }

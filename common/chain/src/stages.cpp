@@ -9,6 +9,7 @@
 #include <string>
 
 #include "by_id.hpp"
+#include "message_fields.hpp"
 #include "tandem/chain/field_map.hpp"
 
 namespace tandem::chain {
@@ -18,6 +19,19 @@ using detail::vec;
 
 // ---------------------------------------------------------------- force bridge
 
+namespace {
+// tandem/human_wrench: the estimate (control::WrenchEstimate).
+const auto& human_wrench_fields() {
+  static const auto fields = fields::map<msg::HumanWrench>(
+      fields::bind(&msg::HumanWrench::force_n, [](auto& e) -> auto& { return e.force_n; }),
+      fields::bind(&msg::HumanWrench::torque_nm, [](auto& e) -> auto& { return e.torque_nm; }),
+      fields::bind(&msg::HumanWrench::tared, [](auto& e) -> auto& { return e.tared; }));
+  return fields;
+}
+static_assert(fields::covers_all<msg::HumanWrench, std::remove_cvref_t<decltype(human_wrench_fields())>>(1),   // + the header
+              "a field of tandem::HumanWrench is not mapped: add its line above");
+}  // namespace
+
 ForceBridgeStage::ForceBridgeStage(const control::Params& params)
     : estimator_(params.controller_model, params.plant.sensors, params.control.bridge, params.control.dt_s()),
       estimator_state_(estimator_.initial_state()),
@@ -26,18 +40,13 @@ ForceBridgeStage::ForceBridgeStage(const control::Params& params)
 msg::HumanWrench ForceBridgeStage::step(const std::vector<msg::FtRaw>& readings, const msg::PlantState& state) {
   const auto ordered = by_id(readings, sensor_count_, [](const msg::FtRaw& r) { return int(r.sensor_id); }, "force-torque readings");
   std::array<control::FtReading, control::kMaxUavs> ft;
-  for (int i = 0; i < sensor_count_; ++i) {
-    ft[i].force_n = vec(ordered[i]->force_n);
-    ft[i].torque_nm = vec(ordered[i]->torque_nm);
-  }
+  for (int i = 0; i < sensor_count_; ++i) detail::ft_reading_fields().from_message(*ordered[i], ft[i]);
   const control::WrenchEstimate est =
       estimator_.update(estimator_state_, std::span<const control::FtReading>(ft.data(), static_cast<std::size_t>(sensor_count_)),
                         vec(state.attitude_rad), vec(state.accel_mps2));
   msg::HumanWrench out;
   out.header.step = state.header.step;
-  out.force_n = to_array(est.force_n);
-  out.torque_nm = to_array(est.torque_nm);
-  out.tared = est.tared;
+  human_wrench_fields().to_message(est, out);
   return out;
 }
 
