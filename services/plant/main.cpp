@@ -16,6 +16,7 @@
 #include <mutex>
 #include <thread>
 
+#include "tandem/chain/failsafe.hpp"
 #include "tandem/chain/flight_log.hpp"
 #include "tandem/chain/lockstep_wait.hpp"
 #include "tandem/chain/simulate.hpp"
@@ -153,8 +154,8 @@ struct Plant {
     const auto input_timeout =
         std::chrono::duration<double, std::milli>(chain::lockstep_wait_ms(fs.lockstep_input_timeout_ms, chain::LockstepWaiter::plant));
     auto last_command_seen = std::chrono::steady_clock::now();
-    // Tolerance 1: after a failsafe a returning service may answer one step late.
-    const runtime::InputLiveness fresh_input(fs.stale_after_periods, fs.handback_fresh_inputs, 1);
+    // The telemetry the flight record repeats when it is missing: the failsafes' freshness rule.
+    const runtime::InputLiveness fresh_input = chain::failsafe_liveness(ctx.params(), false, chain::Flapping::hand_back);
     runtime::InputLiveness ref_live = fresh_input, sp_live = fresh_input, w_live = fresh_input;
     std::vector<const msg::RotorCmd*> this_step(n), newest(n);
     msg::Reference r;

@@ -32,8 +32,10 @@ msg::Reference extrapolate(const msg::Reference& last, long long step, double dt
 }
 }  // namespace
 
-InputLiveness failsafe_liveness(const control::Params& params, bool realtime) {
-  const auto latch = static_cast<long long>(std::llround(params.control.failsafe.flap_latch_s * params.control.rate_hz));
+InputLiveness failsafe_liveness(const control::Params& params, bool realtime, Flapping flapping) {
+  const auto latch = flapping == Flapping::hand_back
+                         ? 0LL
+                         : static_cast<long long>(std::llround(params.control.failsafe.flap_latch_s * params.control.rate_hz));
   return InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1, latch);
 }
 
@@ -323,8 +325,7 @@ void AdmittanceFailsafe::resume(msg::Reference last) {
 // Never latched (flap_latch_s): a UAV flying its frozen last command is no place to stay, and
 // the agent that answers again flies it (docs/failsafe.md: "when the agent's commands return").
 CommandHold::CommandHold(const control::Params& params, int uav_count, bool realtime)
-    : live_(static_cast<std::size_t>(uav_count),
-            InputLiveness(params.control.stale_after_periods(realtime), params.control.failsafe.handback_fresh_inputs, 1)),
+    : live_(static_cast<std::size_t>(uav_count), failsafe_liveness(params, realtime, Flapping::hand_back)),
       last_(static_cast<std::size_t>(uav_count)) {}
 
 std::vector<msg::RotorCmd> CommandHold::apply(long long step, const std::vector<const msg::RotorCmd*>& this_step,

@@ -25,8 +25,11 @@ Transition hold_command_transition(long long step, int uav_id, const LivenessTra
 /// Freshness of one input as the failsafe rules count it: lost after `stale_after_periods`
 /// (realtime: at least `realtime_min_stale_ms`), handed back after `handback_fresh_inputs`
 /// fresh steps. Tolerance 1: during a failsafe a step is decided without waiting, so the
-/// returning input of that step arrives just after it.
-InputLiveness failsafe_liveness(const control::Params& params, bool realtime);
+/// returning input of that step arrives just after it. An input lost again within
+/// `flap_latch_s` of its hand-back stays lost (Flapping::latch), except where staying in the
+/// failsafe is worse than flapping (Flapping::hand_back: the plant's hold-command).
+enum class Flapping { latch, hand_back };
+InputLiveness failsafe_liveness(const control::Params& params, bool realtime, Flapping flapping = Flapping::latch);
 
 /// The person's wrench as a failsafe that follows the person takes it (the agents' local
 /// controller, the position controller's coast): the wrench offered for a step while the
