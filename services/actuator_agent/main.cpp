@@ -27,7 +27,7 @@ namespace {
 struct Agent {
   Agent(runtime::ServiceContext& ctx, int uav)
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), uav, !lockstep),
-        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)), deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms, chain::LockstepWaiter::agent)),
+        out(ctx.publisher<msg::RotorCmd>(rotor_cmd, 1)), deadline(chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms, chain::LockstepWaiter::agent)),
         state_stale(std::chrono::duration<double>(ctx.params().control.stale_after_periods(true) * ctx.params().control.dt_s())),
         state_watch(std::chrono::duration_cast<Clock::duration>(state_stale)) {}
 

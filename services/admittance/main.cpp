@@ -23,7 +23,7 @@ struct Admittance {
       : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep), failsafe(ctx.params(), ctx.scenario(), !lockstep),
         readings(ctx.params().controller_model.uav_count()),
         out(ctx.publisher<msg::Reference>(topics::reference, 2)),
-        deadline(chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms,
+        deadline(chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms,
                                          chain::LockstepWaiter::admittance)) {}
 
   void on_wrench(const msg::HumanWrench& w) {

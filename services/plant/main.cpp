@@ -148,11 +148,10 @@ struct Plant {
   // telemetry repeats the last known (docs/failsafe.md).
   /// True if every step was flown (false: stopped).
   bool run_lockstep(long long steps, double timeout_s) {
-    const auto& fs = ctx.params().control.failsafe;
     // The last of the chain's waits (chain::LockstepWaiter): an agent that lost its allocation
     // answers (with its held or local command) after its own wait, and that answer must make it in.
     const auto input_timeout =
-        std::chrono::duration<double, std::milli>(chain::lockstep_wait_ms(fs.lockstep_input_timeout_ms, chain::LockstepWaiter::plant));
+        std::chrono::duration<double, std::milli>(chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms, chain::LockstepWaiter::plant));
     auto last_command_seen = std::chrono::steady_clock::now();
     // The telemetry the flight record repeats when it is missing: the failsafes' freshness rule.
     const runtime::InputLiveness fresh_input = chain::failsafe_liveness(ctx.params(), false, chain::Flapping::hand_back);

@@ -22,13 +22,13 @@ namespace topics = runtime::topics;
 namespace {
 struct Position {
   explicit Position(runtime::ServiceContext& ctx)
-      : ctx(ctx), fs(ctx.params().control.failsafe), lockstep(ctx.mode() == runtime::Mode::lockstep),
+      : ctx(ctx), lockstep(ctx.mode() == runtime::Mode::lockstep),
         // Tolerance 1 in both modes: during the failsafe a step is decided without waiting, so
         // the returning input of that step arrives just after it (as for the agents).
         stage(ctx.params()), reference_fs(ctx.params(), !lockstep), lost_uav(ctx.params()),
         out(ctx.publisher<msg::AttitudeSetpoint>(topics::setpoint, 2)),
         state_out(ctx.publisher<msg::PositionCtrlState>(topics::position_ctrl_state, 0)),
-        deadline(chain::lockstep_wait_ms(fs.lockstep_input_timeout_ms, chain::LockstepWaiter::position_ctrl)) {}
+        deadline(chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms, chain::LockstepWaiter::position_ctrl)) {}
 
   void on_reference(const msg::Reference& r) {
     std::lock_guard lock(mutex);
@@ -131,7 +131,6 @@ struct Position {
   }
 
   runtime::ServiceContext& ctx;
-  const control::FailsafeParams fs;
   const bool lockstep;
   std::mutex mutex;
   chain::PositionStage stage;

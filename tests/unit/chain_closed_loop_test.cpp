@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "tandem/chain/simulate.hpp"
+#include "tandem/config/deployment.hpp"
 
 using namespace tandem;
 using control::Vec3;
@@ -119,4 +120,29 @@ TEST(ClosedLoop, LandsSoftlyAfterAPushMission) {
   EXPECT_LT(*log.summary().touchdown_speed_mps, 0.5);
   EXPECT_FALSE(log.summary().crashed);
   EXPECT_NEAR(log.summary().final_position_m[2], 0.0, 1e-9);
+}
+
+TEST(SimulationOptions, TheLockstepWaitIsTheDeploymentsAndDecidesWhetherADelayedSampleIsLate) {
+  // The default is the deployment's (config::Deployment, control.failsafe.lockstep_input_timeout_ms).
+  EXPECT_EQ(chain::SimulationOptions{}.lockstep_input_timeout_ms, config::Deployment{}.lockstep_input_timeout_ms);
+  // Every reference from 6 s (mid-push) on is 500 ms late. Its first waiting consumer, the
+  // position controller, waits 2 x the lockstep wait: at 200 ms (400 ms) the samples miss
+  // their steps, at 300 ms (600 ms) they make them and the flight is the fault-free one.
+  const control::Params params;
+  const control::Scenario scenario = push_scenario(Vec3(4.0, 0.0, 0.0), 9.0);
+  chain::FaultSchedule faults;
+  faults.topics.push_back({"tandem/reference",
+                           [](long long step, std::uint64_t, long long) {
+                             chain::SampleFate fate;
+                             if (step >= 6000) fate.delay_ms = 500.0;
+                             return fate;
+                           },
+                           {"delay:tandem/reference@6=500"}});
+  const chain::FlightLog fault_free = chain::simulate(params, scenario);
+  chain::SimulationOptions options;
+  options.faults = &faults;
+  options.lockstep_input_timeout_ms = 300.0;
+  EXPECT_EQ(chain::simulate(params, scenario, options).log.rows(), fault_free.rows());
+  options.lockstep_input_timeout_ms = 200.0;
+  EXPECT_NE(chain::simulate(params, scenario, options).log.rows(), fault_free.rows());
 }

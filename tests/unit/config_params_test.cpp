@@ -107,7 +107,6 @@ void expect_params_eq(const c::Params& a, const c::Params& b) {
   EXPECT_EQ(ca.failsafe.stale_after_periods, cb.failsafe.stale_after_periods);
   EXPECT_EQ(ca.failsafe.realtime_min_stale_ms, cb.failsafe.realtime_min_stale_ms);
   EXPECT_EQ(ca.failsafe.handback_fresh_inputs, cb.failsafe.handback_fresh_inputs);
-  EXPECT_EQ(ca.failsafe.lockstep_input_timeout_ms, cb.failsafe.lockstep_input_timeout_ms);
   EXPECT_EQ(ca.failsafe.emergency_hold_s, cb.failsafe.emergency_hold_s);
   EXPECT_EQ(ca.failsafe.emergency_descent_speed_mps, cb.failsafe.emergency_descent_speed_mps);
   EXPECT_EQ(ca.failsafe.state_loss_hold_s, cb.failsafe.state_loss_hold_s);
@@ -622,10 +621,32 @@ TEST(ConfigSettings, StandbyKeysLoadIntoTheDeploymentNotTheControlParameters) {
   expect_file_error("control: {standby: {enabled: maybe}}\n", {"cfg.yaml: key 'control.standby.enabled'"});
 }
 
+TEST(ConfigSettings, TheLockstepWaitLoadsIntoTheDeploymentBesideTheFailsafeRules) {
+  // One mapping, control.failsafe, feeds two structs: the rules (control::FailsafeParams) and
+  // the deployment's lockstep wait.
+  const tandem::config::Settings s = tandem::config::settings_from_yaml(
+      "control:\n  failsafe: {lockstep_input_timeout_ms: 1500, stale_after_periods: 7}\n", "cfg.yaml");
+  EXPECT_EQ(s.deployment.lockstep_input_timeout_ms, 1500.0);
+  EXPECT_EQ(s.params.control.failsafe.stale_after_periods, 7);
+  EXPECT_EQ(s.params.control.failsafe.handback_fresh_inputs, c::FailsafeParams{}.handback_fresh_inputs);
+  EXPECT_EQ(tandem::config::settings_from_yaml("control: {}\n", "cfg.yaml").deployment.lockstep_input_timeout_ms,
+            tandem::config::Deployment{}.lockstep_input_timeout_ms);
+  expect_set_error({"control.failsafe.lockstep_input_timeout_ms=0"},
+                   {"--set: key 'control.failsafe.lockstep_input_timeout_ms': value 0"});
+  expect_file_error("control: {failsafe: {lockstep_input_timeout_ms: soon}}\n",
+                    {"cfg.yaml: key 'control.failsafe.lockstep_input_timeout_ms'"});
+  expect_file_error("control: {failsafe: {lockstep_timeout_ms: 5}}\n", {"cfg.yaml: unknown key 'control.failsafe.lockstep_timeout_ms'"});
+  // The control parameters' own dump has no deployment keys; the settings' dump has both.
+  EXPECT_FALSE(YAML::Load(params_to_yaml(s.params))["control"]["failsafe"]["lockstep_input_timeout_ms"].IsDefined());
+  EXPECT_EQ(YAML::Load(tandem::config::settings_to_yaml(s))["control"]["failsafe"]["lockstep_input_timeout_ms"].as<double>(),
+            1500.0);
+}
+
 TEST(ConfigSettings, NonDefaultSettingsRoundTrip) {
   const tandem::config::Settings s = tandem::config::load_settings(
       kDefaultYaml, {"control.standby.enabled=true", "control.standby.participant_lease_ms=123.5",
-                     "control.standby.takeover_after_ms=40", "control.failsafe.handback_blend_steps=77"});
+                     "control.standby.takeover_after_ms=40", "control.failsafe.handback_blend_steps=77",
+                     "control.failsafe.lockstep_input_timeout_ms=321"});
   const tandem::config::Settings back =
       tandem::config::settings_from_yaml(tandem::config::settings_to_yaml(s), "dump.yaml");
   expect_params_eq(back.params, s.params);
@@ -633,6 +654,7 @@ TEST(ConfigSettings, NonDefaultSettingsRoundTrip) {
   EXPECT_EQ(back.deployment.standby.participant_lease_ms, 123.5);
   EXPECT_EQ(back.deployment.standby.takeover_after_ms, 40.0);
   EXPECT_EQ(back.params.control.failsafe.handback_blend_steps, 77);
+  EXPECT_EQ(back.deployment.lockstep_input_timeout_ms, 321.0);
   // The control parameters' own dump has no deployment keys.
   EXPECT_FALSE(YAML::Load(params_to_yaml(s.params))["control"]["standby"].IsDefined());
 }

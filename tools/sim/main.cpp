@@ -40,9 +40,13 @@ int main(int argc, char** argv) {
   if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
 
   tandem::control::Params params;
+  tandem::config::Deployment deployment;   // the lockstep wait, for the delay model
   tandem::control::Scenario scenario;
   try {
-    params = tandem::config::load_params(params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(params_file), sets);
+    auto settings = tandem::config::load_settings(
+        params_file.empty() ? std::nullopt : std::optional<std::filesystem::path>(params_file), sets);
+    params = std::move(settings.params);
+    deployment = settings.deployment;
     scenario = tandem::config::load_scenario(scenario_file);
   } catch (const tandem::config::ConfigError& e) {
     std::cerr << "tandem-sim: " << e.what() << '\n';
@@ -68,6 +72,7 @@ int main(int argc, char** argv) {
     };
     tandem::chain::SimulationOptions options;
     options.realtime = mode == "realtime";
+    options.lockstep_input_timeout_ms = deployment.lockstep_input_timeout_ms;
     options.faults = &faults.schedule;
     options.progress = progress;
     const tandem::chain::SimulationRun run = tandem::chain::simulate(params, scenario, options);

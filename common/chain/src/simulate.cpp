@@ -26,7 +26,7 @@ class Link {
   Link(const std::string& topic, const FaultSchedule* faults, const SimulationOptions& options, const control::Params& params)
       : realtime_(options.realtime),
         period_ms_(1000.0 * params.control.dt_s()),
-        lockstep_timeout_ms_(lockstep_wait_ms(params.control.failsafe.lockstep_input_timeout_ms, first_waiter_of(topic))) {
+        lockstep_timeout_ms_(lockstep_wait_ms(options.lockstep_input_timeout_ms, first_waiter_of(topic))) {
     if (faults) {
       for (const TopicFault& f : faults->topics) {
         if (f.topic == topic) fault_ = &f;

@@ -190,7 +190,6 @@ const Table<c::FailsafeParams>& failsafe_table() {
       field("stale_after_periods", &F::stale_after_periods, integer(1, 1000)),
       field("realtime_min_stale_ms", &F::realtime_min_stale_ms, number(closed(0, 60000), "ms")),
       field("handback_fresh_inputs", &F::handback_fresh_inputs, integer(1, 100000)),
-      field("lockstep_input_timeout_ms", &F::lockstep_input_timeout_ms, number(closed(0.1, 60000), "ms")),
       field("emergency_hold_s", &F::emergency_hold_s, number(ge(0), "s")),
       field("emergency_descent_speed_mps", &F::emergency_descent_speed_mps, number(left_open(0, 0.5), "m/s")),
       field("state_loss_hold_s", &F::state_loss_hold_s, number(ge(0), "s")),
@@ -277,11 +276,28 @@ const Table<c::Params>& params_table() {
   return table;
 }
 
+// control.failsafe: the failsafe rules (control::FailsafeParams) and, beside them, the
+// lockstep wait of the deployment.
+const Table<Settings>& failsafe_settings_table() {
+  static const Table<Settings> table = [] {
+    Table<Settings> t = lift_by<Settings>(failsafe_table(), [](auto& s) -> auto& { return s.params.control.failsafe; });
+    const Table<Deployment> deployment{
+        field("lockstep_input_timeout_ms", &Deployment::lockstep_input_timeout_ms, number(closed(0.1, 60000), "ms"))};
+    for (Field<Settings>& f : lift_by<Settings>(deployment, [](auto& s) -> auto& { return s.deployment; })) t.push_back(std::move(f));
+    return t;
+  }();
+  return table;
+}
+
 // The whole file: the control parameters and, in the same mappings, the deployment's settings
-// (control.standby: config/deployment.hpp).
+// (control.standby, control.failsafe.lockstep_input_timeout_ms: config/deployment.hpp).
 const Table<Settings>& control_settings_table() {
   static const Table<Settings> table = [] {
-    Table<Settings> t = lift_by<Settings>(control_table(), [](auto& s) -> auto& { return s.params.control; });
+    Table<Settings> t;
+    for (Field<Settings>& f : lift_by<Settings>(control_table(), [](auto& s) -> auto& { return s.params.control; })) {
+      if (f.key == "failsafe") t.push_back(nested("failsafe", failsafe_settings_table()));
+      else t.push_back(std::move(f));
+    }
     const Table<Deployment> deployment{field("standby", &Deployment::standby, section(standby_table()))};
     for (Field<Settings>& f : lift_by<Settings>(deployment, [](auto& s) -> auto& { return s.deployment; })) t.push_back(std::move(f));
     return t;

@@ -28,6 +28,10 @@ struct SimulationOptions {
   /// input, so a delay shorter than lockstep_input_timeout_ms costs no sim time and a longer one
   /// makes the sample one step late.
   bool realtime = false;
+  /// The deployment's lockstep wait (config::Deployment, control.failsafe.
+  /// lockstep_input_timeout_ms), for the delay model; the default is the deployment's
+  /// (chain_closed_loop_test, SimulationOptions.*, checks that they agree).
+  double lockstep_input_timeout_ms = 200.0;
   const FaultSchedule* faults = nullptr;
   /// `progress(step, total)`, if given, is called every 1000 steps.
   std::function<void(long long, long long)> progress;

@@ -1,8 +1,10 @@
-// The deployment's settings: how the processes of a system find and replace each other, not
-// what the control law computes. They live in the same YAML file and under the same keys as
-// the control parameters (control.standby.*, config/default.yaml), but not in
-// tandem::control::Params: the pure control library and the in-process simulator never see
-// them; the service runtime does (runtime::ServiceContext::deployment()).
+// The deployment's settings: how the processes of a system find, wait for and replace each
+// other, not what the control law computes. They live in the same YAML file and under the
+// same keys as the control parameters (control.standby.*, control.failsafe.
+// lockstep_input_timeout_ms; config/default.yaml), but not in tandem::control::Params: the
+// pure control library never sees them; the service runtime does
+// (runtime::ServiceContext::deployment()), and tandem-sim passes the lockstep wait to its
+// delay model (chain::SimulationOptions).
 #pragma once
 
 namespace tandem::config {
@@ -39,6 +41,10 @@ struct StandbyParams {
 
 struct Deployment {
   StandbyParams standby{};
+  /// Lockstep: the wall time the first waiting consumer (the admittance) waits for a step's
+  /// input; each later one waits one more (chain::LockstepWaiter, docs/failsafe.md "Lockstep
+  /// waits"). YAML: control.failsafe.lockstep_input_timeout_ms.
+  double lockstep_input_timeout_ms = 200.0;
 };
 
 }  // namespace tandem::config

@@ -203,7 +203,6 @@ struct FailsafeParams {
   /// costs a failsafe and a hand-back.
   double realtime_min_stale_ms = 50.0;
   int handback_fresh_inputs = 10;                 // consecutive fresh inputs before handing back
-  double lockstep_input_timeout_ms = 200.0;       // lockstep: wall time the first waiting consumer (the admittance) waits for a step's input; each later one waits one more (chain::LockstepWaiter)
   double emergency_hold_s = 2.0;                  // agents' local controller: hold, then descend
   double emergency_descent_speed_mps = 0.4;       // <= 0.5 m/s
   double state_loss_hold_s = 0.5;                 // state lost: hold the last command this long

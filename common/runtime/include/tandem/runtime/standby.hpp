@@ -43,7 +43,7 @@ class StandbyRepublisher {
             std::chrono::duration<double, std::milli>(ctx.deployment().standby.republish_ms))),
         // Beyond the last consumer's wait every consumer has decided the step without it.
         give_up_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
-            chain::lockstep_wait_ms(ctx.params().control.failsafe.lockstep_input_timeout_ms, chain::LockstepWaiter::plant)))),
+            chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms, chain::LockstepWaiter::plant)))),
         take_over_after_(std::chrono::duration_cast<Clock::duration>(
             std::chrono::duration<double, std::milli>(ctx.deployment().standby.takeover_after_ms))) {
     if (active_) thread_ = std::thread([this] { loop(); });
