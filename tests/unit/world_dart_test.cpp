@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "tandem/chain/stages.hpp"
 #include "tandem/config/config.hpp"
 #include "tandem/control/mixer.hpp"
 #include "tandem/world/world.hpp"
@@ -85,6 +86,55 @@ TEST(DartWorld, APushIsWhatTheWeldsDoNotCarry) {
   const Vec3 push_from_welds = v.payload_mass_kg * (accel + Vec3(0.0, 0.0, v.gravity_mps2)) - carried;
   for (int a = 0; a < 3; ++a) EXPECT_NEAR(push_from_welds(a), push(a), 1e-6) << "axis " << a;
   EXPECT_LT(w->state().attitude_rad.norm(), 1e-9);
+}
+
+TEST(DartWorld, APushOnTheGroundReadsAsTheAppliedForceWithinTheSensorNoise) {
+  // Quasi-static: the vehicle rests on its gear and the person pushes the beam sideways. The
+  // beam does not move, so the welds carry the push on to the quadrotors and the ground. The
+  // sensors' readings (the welds' wrenches with the default biases and 0.05 N of noise per axis)
+  // go through the plant stage and the force bridge as in a flight: after the tare, the bridge's
+  // estimate is the applied force within the noise of N sensors.
+  const double noise_n = 0.05;
+  const auto p = params_with({"plant.engine=dart", "plant.sensors.force_noise_std_n=" + std::to_string(noise_n)});
+  control::Scenario scenario;
+  scenario.name = "push-on-the-ground";
+  scenario.duration_s = 1.5;
+  const Vec3 push(3.0, -1.5, 0.0);
+  scenario.forces.push_back({0.3, 1.0, push});   // after the bridge's 0.1 s tare
+  chain::PlantStage plant(p, scenario);
+  chain::ForceBridgeStage bridge(p);
+  const int n = p.plant.vehicle.uav_count();
+  std::vector<msg::RotorCmd> idle(n);
+  for (int i = 0; i < n; ++i) idle[i].uav_id = static_cast<std::uint8_t>(i + 1);   // clamped to the minimum speed
+  const double dt = p.control.dt_s();
+  const double bound = 5.0 * noise_n * std::sqrt(static_cast<double>(n));   // 5 sigma of a sum of N
+  Vec3 sum = Vec3::Zero();
+  int samples = 0;
+  for (long long k = 0; k < std::llround(scenario.duration_s / dt); ++k) {
+    const msg::PlantState state = plant.state_message();
+    const msg::HumanWrench estimate = bridge.step(plant.sensor_messages(state), state);
+    const double t = plant.time_s();
+    if (t >= 0.5 && t < 1.3) {   // the push, 0.2 s after its start (noise alone: 5 sigma)
+      ASSERT_TRUE(estimate.tared);
+      ASSERT_TRUE(state.on_ground) << "t " << t;
+      for (int a = 0; a < 3; ++a) {
+        ASSERT_TRUE(std::isfinite(estimate.force_n[a]));
+        EXPECT_NEAR(estimate.force_n[a], push(a), bound) << "axis " << a << " t " << t;
+        sum(a) += estimate.force_n[a];
+      }
+      ++samples;
+    }
+    for (auto& c : idle) c.header.step = plant.step();
+    plant.apply(idle);
+  }
+  ASSERT_EQ(samples, 800);
+  // The mean of 800 samples: their noise averages out, the tare's (the mean of its own samples)
+  // stays in every one of them. 5 sigma of both.
+  const Vec3 mean = sum / samples;
+  const double tare_samples = std::round(p.control.bridge.tare_duration_s / dt);
+  const double mean_bound = bound * (1.0 / std::sqrt(tare_samples) + 1.0 / std::sqrt(samples));
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(mean(a), push(a), mean_bound) << "axis " << a;
+  EXPECT_LT((plant.rigid_state().position_m - Vec3::Zero()).norm(), 1e-3) << "the vehicle slid";
 }
 
 namespace {
