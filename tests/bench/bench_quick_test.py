@@ -9,7 +9,7 @@ from pathlib import Path
 
 import tandem_testlib as t
 
-SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
+SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "world", "sim",
             "optimisation", "recording")
 LIBRARY = {"fastdds": "libfastrtps", "cyclonedds": "libddsc"}
 
@@ -128,7 +128,22 @@ class BenchQuick(unittest.TestCase):
                 self.assertIn("samples", x["latency_us"])
                 self.assertLessEqual(x["deadline_misses"], x["steps"])
         self.assertEqual(sorted(self.data["allocation"]["allocate_ns"], key=int), ["2", "4", "8", "16"])
-        self.assertGreater(self.data["sim"]["sim_speed_x_realtime"]["median"], 0)
+        engines = self.data["sim"]["engines"]
+        self.assertEqual(sorted(engines), ["builtin", "dart"])
+        self.assertTrue(engines["dart"]["world"].startswith("DART "), engines["dart"])
+        self.assertTrue(engines["builtin"]["world"].startswith("builtin "), engines["builtin"])
+        for engine, e in engines.items():
+            self.assertGreater(e["sim_speed_x_realtime"]["median"], 0, engine)
+
+    def test_plant_step_in_each_world(self):
+        worlds = self.data["world"]["plant_step_us"]
+        self.assertEqual(sorted(worlds), ["builtin_paper", "builtin_rigid_body", "dart"])
+        self.assertTrue(worlds["dart"]["world"].startswith("DART "), worlds["dart"])
+        for name, w in worlds.items():
+            for case in ("hovering", "resting"):
+                t = w[case]
+                # Measured, not judged: each figure is a positive time, its runs ordered.
+                self.assertTrue(0 < t["min"] <= t["median"] <= t["max"], (name, case, t))
 
     def test_optimisation_before_and_after(self):
         for name, e in self.data["optimisation"]["runs"].items():

@@ -11,7 +11,8 @@ Sections (every one is in bench.json; a measurement that failed carries an "erro
   realtime     1 kHz: state -> rotor command latency, deadline misses, CPU % and RSS per process
   scaling      N = 2, 4, 8 quadrotors: lockstep steps/s, realtime p99 at 500 Hz and 1 kHz
   allocation   allocation compute time against N
-  sim          tandem-sim, simulated seconds per wall second
+  world        the plant's compute time per step in each world (built-in, DART)
+  sim          tandem-sim on the paper mission in each world, simulated seconds per wall second
   optimisation the same lockstep and realtime runs with the hot-path changes off and on
   scheduling   the same realtime and lockstep runs with the normal scheduler and with the
                runtime's SCHED_FIFO (config/scheduling.yaml), interleaved
@@ -37,11 +38,13 @@ import yaml
 
 TOOLS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REPO_DIR = os.path.dirname(TOOLS_DIR)
-SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "sim",
+SECTIONS = ("machine", "baseline", "lockstep", "realtime", "scaling", "allocation", "world", "sim",
             "optimisation", "scheduling", "recording")
 # The environment switch of real-time scheduling (common/runtime, docs/realtime.md).
 SCHED_ENV = "TANDEM_SCHED_POLICY"
 VENDORS = ("fastdds", "cyclonedds")
+# The worlds the plant flies (plant.engine; docs/worlds.md).
+ENGINES = ("builtin", "dart")
 # The critical path of a lockstep step (ft_raw, human_wrench, reference, setpoint, wrench_cmd,
 # allocation, rotor_cmd; docs/architecture.md): its segments and the DDS hops in each come from
 # the plant, which measures them (summary.json timing.hops_us.<segment>.hops, timing.chain_hops).
@@ -68,6 +71,8 @@ class Durations:
         self.scaling_realtime_s = 2.0 if quick else 20.0
         self.allocation_iterations = 20000 if quick else 500000
         self.sim_runs = 1 if quick else 5
+        self.world_steps = 2000 if quick else 20000
+        self.world_repeats = 1 if quick else 5
         self.optimisation_repeats = 1 if quick else 2   # before/after pairs per case
         self.scheduling_repeats = 1 if quick else 2     # other/fifo pairs per case
         self.scheduling_realtime_s = 3.0 if quick else 30.0
@@ -472,23 +477,20 @@ class Bench:
         return json.loads(res.stdout)
 
     def sim(self):
-        speeds, walls = [], []
-        scenario = os.path.join(REPO_DIR, "scenarios", "paper-mission.yaml")
-        with tempfile.TemporaryDirectory() as tmp:
-            for i in range(self.d.sim_runs):
-                self.progress.step(f"tandem-sim {i + 1}/{self.d.sim_runs}")
-                res = subprocess.run([self.exe("tandem-sim"), "--scenario", scenario, "--out", tmp,
-                                      "--quiet"], capture_output=True, text=True, timeout=300)
-                if res.returncode != 0:
-                    raise BenchError(f"tandem-sim exited {res.returncode}: {res.stderr.strip()}")
-                with open(os.path.join(tmp, "summary.json")) as f:
-                    summary = json.load(f)
-                speeds.append(summary["sim_speed_x_realtime"])
-                walls.append(summary["sim_wall_s"])
-        return {"scenario": "paper-mission", "runs": len(speeds),
-                "sim_speed_x_realtime": {"median": round(statistics.median(speeds), 1),
-                                         "min": round(min(speeds), 1), "max": round(max(speeds), 1)},
-                "sim_wall_s_median": round(statistics.median(walls), 4)}
+        """tandem-sim on the paper mission in each world (plant.engine)."""
+        return sim_speeds(self.exe("tandem-sim"), os.path.join(REPO_DIR, "scenarios", "paper-mission.yaml"),
+                          self.d.sim_runs, ENGINES, self.progress.step)
+
+    def world(self):
+        """The plant's compute time per step in each world (tandem-bench-world: chain::PlantStage,
+        no DDS), hovering in the air and resting on the ground."""
+        self.progress.step("plant step in each world")
+        res = subprocess.run([self.exe("tandem-bench-world"), "--steps", str(self.d.world_steps),
+                              "--repeats", str(self.d.world_repeats)],
+                             capture_output=True, text=True, timeout=300)
+        if res.returncode != 0:
+            raise BenchError(f"tandem-bench-world exited {res.returncode}: {res.stderr.strip()}")
+        return json.loads(res.stdout)
 
     def optimisation(self, baseline):
         """The same runs with the hot-path changes off (TANDEM_LEGACY_HOT_PATH=1) and on,
@@ -621,7 +623,7 @@ class Bench:
             count += 4 * 2 * self.d.pingpong_repeats + 2
         count += 3 * ("lockstep" in self.sections) + 2 * ("realtime" in self.sections)
         count += 9 * ("scaling" in self.sections) + ("allocation" in self.sections)
-        count += self.d.sim_runs * ("sim" in self.sections)
+        count += ("world" in self.sections) + self.d.sim_runs * len(ENGINES) * ("sim" in self.sections)
         count += (1 if self.quick else 3) * 2 * self.d.optimisation_repeats * ("optimisation" in self.sections)
         count += 3 * 2 * self.d.scheduling_repeats * ("scheduling" in self.sections)
         count += 2 * 3 * self.d.scheduling_repeats * ("recording" in self.sections)
@@ -640,7 +642,7 @@ class Bench:
             r["realtime"] = self.realtime()
         if "scaling" in self.sections:
             r["scaling"] = self.scaling(r.get("lockstep", {}), r.get("realtime", {}))
-        for name in ("allocation", "sim"):
+        for name in ("allocation", "world", "sim"):
             if name in self.sections:
                 try:
                     r[name] = getattr(self, name)()
@@ -659,6 +661,35 @@ class Bench:
 
 class BenchError(Exception):
     pass
+
+
+def sim_speeds(tandem_sim, scenario, runs, engines, step=lambda what: None):
+    """tandem-sim on `scenario` `runs` times in each world of `engines` (plant.engine), the
+    engines' runs interleaved so that the machine's load drifts over all alike: per engine the
+    world it flew and the median, min and max of the simulator's own speed (x real time)."""
+    flown = {engine: {"speeds": [], "walls": [], "world": None} for engine in engines}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(runs):
+            for engine in engines:
+                step(f"tandem-sim {engine} {i + 1}/{runs}")
+                res = subprocess.run([tandem_sim, "--scenario", scenario, "--out", tmp, "--quiet",
+                                      "--set", f"plant.engine={engine}"], capture_output=True, text=True, timeout=300)
+                if res.returncode != 0:
+                    raise BenchError(f"tandem-sim --set plant.engine={engine} exited {res.returncode}: "
+                                     f"{res.stderr.strip()}")
+                with open(os.path.join(tmp, "summary.json")) as f:
+                    summary = json.load(f)
+                flown[engine]["speeds"].append(summary["sim_speed_x_realtime"])
+                flown[engine]["walls"].append(summary["sim_wall_s"])
+                flown[engine]["world"] = summary["world"]
+    result = {}
+    for engine, r in flown.items():
+        speeds = r["speeds"]
+        result[engine] = {"world": r["world"], "runs": len(speeds),
+                          "sim_speed_x_realtime": {"median": round(statistics.median(speeds), 1),
+                                                   "min": round(min(speeds), 1), "max": round(max(speeds), 1)},
+                          "sim_wall_s_median": round(statistics.median(r["walls"]), 4)}
+    return {"scenario": os.path.splitext(os.path.basename(scenario))[0], "engines": result}
 
 
 class FoxgloveWatcher:

@@ -126,12 +126,27 @@ def markdown(r):
                   "| N | " + " | ".join(al["allocate_ns"]) + " |",
                   "|---|" + "---|" * len(al["allocate_ns"]),
                   "| ns per call | " + " | ".join(_f(v, 0) for v in al["allocate_ns"].values()) + " |", ""]
+    world = r.get("world")
+    if world and not _err(world):
+        lines += ["## The plant's step in each world (chain::PlantStage, no DDS)", "",
+                  f"µs per step: median of {world['repeats']} run(s) of {world['steps']} steps "
+                  "(min–max); hovering at 20 m, and resting on the ground (contact active).", "",
+                  "| World | hovering | resting |", "|---|---|---|"]
+        for w in world["plant_step_us"].values():
+            lines.append(f"| {w['world']} | " + " | ".join(
+                f"{_f(w[case]['median'], 2)} ({_f(w[case]['min'], 2)}–{_f(w[case]['max'], 2)})"
+                for case in ("hovering", "resting")) + " |")
+        lines.append("")
     sim = r.get("sim")
     if sim and not _err(sim):
-        s = sim["sim_speed_x_realtime"]
-        lines += ["## In-process tandem-sim (paper mission)", "",
-                  f"{sim['runs']} run(s): median **{_f(s['median'], 0)}× real time** "
-                  f"(min {_f(s['min'], 0)}, max {_f(s['max'], 0)}; {sim['sim_wall_s_median'] * 1000:.0f} ms wall).", ""]
+        lines += ["## In-process tandem-sim (paper mission), each world", "",
+                  "| World | runs | median × real time | min | max | wall ms (median) |",
+                  "|---|---|---|---|---|---|"]
+        for e in sim["engines"].values():
+            s = e["sim_speed_x_realtime"]
+            lines.append(f"| {e['world']} | {e['runs']} | **{_f(s['median'], 0)}** | {_f(s['min'], 0)} | "
+                         f"{_f(s['max'], 0)} | {e['sim_wall_s_median'] * 1000:.0f} |")
+        lines.append("")
     op = r.get("optimisation")
     if op:
         lines += ["## Hot path before / after (same run, interleaved)", "",

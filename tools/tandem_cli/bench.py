@@ -29,7 +29,7 @@ def configure(parser):
                         help="DDS domain id of every process (default: $TANDEM_DOMAIN_ID, else 0)")
     parser.add_argument("--only", metavar="SECTION", action="append", default=[],
                         help="run only this section (repeatable): baseline, lockstep, realtime, "
-                             "scaling, allocation, sim, optimisation, scheduling, recording")
+                             "scaling, allocation, world, sim, optimisation, scheduling, recording")
     parser.add_argument("--no-plots", action="store_true", help="do not write DIR/figures/*.png")
 
 
