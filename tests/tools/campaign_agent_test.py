@@ -19,6 +19,7 @@ idle) is asserted as well."""
 import csv
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -89,6 +90,8 @@ class CampaignAgentTest(unittest.TestCase):
         self.assertEqual(wrong, [], f"see {out}/campaign.md")
         # The margin must not exempt most of the mission: the kill lands the payload at most times.
         self.assertLessEqual(len(analysis), 8, analysis)
+        # Passed: the cells' directories go (about 2 GB per run); a failure above keeps them.
+        shutil.rmtree(out)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ Not in it: an agent stopped for 2 s, or its commands dropped or corrupted for 2 
 
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -28,9 +29,10 @@ TIMES = "1.5:58:5.8"   # 10 times: take-off, the pushes and their settling, the 
 
 class CampaignChainTest(unittest.TestCase):
     def test_the_other_kinds_are_safe(self):
-        cells = []
+        cells, outs = [], []
         for stages, kinds in GRIDS:
             out = tempfile.mkdtemp(prefix="tandem-campaign-kinds-")
+            outs.append(out)
             done = subprocess.run(
                 [TANDEM, "campaign", "--scenario", SCENARIO, "--out", out, "--stages", stages,
                  "--kinds", kinds, "--times", TIMES, "--modes", "lockstep",
@@ -45,6 +47,9 @@ class CampaignChainTest(unittest.TestCase):
         unsafe = [f"{cell['spec']}: {'; '.join(cell['reasons'])}" for cell in cells if not cell["safe"]]
         self.maxDiff = None
         self.assertEqual(unsafe, [], "unsafe cells (see the campaign.md of each grid)")
+        # Passed: the cells' directories go (about 2 GB per run); a failure above keeps them.
+        for out in outs:
+            shutil.rmtree(out)
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)

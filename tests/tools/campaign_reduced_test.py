@@ -13,6 +13,7 @@ campaign's own check fails with exit code 2 and so does this test."""
 
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -34,9 +35,10 @@ LIMIT_S = 3 * 3600
 class CampaignReducedTest(unittest.TestCase):
     def test_every_stage_kind_and_time_is_safe(self):
         jobs = os.environ.get("TANDEM_CAMPAIGN_JOBS", "2")
-        cells = []
+        cells, outs = [], []
         for stages, kinds in GRIDS:
             out = tempfile.mkdtemp(prefix="tandem-campaign-reduced-")
+            outs.append(out)
             done = subprocess.run(
                 [TANDEM, "campaign", "--scenario", SCENARIO, "--out", out, "--stages", stages,
                  "--kinds", kinds, "--times", TIMES, "--modes", "lockstep,realtime", "--jobs", jobs,
@@ -51,6 +53,9 @@ class CampaignReducedTest(unittest.TestCase):
         unsafe = [f"{cell['mode']} {cell['spec']}: {'; '.join(cell['reasons'])}"
                   for cell in cells if not cell["safe"]]
         self.assertEqual(unsafe, [], "unsafe cells (see the campaign.md of each grid)")
+        # Passed: the cells' directories go (about 2 GB per run); a failure above keeps them.
+        for out in outs:
+            shutil.rmtree(out)
 
 
 if __name__ == "__main__":
