@@ -3,17 +3,13 @@
 // writes the flight's trajectory.csv and summary.json. Lockstep: step k -> k+1 once every
 // input of step k is in. Realtime: steps on the wall clock and measures the chain's latency.
 #include <algorithm>
-#include <array>
-#include <iterator>
-#include <filesystem>
-#include <map>
-#include <set>
-#include <memory>
-#include <sstream>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <functional>
+#include <memory>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "tandem/chain/failsafe.hpp"
@@ -22,37 +18,36 @@
 #include "tandem/chain/simulate.hpp"
 #include "tandem/chain/stages.hpp"
 #include "tandem/control/live_push.hpp"
-#include "tandem/runtime/liveness.hpp"
+#include "tandem/runtime/chain_timing.hpp"
+#include "tandem/runtime/flight_record.hpp"
 #include "tandem/runtime/outputs.hpp"
 #include "tandem/runtime/periodic_clock.hpp"
-#include "tandem/runtime/flight_record.hpp"
 #include "tandem/runtime/service.hpp"
+#include "tandem/runtime/service_roster.hpp"
 #include "tandem/runtime/state_store.hpp"
 #include "tandem/runtime/step_inbox.hpp"
-#include "tandem/runtime/timing.hpp"
+#include "tandem/runtime/telemetry_input.hpp"
 
 using namespace tandem;
 namespace topics = runtime::topics;
 
 namespace {
-constexpr std::size_t kRing = 4096;
 struct Plant {
   Plant(runtime::ServiceContext& ctx, int n)
       : ctx(ctx), n(n), stage(ctx.params(), ctx.scenario()), record(ctx.params(), ctx.scenario(), ctx.mode()), rotors(n),
         // The state's readers: force bridge, admittance, position and attitude controllers, n agents.
         latest_cmd(n), state_out(ctx.publisher<msg::PlantState>(topics::state, 4 + n)),
         // The readings' readers: the bridge and the admittance (its own estimate).
-        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), publish_ns(kRing, 0), arrivals(kRing, 0),
+        ft_out(ctx.publisher<msg::FtRaw>(topics::ft_raw, 2)), timing(n),
         hold(ctx.params(), n, ctx.mode() == runtime::Mode::realtime), states(ctx),
         live_push(ctx.params().plant.live_push, ctx.params().control.dt_s()) {}
 
   template <class T>
-  void keep(runtime::StepInbox<T>& inbox, std::optional<T>& latest, const T& sample, const std::string& topic) {
+  void keep(runtime::TelemetryInput<T>& input, const T& sample, const std::string& topic) {
     std::lock_guard lock(mutex);
-    if (ctx.mode() == runtime::Mode::lockstep && !inbox.put(sample) && !failsafe_seen) {
+    if (!input.put(sample, ctx.mode() == runtime::Mode::lockstep) && !failsafe_seen) {
       ctx.reject(topic, "stale or repeated step " + std::to_string(sample.header.step));
     }
-    if (!latest || sample.header.step > latest->header.step) latest = sample;
     cv.notify_all();
   }
 
@@ -68,8 +63,7 @@ struct Plant {
       }
     } else if (c.uav_id >= 1 && c.uav_id <= n) {
       latest_cmd[c.uav_id - 1] = c;
-      const std::size_t slot = static_cast<std::size_t>(c.header.step) % kRing;
-      if (++arrivals[slot] == n) latencies_ns.push_back(runtime::wall_clock_ns() - publish_ns[slot]);
+      timing.command_arrived(c.header.step, runtime::wall_clock_ns());
     } else {
       ctx.reject(topics::rotor_cmd, "unknown uav " + std::to_string(c.uav_id));
     }
@@ -104,9 +98,7 @@ struct Plant {
 
   void on_heartbeat(const msg::Heartbeat& hb) {
     std::lock_guard lock(mutex);
-    service_state[hb.service] = hb.state;
-    last_heartbeat[hb.service] = std::chrono::steady_clock::now();
-    rejected_by_service[hb.service] = hb.samples_rejected;
+    roster.heard(hb.service, hb.state, hb.samples_rejected, std::chrono::steady_clock::now());
     cv.notify_all();
   }
 
@@ -119,11 +111,9 @@ struct Plant {
       if (hold.established(i) && !hold.live(i)) stage.mark_held(s, i);
     }
     for (msg::FtRaw f : stage.sensor_messages(s)) ft_out.publish(f);   // a copy: publish stamps it
-    const std::size_t slot = static_cast<std::size_t>(s.header.step) % kRing;
     {
       std::lock_guard lock(mutex);
-      arrivals[slot] = 0;
-      publish_ns[slot] = runtime::wall_clock_ns();
+      timing.state_published(s.header.step, runtime::wall_clock_ns());
     }
     state_out.publish(s);
     return s;
@@ -153,13 +143,7 @@ struct Plant {
     const auto input_timeout =
         std::chrono::duration<double, std::milli>(chain::lockstep_wait_ms(ctx.deployment().lockstep_input_timeout_ms, chain::LockstepWaiter::plant));
     auto last_command_seen = std::chrono::steady_clock::now();
-    // The telemetry the flight record repeats when it is missing: the failsafes' freshness rule.
-    const runtime::InputLiveness fresh_input = chain::failsafe_liveness(ctx.params(), false, chain::Flapping::hand_back);
-    runtime::InputLiveness ref_live = fresh_input, sp_live = fresh_input, w_live = fresh_input;
     std::vector<const msg::RotorCmd*> this_step(n), newest(n);
-    msg::Reference r;
-    msg::AttitudeSetpoint sp;
-    msg::WrenchCmd w;
     const auto started = std::chrono::steady_clock::now();
     long long k = 0;
     for (; k < steps && !ctx.stop_requested(); ++k) {
@@ -176,33 +160,22 @@ struct Plant {
         for (int i = 0; i < n; ++i) {
           if ((hold.live(i) || !hold.established(i) || agent_alive(i)) && !rotors.has(k, i + 1)) return false;
         }
-        return (refs.complete(k) || !ref_live.live()) && (setpoints.complete(k) || !sp_live.live()) &&
-               (wrenches.complete(k) || !w_live.live());
+        return refs.ready(k) && setpoints.ready(k) && wrenches.ready(k);
       };
       // Until every input was fresh once, wait as long as for peers (start-up may be slow).
       bool established = true;
       for (int i = 0; i < n; ++i) established = established && hold.established(i);
-      established = established && ref_live.established() && sp_live.established() && w_live.established();
+      established = established && refs.established() && setpoints.established() && wrenches.established();
       const auto deadline = std::chrono::steady_clock::now() +
                             (established ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(input_timeout)
                                          : std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s)));
       while (!in_or_lost() && !ctx.stop_requested() && cv.wait_until(lock, deadline) != std::cv_status::timeout) {}
       if (ctx.stop_requested()) return false;
       const auto got = rotors.take_available(k);
-      const auto telemetry = [&](auto& inbox, const auto& latest, auto& value, runtime::InputLiveness& live) {
-        if (inbox.complete(k)) {
-          value = inbox.take(k).front();
-        } else {
-          inbox.drop_before(k + 1);
-          if (latest) value = *latest;   // the newest known, possibly late
-        }
-        if (latest) live.saw(std::min<long long>(k, latest->header.step));
-        live.evaluate(k);
-      };
-      telemetry(refs, latest_ref, r, ref_live);
-      telemetry(setpoints, latest_setpoint, sp, sp_live);
-      telemetry(wrenches, latest_wrench, w, w_live);
-      if (!ref_live.live() || !sp_live.live() || !w_live.live()) failsafe_seen = true;
+      const msg::Reference r = refs.take(k);
+      const msg::AttitudeSetpoint sp = setpoints.take(k);
+      const msg::WrenchCmd w = wrenches.take(k);
+      if (!refs.live() || !setpoints.live() || !wrenches.live()) failsafe_seen = true;
       lock.unlock();
       // A missing rotor command holds that UAV's last command (chain::CommandHold, as tandem-sim).
       bool any = false;
@@ -224,7 +197,7 @@ struct Plant {
       if (all_in_once(got)) record.record_hops(s, r, sp, w, cmds);
       record.record({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
-      publish_sim_clock(k + 1);
+      sim_clock.publish(k + 1, ctx.params().control.dt_s());
       states.keep(k);
     }
     return k == steps;
@@ -239,17 +212,6 @@ struct Plant {
 
   static bool all_in_once(const std::vector<std::optional<msg::RotorCmd>>& got) {
     return std::all_of(got.begin(), got.end(), [](const auto& c) { return c.has_value(); });
-  }
-
-  /// The runner fires process faults at sim times it reads from this file (docs/runner.md).
-  void publish_sim_clock(long long next_step) {
-    if (clock_file.empty() || next_step % 20 != 0) return;
-    const std::string tmp = clock_file + ".tmp";
-    if (std::FILE* f = std::fopen(tmp.c_str(), "w")) {
-      std::fprintf(f, "%.6f\n", static_cast<double>(next_step) * ctx.params().control.dt_s());
-      std::fclose(f);
-      std::rename(tmp.c_str(), clock_file.c_str());
-    }
   }
 
   void report_hold_transitions() {
@@ -274,26 +236,23 @@ struct Plant {
         std::lock_guard lock(mutex);
         // This step's commands answer the state of step k - 1; a late one is applied as it is
         // (the newest), a missing one holds the UAV's last command (idle before the first).
-        bool all_on_time = true;
+        int late = 0, missing = 0;
         for (int i = 0; i < n; ++i) {
           const bool on_time = latest_cmd[i] && latest_cmd[i]->header.step == k - 1;
           this_step[i] = on_time ? &*latest_cmd[i] : nullptr;
           newest[i] = latest_cmd[i] ? &*latest_cmd[i] : nullptr;
-          if (!on_time) {
-            all_on_time = false;
-            if (latest_cmd[i]) ++late_commands; else ++missing_commands;
-          }
+          if (!on_time) ++(latest_cmd[i] ? late : missing);
         }
-        if (!all_on_time) ++deadline_misses;
+        timing.step_decided(late, missing);
         cmds = hold.apply(k, this_step, newest);
-        if (latest_ref) r = *latest_ref;
-        if (latest_setpoint) sp = *latest_setpoint;
-        if (latest_wrench) w = *latest_wrench;
+        r = refs.newest();
+        sp = setpoints.newest();
+        w = wrenches.newest();
       }
       report_hold_transitions();
       record.record({s, r, sp, w, cmds, stage.human_force()});
       apply(cmds);
-      publish_sim_clock(k);
+      sim_clock.publish(k, ctx.params().control.dt_s());
       states.keep(k);
       apply_live_push();
       s = publish_step();
@@ -308,55 +267,34 @@ struct Plant {
   std::mutex mutex;
   std::condition_variable cv;
   runtime::StepInbox<msg::RotorCmd> rotors;
-  runtime::StepInbox<msg::Reference> refs;
-  runtime::StepInbox<msg::AttitudeSetpoint> setpoints;
-  runtime::StepInbox<msg::WrenchCmd> wrenches;
+  // The telemetry the flight record repeats when it is missing: the failsafes' freshness rule.
+  runtime::InputLiveness freshness() const { return chain::failsafe_liveness(ctx.params(), false, chain::Flapping::hand_back); }
+  runtime::TelemetryInput<msg::Reference> refs{freshness()};
+  runtime::TelemetryInput<msg::AttitudeSetpoint> setpoints{freshness()};
+  runtime::TelemetryInput<msg::WrenchCmd> wrenches{freshness()};
   std::vector<std::optional<msg::RotorCmd>> latest_cmd;
-  std::optional<msg::Reference> latest_ref;
-  std::optional<msg::AttitudeSetpoint> latest_setpoint;
-  std::optional<msg::WrenchCmd> latest_wrench;
-  std::map<std::string, uint8_t> service_state;
-  std::map<std::string, std::chrono::steady_clock::time_point> last_heartbeat;
+  runtime::ServiceRoster roster;
 
   /// The agent of UAV i (0-based) is running: its heartbeat (every 100 ms) is recent (mutex held).
   bool agent_alive(int i) const {
-    const auto it = last_heartbeat.find("agent-" + std::to_string(i + 1));
-    return it != last_heartbeat.end() && std::chrono::steady_clock::now() - it->second < std::chrono::milliseconds(300);
+    return roster.alive("agent-" + std::to_string(i + 1), std::chrono::steady_clock::now(), std::chrono::milliseconds(300));
   }
   bool failsafe_seen = false;   // from then on late samples are expected, not rejected
-  std::string clock_file = [] { const char* f = std::getenv("TANDEM_SIM_CLOCK_FILE"); return f ? std::string(f) : std::string(); }();
+  runtime::SimClockFile sim_clock = runtime::SimClockFile::from_environment();
   runtime::Publisher<msg::PlantState> state_out;
   runtime::Publisher<msg::FtRaw> ft_out;
-  std::vector<int64_t> publish_ns;
-  std::vector<int> arrivals;
-  std::vector<int64_t> latencies_ns;
-  uint64_t deadline_misses = 0, late_commands = 0, missing_commands = 0;
+  runtime::ChainTiming timing;   // realtime
+  uint64_t missing_commands = 0;   // lockstep: the hold-command's count
   std::optional<runtime::PeriodicClock> clock;   // realtime
   std::vector<msg::RotorCmd> applied;   // the commands of the step before
   chain::CommandHold hold;   // a lost agent's UAV keeps its last command (hold-command)
   double pace = 0.0;   // lockstep: at most this many times real time; 0 unpaced
-  std::map<std::string, uint64_t> rejected_by_service;   // from the heartbeats
   runtime::RestartStateStore states;    // what a restarted service resumes from
   control::LivePush live_push;   // under the mutex, like the two below
   std::string live_last_rejection;
   std::set<std::string> live_sources;
 };
 
-std::vector<std::string> expected_services(const std::string& spec, int n) {
-  std::vector<std::string> names;
-  if (spec == "none") return names;
-  if (spec != "default") {
-    std::stringstream ss(spec);
-    for (std::string item; std::getline(ss, item, ',');) if (!item.empty()) names.push_back(item);
-  } else {
-    names = {"force-bridge", "admittance", "position-ctrl", "attitude-ctrl", "allocator"};
-    for (int i = 1; i <= n; ++i) names.push_back("agent-" + std::to_string(i));
-  }
-  // A recorder must be matched before step 0, or the recording would miss the first samples.
-  const char* recorder = std::getenv("TANDEM_RECORDER");
-  if (recorder && *recorder && std::find(names.begin(), names.end(), recorder) == names.end()) names.push_back(recorder);
-  return names;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -379,10 +317,10 @@ int main(int argc, char** argv) {
     ctx.subscribe<msg::RotorCmd>(topics::rotor_cmd, n, [p](const msg::RotorCmd& c, const bus::SampleInfo&) { p->on_rotor(c); });
     ctx.subscribe<msg::Reference>(topics::reference, 1, [p](const msg::Reference& r, const bus::SampleInfo&) {
       p->states.saw_reference(r);
-      p->keep(p->refs, p->latest_ref, r, topics::reference);
+      p->keep(p->refs, r, topics::reference);
     });
-    ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, p->latest_setpoint, s, topics::setpoint); });
-    ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, p->latest_wrench, w, topics::wrench_cmd); });
+    ctx.subscribe<msg::AttitudeSetpoint>(topics::setpoint, 1, [p](const msg::AttitudeSetpoint& s, const bus::SampleInfo&) { p->keep(p->setpoints, s, topics::setpoint); });
+    ctx.subscribe<msg::WrenchCmd>(topics::wrench_cmd, 1, [p](const msg::WrenchCmd& w, const bus::SampleInfo&) { p->keep(p->wrenches, w, topics::wrench_cmd); });
     ctx.subscribe<msg::FailsafeStatus>(topics::status, 0, [p](const msg::FailsafeStatus& st, const bus::SampleInfo&) { p->record.add_event(st); });
     ctx.subscribe<msg::Heartbeat>(topics::heartbeat, 0, [p](const msg::Heartbeat& hb, const bus::SampleInfo&) { p->on_heartbeat(hb); });
     // A person's live push: realtime only (a lockstep flight is reproducible, a hand is not).
@@ -401,16 +339,12 @@ int main(int argc, char** argv) {
     auto start = std::chrono::steady_clock::now();
     try {
       // Start only when every service is matched and ready, so that no sample of step 0 is lost.
-      const auto names = expected_services(expect, n);
+      const char* recorder = std::getenv("TANDEM_RECORDER");
+      const auto names = runtime::expected_services(expect, n, recorder ? recorder : "");
       const double timeout_s = ctx.peer_timeout_s();
-      if (ctx.wait_ready() && p->wait_for([&] { return std::all_of(names.begin(), names.end(), [&](const std::string& s) {
-                                   auto it = p->service_state.find(s);
-                                   return it != p->service_state.end() && it->second >= uint8_t(runtime::ServiceState::ready); }); },
-                                   timeout_s, [&] {
-                                     std::string missing;
-                                     for (const auto& s : names) if (!p->service_state.count(s)) missing += (missing.empty() ? "" : ", ") + s;
-                                     return "services not ready after " + std::to_string(timeout_s) + " s: " + missing;
-                                   })) {
+      if (ctx.wait_ready() && p->wait_for([&] { return p->roster.all_ready(names); }, timeout_s, [&] {
+            return "services not ready after " + std::to_string(timeout_s) + " s: " + p->roster.unheard(names);
+          })) {
         ctx.set_state(runtime::ServiceState::running);
         start = std::chrono::steady_clock::now();
         completed = ctx.mode() == runtime::Mode::lockstep ? p->run_lockstep(steps, timeout_s) : p->run_realtime(steps);
@@ -439,26 +373,11 @@ int main(int argc, char** argv) {
     nlohmann::json extra = nlohmann::json::object();
     {
       std::lock_guard lock(p->mutex);
-      if (ctx.mode() == runtime::Mode::realtime) {
-        const auto lat = runtime::summarize_latencies(p->latencies_ns);
-        timing["state_to_rotor_cmd_latency_us"] = {{"p50", lat.p50_us}, {"p99", lat.p99_us}, {"p99_9", lat.p999_us}, {"max", lat.max_us},
-                                                   {"mean", lat.mean_us}, {"samples", lat.samples},
-                                                   {"percentiles", lat.percentiles_us}};
-        timing["deadline_misses"] = p->deadline_misses;
-        timing["late_commands"] = p->late_commands;
-        timing["missing_commands"] = p->missing_commands;
-        timing["overruns"] = p->clock ? p->clock->overruns() : 0;   // times the clock resumed from now
-        nlohmann::json stalls = nlohmann::json::array();
-        for (const auto& [step, behind_ns] : p->clock ? p->clock->stalls() : std::vector<runtime::PeriodicClock::Stall>{}) {
-          stalls.push_back({{"step", step}, {"t_s", static_cast<double>(step) / ctx.params().control.rate_hz},
-                            {"behind_ms", static_cast<double>(behind_ns) / 1e6}});
-        }
-        timing["stalls"] = stalls;   // the first PeriodicClock::kStallsKept overruns
-        timing["rate_hz"] = ctx.params().control.rate_hz;
-      }
-      extra["missing_rotor_commands"] = p->missing_commands;
+      const bool realtime = ctx.mode() == runtime::Mode::realtime;
+      if (realtime) timing = p->timing.to_json(p->clock ? &*p->clock : nullptr, ctx.params().control.rate_hz);
+      extra["missing_rotor_commands"] = realtime ? p->timing.missing_commands() : p->missing_commands;
       // Rejected input samples per service (the last heartbeat of each, the plant's own now).
-      nlohmann::json rejected(p->rejected_by_service);
+      nlohmann::json rejected(p->roster.samples_rejected());
       rejected[ctx.name()] = ctx.samples_rejected();
       extra["samples_rejected"] = rejected;
       if (live_push) {
