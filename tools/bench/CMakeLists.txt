@@ -12,7 +12,7 @@ target_link_libraries(tandem-bench-allocation PRIVATE tandem_control)
 
 # The plant's compute time per step in each world (built-in, DART; docs/worlds.md).
 add_executable(tandem-bench-world world_bench.cpp)
-target_link_libraries(tandem-bench-world PRIVATE tandem_chain tandem_config)
+target_link_libraries(tandem-bench-world PRIVATE tandem_chain tandem_config tandem_cli)
 
 add_custom_target(bench_sim
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/sim_speed.py --bin ${CMAKE_BINARY_DIR}/bin

@@ -3,44 +3,23 @@
 // and tandem-sim run once per step - with the built-in world (the paper model and the full rigid
 // body) and with DART. Prints one JSON object; a benchmark, not a test.
 //
-//   tandem-bench-world [--params FILE] [--set KEY=VALUE ...] [--steps K] [--repeats R]
+//   tandem-bench-world [--params FILE] [--set KEY=VALUE ...] [--steps K] [--repeats R] (--help)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "tandem/chain/stages.hpp"
+#include "tandem/cli/parse.hpp"
 #include "tandem/config/config.hpp"
 #include "tandem/control/mixer.hpp"
 #include "tandem/world/world.hpp"
 
 namespace {
-
-[[noreturn]] void usage(const char* prog, const std::string& error) {
-  std::FILE* out = error.empty() ? stdout : stderr;
-  if (!error.empty()) std::fprintf(out, "%s: %s\n", prog, error.c_str());
-  std::fprintf(out,
-               "usage: %s [--params FILE] [--set KEY=VALUE ...] [--steps K] [--repeats R]\n"
-               "  Times one plant step (chain::PlantStage: state, sensor readings, rotor command)\n"
-               "  in each world: builtin with plant.dynamics_model paper and rigid_body, and dart.\n"
-               "  Two cases each: hovering at 20 m (hover rotor speeds) and resting on the ground\n"
-               "  (rotors at their minimum speed, the ground contact active). K steps per run\n"
-               "  (default 20000), R runs (default 5); prints JSON: the median, min and max of the\n"
-               "  runs' microseconds per step, and each world's description.\n",
-               prog);
-  std::exit(error.empty() ? 0 : 2);
-}
-
-long parse_count(const char* prog, const std::string& option, const std::string& value) {
-  char* end = nullptr;
-  const long n = std::strtol(value.c_str(), &end, 10);
-  if (value.empty() || *end != '\0' || n < 1) usage(prog, option + " '" + value + "': expected an integer >= 1");
-  return n;
-}
 
 struct Variant {
   const char* name;
@@ -88,20 +67,21 @@ void print_stats(std::vector<double> runs) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::optional<std::filesystem::path> params_file;
+  CLI::App app{"tandem-bench-world: times one plant step (chain::PlantStage: state, sensor readings, rotor "
+               "command) in each world: builtin with plant.dynamics_model paper and rigid_body, and dart. Two "
+               "cases each: hovering at 20 m (hover rotor speeds) and resting on the ground (rotors at their "
+               "minimum speed, the ground contact active). Prints JSON: the median, min and max of the runs' "
+               "microseconds per step, and each world's description"};
+  std::string params_path;
   std::vector<std::string> sets;
   long steps = 20000, repeats = 5;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "-h" || arg == "--help") usage(argv[0], "");
-    if (i + 1 >= argc) usage(argv[0], arg + " needs a value (or is unknown)");
-    const std::string value = argv[++i];
-    if (arg == "--params") params_file = value;
-    else if (arg == "--set") sets.push_back(value);
-    else if (arg == "--steps") steps = parse_count(argv[0], arg, value);
-    else if (arg == "--repeats") repeats = parse_count(argv[0], arg, value);
-    else usage(argv[0], "unknown option '" + arg + "'");
-  }
+  app.add_option("--params", params_path, "parameter YAML file (default: built-in defaults = config/default.yaml)");
+  app.add_option("--set", sets, "override a parameter by its dotted path (before each world's own settings)")->take_all();
+  app.add_option("--steps", steps, "steps per run")->check(CLI::Range(1L, 1000000000L))->capture_default_str();
+  app.add_option("--repeats", repeats, "runs per world and case")->check(CLI::Range(1L, 1000000000L))->capture_default_str();
+  if (const auto code = tandem::cli::parse(app, argc, argv)) return *code;
+  const std::optional<std::filesystem::path> params_file =
+      params_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(params_path);
   const std::vector<Variant> variants{
       {"builtin_paper", {"plant.engine=builtin", "plant.dynamics_model=paper"}},
       {"builtin_rigid_body", {"plant.engine=builtin", "plant.dynamics_model=rigid_body"}},
